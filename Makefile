@@ -1,0 +1,46 @@
+# QD-MAPPER: build, run the quick experiment through the HTTP service, test, benchmark.
+PYTHON ?= python3
+PORT ?= 8765
+DATA ?= qdmapper-data
+BUILD := solvers/build
+STAMP := $(BUILD)/.python-installed
+
+.PHONY: all install solvers run serve test bench clean
+
+all: install solvers
+
+# torch is pinned to the CPU build that lies on these machines' disk (any other spec
+# downloads a multi-GB CUDA build); the project itself is installed in editable mode.
+$(STAMP): pyproject.toml
+	$(PYTHON) -m pip install --quiet torch==2.13.0
+	$(PYTHON) -m pip install --quiet -e '.[test]'
+	mkdir -p $(BUILD) && touch $(STAMP)
+
+install: $(STAMP)
+
+solvers:
+	@command -v cmake >/dev/null || $(PYTHON) -m pip install --quiet cmake
+	cmake -S solvers -B $(BUILD) -DCMAKE_BUILD_TYPE=Release > /dev/null
+	cmake --build $(BUILD) -j2
+
+# The main job: start the coordinator (local Ray, SQLite under $(DATA)), submit
+# configs/quick.yaml over HTTP, follow it to the end, stop the server.
+run: install solvers
+	@mkdir -p $(DATA)
+	@$(PYTHON) -m api.cli serve --port $(PORT) --data-dir $(DATA) > $(DATA)/server.log 2>&1 & \
+	server=$$!; trap 'kill $$server 2>/dev/null; wait $$server 2>/dev/null' EXIT; \
+	echo "coordinator on http://127.0.0.1:$(PORT) (log: $(DATA)/server.log)"; \
+	$(PYTHON) -m api.cli submit configs/quick.yaml --url http://127.0.0.1:$(PORT) --wait-for-server 180
+
+serve: install solvers
+	$(PYTHON) -m api.cli serve --port $(PORT) --data-dir $(DATA)
+
+test: install solvers
+	$(PYTHON) -m pytest -q
+
+bench: install solvers
+	$(PYTHON) benchmarks/bench_quick.py
+	$(PYTHON) benchmarks/bench_es.py
+
+clean:
+	rm -rf $(BUILD) $(DATA)

@@ -1,0 +1,45 @@
+"""The FastAPI coordinator app: routers plus a lifespan that owns the job queue."""
+
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+
+from api.routers import algorithms, experiments
+from services import Coordinator, Settings
+
+
+def create_app(settings: Settings | None = None, run_queue: bool = True) -> FastAPI:
+    """Build the app; the queue thread starts and stops with the app's lifespan.
+
+    Parameters
+    ----------
+    settings : Settings | None
+        Defaults to :meth:`Settings.from_env`.
+    run_queue : bool
+        False serves the API without running experiments (read-only replicas, tests).
+    """
+    coordinator = Coordinator(settings or Settings.from_env())
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI):
+        if run_queue:
+            coordinator.queue.start()
+        yield
+        if run_queue:
+            coordinator.queue.stop()
+
+    app = FastAPI(
+        title="QD-MAPPER",
+        description="Finds the maps on which MAPF algorithms break (CMA-MAE over NCA map generators).",
+        version="0.1.0",
+        lifespan=lifespan,
+    )
+    app.state.coordinator = coordinator
+    app.include_router(experiments.router)
+    app.include_router(algorithms.router)
+
+    @app.get("/health", tags=["health"])
+    def health() -> dict:
+        return {"status": "ok"}
+
+    return app

@@ -1,0 +1,212 @@
+"""The `qdmapper` command line: serve, submit, run, status."""
+
+import argparse
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import yaml
+from pydantic import ValidationError
+
+DEFAULT_URL = "http://127.0.0.1:8000"
+_POLL_SECONDS = 2.0
+_FINAL = {"done", "failed", "cancelled"}
+
+
+class UsageError(Exception):
+    """Bad input from the user: printed, exit code 2."""
+
+
+def _read_config(path: str):
+    """Read and validate a YAML experiment config (UsageError with field: reason)."""
+    from services import ExperimentConfig
+
+    try:
+        with open(path) as stream:
+            data = yaml.safe_load(stream)
+    except OSError as error:
+        raise UsageError(f"cannot read config {path}: {error.strerror}") from error
+    except yaml.YAMLError as error:
+        raise UsageError(f"{path} is not valid YAML: {error}") from error
+    try:
+        return ExperimentConfig.model_validate(data)
+    except ValidationError as error:
+        raise UsageError(f"{path}: invalid config\n{_format_errors(error.errors())}") from error
+
+
+def _format_errors(errors: list[dict]) -> str:
+    return "\n".join(f"  {'.'.join(str(p) for p in e['loc'] if p != 'body')}: {e['msg']}" for e in errors)
+
+
+def _progress_line(view: dict) -> str:
+    rate = view.get("evaluations_per_second")
+    eta = view.get("eta_seconds")
+    best = view.get("best_objective")
+    parts = [
+        f"[{view['id']}] {view['status']}",
+        f"{view['evaluations_done']}/{view['evaluations_total']} maps ({100 * view['progress']:.0f}%)",
+        f"{rate:.2f} maps/s" if rate else "- maps/s",
+        f"ETA {eta:.0f} s" if eta is not None else "ETA -",
+        f"coverage {100 * view['coverage']:.1f}%",
+        f"QD score {view['qd_score']:.4g}",
+        f"best {best:.4g}" if best is not None else "best -",
+    ]
+    return ", ".join(parts)
+
+
+def _client(url: str) -> httpx.Client:
+    return httpx.Client(base_url=url, timeout=60.0)
+
+
+def _wait_for_server(client: httpx.Client, seconds: float) -> None:
+    deadline = time.monotonic() + seconds
+    while True:
+        try:
+            if client.get("/health").status_code == 200:
+                return
+        except httpx.TransportError:
+            pass
+        if time.monotonic() > deadline:
+            raise UsageError(f"no QD-MAPPER server answers at {client.base_url} (start one with `qdmapper serve`)")
+        time.sleep(0.5)
+
+
+def _follow(client: httpx.Client, experiment_id: int) -> dict:
+    last = ""
+    while True:
+        view = client.get(f"/experiments/{experiment_id}").json()
+        line = _progress_line(view)
+        if line != last:
+            print(line, flush=True)
+            last = line
+        if view["status"] in _FINAL:
+            return view
+        time.sleep(_POLL_SECONDS)
+
+
+def cmd_serve(args) -> int:
+    """Run the HTTP coordinator (queue included) until interrupted."""
+    import uvicorn
+
+    from api.app import create_app
+    from services import Settings
+
+    settings = Settings.from_env(data_dir=args.data_dir)
+    print(f"QD-MAPPER serving on http://{args.host}:{args.port} (docs at /docs), data in {settings.data_dir.resolve()}", flush=True)
+    uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level="info")
+    return 0
+
+
+def cmd_submit(args) -> int:
+    """POST a config, then print progress until it ends (unless --no-wait)."""
+    config = _read_config(args.config)
+    with _client(args.url) as client:
+        _wait_for_server(client, args.wait_for_server)
+        response = client.post("/experiments", json=config.model_dump(mode="json"))
+        if response.status_code == 422:
+            raise UsageError(f"the server rejected {args.config}:\n{_format_errors(response.json()['detail'])}")
+        response.raise_for_status()
+        experiment_id = response.json()["id"]
+        print(f"submitted experiment {experiment_id} ({config.name}) to {args.url}", flush=True)
+        if args.no_wait:
+            return 0
+        view = _follow(client, experiment_id)
+    return _report(view, args.url)
+
+
+def _report(view: dict, url: str | None) -> int:
+    if view["status"] != "done":
+        print(f"experiment {view['id']} ended {view['status']}: {view.get('error', '')}", file=sys.stderr)
+        return 1
+    if view.get("results_dir"):
+        folder = view["results_dir"]
+        print(f"results: {folder} (heatmap.png, archive.csv, elites/ with .map, .scen and .png)", flush=True)
+    if url:
+        print(f"archive: {url}/experiments/{view['id']}/archive", flush=True)
+        print(f"heatmap: {url}/experiments/{view['id']}/heatmap.png", flush=True)
+    return 0
+
+
+def cmd_run(args) -> int:
+    """Run a config in this process (no HTTP), with progress log lines."""
+    from services import ConfigProblem, Coordinator, Settings
+
+    config = _read_config(args.config)
+    coordinator = Coordinator(Settings.from_env(data_dir=args.data_dir))
+
+    try:
+        experiment_id = coordinator.submit(config)
+    except ConfigProblem as problem:
+        raise UsageError(str(problem)) from problem
+    coordinator.store.claim_next_queued(experiment_id)
+    coordinator.runner.run(experiment_id, finalize=coordinator.export)
+    view = coordinator.progress(coordinator.experiment(experiment_id))
+    print(_progress_line(view), flush=True)
+    return _report(view, None)
+
+
+def cmd_status(args) -> int:
+    """Print one experiment's status, or all of them."""
+    with _client(args.url) as client:
+        _wait_for_server(client, args.wait_for_server)
+        if args.id is None:
+            for view in client.get("/experiments").json():
+                print(_progress_line(view))
+            return 0
+        response = client.get(f"/experiments/{args.id}")
+        if response.status_code == 404:
+            raise UsageError(response.json()["detail"])
+        view = response.json()
+        print(_progress_line(view) if not args.json else json.dumps(view, indent=2))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of `qdmapper`."""
+    parser = argparse.ArgumentParser(prog="qdmapper", description="Find the maps on which MAPF algorithms break.")
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    serve = commands.add_parser("serve", help="run the HTTP coordinator")
+    serve.add_argument("--host", default="127.0.0.1")
+    serve.add_argument("--port", type=int, default=8000)
+    serve.add_argument("--data-dir", type=Path, help="SQLite file and results (default qdmapper-data or $QDMAPPER_DATA_DIR)")
+    serve.set_defaults(handler=cmd_serve)
+
+    for name, handler, text in (("submit", cmd_submit, "submit a YAML config over HTTP"), ("status", cmd_status, "show progress")):
+        sub = commands.add_parser(name, help=text)
+        sub.add_argument("--url", default=DEFAULT_URL)
+        sub.add_argument("--wait-for-server", type=float, default=0.0, metavar="SECONDS",
+                         help="wait this long for the server to come up")
+        sub.set_defaults(handler=handler)
+        if name == "submit":
+            sub.add_argument("config", help="experiment config (YAML)")
+            sub.add_argument("--no-wait", action="store_true", help="return after submitting")
+        else:
+            sub.add_argument("id", nargs="?", type=int)
+            sub.add_argument("--json", action="store_true")
+
+    run = commands.add_parser("run", help="run a YAML config in this process, without HTTP")
+    run.add_argument("config")
+    run.add_argument("--data-dir", type=Path)
+    run.set_defaults(handler=cmd_run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `qdmapper` console script."""
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s", datefmt="%H:%M:%S")
+    args = build_parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except UsageError as error:
+        print(f"qdmapper: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

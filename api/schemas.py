@@ -1,0 +1,79 @@
+"""HTTP response schemas (requests are services.ExperimentConfig)."""
+
+from pydantic import BaseModel
+
+
+class SubmitResponse(BaseModel):
+    """The answer to POST /experiments."""
+
+    id: int
+    status: str
+    url: str
+
+
+class ExperimentOut(BaseModel):
+    """Status and progress of one experiment."""
+
+    id: int
+    name: str
+    status: str
+    error: str
+    created_at: str
+    evaluations_done: int
+    evaluations_total: int
+    progress: float
+    iterations_done: int
+    qd_score: float
+    coverage: float
+    best_objective: float | None
+    evaluations_per_second: float | None
+    eta_seconds: float | None
+    results_dir: str | None
+
+
+class CellOut(BaseModel):
+    """One archive cell: its index, measures, objective and links to its map."""
+
+    index: int
+    grid_index: list[int]
+    measures: list[float]
+    objective: float
+    per_algorithm: dict[str, dict[str, float]]
+    evaluation_id: int
+    map_url: str
+
+
+class RunOut(BaseModel):
+    """One solver run of an elite map."""
+
+    algorithm: str
+    instance: int
+    status: str
+    reason: str
+    cpu_seconds: float
+    agents_at_goal: int
+    num_agents: int
+    soc: int | None
+
+
+class EliteOut(CellOut):
+    """An archive cell with everything about its map."""
+
+    map: str
+    raw_map: str
+    repair: dict
+    instances: int
+    scen_urls: list[str]
+    png_url: str
+    runs: list[RunOut]
+
+
+class AlgorithmOut(BaseModel):
+    """A registered algorithm and whether it can run here."""
+
+    name: str
+    metric: str
+    makespan_limit: int
+    description: str
+    available: bool
+    problem: str | None

@@ -1,0 +1,33 @@
+# The paper's PIBT experiment: 32x32 maps, 150 agents, 10,000 evaluations, 80x80 archive.
+name: paper-pibt
+seed: 0
+map:
+  height: 32
+  width: 32
+  obstacle_bounds: [307, 717]
+generator:
+  iterations: 50
+search:
+  evaluations: 10000              # 200 iterations of 5 emitters x 10 maps
+  emitters: 5
+  batch_size: 10
+  sigma0: 0.2
+  es: sep_cma_es
+  learning_rate: 0.01
+  threshold_min: 0.0
+instances:
+  count: 5                        # N_e
+  agents: 150
+algorithms:
+  - name: pibt
+    time_limit: 20
+    makespan_limit: 1000          # M
+objective:
+  realization: single
+  metric: rsr
+measures:
+  # obstacle cell index = floor((n - 307.2) / 5.12), as the released map names show
+  - {name: obstacles, low: 307.2, high: 716.8, bins: 80}
+  - {name: tile_kl, low: 0.0, high: 1.0, bins: 80}
+repair:
+  time_limit: 10

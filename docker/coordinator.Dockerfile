@@ -1,0 +1,21 @@
+# Coordinator image: the Ray head plus the FastAPI service (solvers too, so it can also evaluate).
+FROM python:3.11-slim
+RUN apt-get update && apt-get install -y --no-install-recommends g++ make cmake && rm -rf /var/lib/apt/lists/*
+WORKDIR /opt/qdmapper
+COPY pyproject.toml README.md Makefile ./
+COPY mapf mapf
+COPY workers workers
+COPY services services
+COPY api api
+COPY solvers solvers
+COPY configs configs
+# Point PIP_EXTRA_INDEX_URL at a CPU-only torch wheel index to avoid the multi-GB CUDA build.
+ARG PIP_EXTRA_INDEX_URL=""
+RUN pip install --no-cache-dir torch==2.13.0 \
+ && pip install --no-cache-dir -e . \
+ && make solvers
+ENV RAY_AUTH_MODE=disabled QDMAPPER_DATA_DIR=/data QDMAPPER_RAY_ADDRESS=auto \
+    QDMAPPER_SOLVER_DIR=/opt/qdmapper/solvers/build/bin
+VOLUME /data
+EXPOSE 8000 6379
+CMD ["sh", "-c", "ray start --head --port=6379 --num-cpus=${NUM_CPUS:-2} && qdmapper serve --host 0.0.0.0 --port 8000"]

@@ -1,0 +1,38 @@
+"""Coordinator logic: configs, CMA-MAE search, map evaluation, storage, the job queue."""
+
+from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmInfo, AlgorithmRegistry
+from services._cluster import ensure_ray
+from services._config import ExperimentConfig, load_config
+from services._evaluation import EvaluationOutcome, EvaluationSpec, evaluate_map
+from services._objectives import MetricSpec, rsr_value, runtime_value
+from services._queue import ExperimentQueue
+from services._runner import ExperimentRunner, build_evaluation_spec
+from services._search import MapSearch
+from services._service import ConfigProblem, Coordinator, NotFoundError
+from services._settings import Settings
+from services._storage import ExperimentStatus, Store
+
+__all__ = [
+    "BUILTIN_ALGORITHMS",
+    "AlgorithmInfo",
+    "AlgorithmRegistry",
+    "ConfigProblem",
+    "Coordinator",
+    "EvaluationOutcome",
+    "EvaluationSpec",
+    "ExperimentConfig",
+    "ExperimentQueue",
+    "ExperimentRunner",
+    "ExperimentStatus",
+    "MapSearch",
+    "MetricSpec",
+    "NotFoundError",
+    "Settings",
+    "Store",
+    "build_evaluation_spec",
+    "ensure_ray",
+    "evaluate_map",
+    "load_config",
+    "rsr_value",
+    "runtime_value",
+]

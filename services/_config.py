@@ -1,0 +1,144 @@
+"""Experiment configuration: the pydantic models a YAML config or a POST body becomes."""
+
+from pathlib import Path
+from typing import Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+MeasureName = Literal["obstacles", "tile_kl", "tile_entropy", "betweenness_std", "lambda2", "wl_kl"]
+Metric = Literal["runtime", "rsr"]
+
+
+class _Strict(BaseModel):
+    """Base for config sections: unknown keys are errors, not silently ignored."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class MapSpec(_Strict):
+    """Size of the generated maps and the obstacle-count bounds the repair enforces."""
+
+    height: int = Field(32, ge=4, le=256)
+    width: int = Field(32, ge=4, le=256)
+    obstacle_bounds: tuple[int, int] = Field((307, 717), description="[O_lb, O_ub] obstacles after repair")
+
+    @model_validator(mode="after")
+    def _bounds_fit(self) -> "MapSpec":
+        low, high = self.obstacle_bounds
+        if not 0 <= low <= high:
+            raise ValueError("obstacle_bounds must satisfy 0 <= low <= high")
+        if high > self.height * self.width - 2:
+            raise ValueError(f"obstacle_bounds upper {high} leaves fewer than 2 free cells on a {self.height}x{self.width} map")
+        return self
+
+
+class GeneratorSpec(_Strict):
+    """The NCA generator."""
+
+    iterations: int = Field(50, ge=1, le=1000, description="NCA steps C")
+    hidden_channels: int = Field(32, ge=1, le=256)
+
+
+class SearchSpec(_Strict):
+    """CMA-MAE hyperparameters (pyribs)."""
+
+    evaluations: int = Field(10_000, ge=1, description="total maps to evaluate")
+    emitters: int = Field(5, ge=1, le=100)
+    batch_size: int = Field(10, ge=2, le=1000)
+    sigma0: float = Field(0.2, gt=0)
+    es: Literal["sep_cma_es", "lm_ma_es", "cma_es"] = "sep_cma_es"
+    learning_rate: float = Field(0.01, gt=0, le=1)
+    threshold_min: float = 0.0
+
+    @property
+    def maps_per_iteration(self) -> int:
+        """Solutions asked per iteration: emitters x batch size."""
+        return self.emitters * self.batch_size
+
+    @property
+    def iterations(self) -> int:
+        """Iterations needed to reach the evaluation budget (the last may overshoot)."""
+        return -(-self.evaluations // self.maps_per_iteration)
+
+
+class InstanceSpec(_Strict):
+    """MAPF instances generated on every repaired map (even-bucket method)."""
+
+    count: int = Field(5, ge=1, le=1000, description="N_e instances per map")
+    agents: int = Field(150, ge=1, le=10_000)
+
+
+class AlgorithmSpec(_Strict):
+    """One MAPF algorithm run on every instance."""
+
+    name: str = Field(description="a registered algorithm: see GET /algorithms")
+    time_limit: float = Field(20.0, gt=0, le=3600, description="CPU seconds per run (T)")
+    makespan_limit: int | None = Field(None, ge=1, description="default: the algorithm's (PIBT 1000, LTF 512)")
+
+
+class ObjectiveSpec(_Strict):
+    """What the archive optimises."""
+
+    realization: Literal["single"] = "single"
+    metric: Metric | None = Field(None, description="default: the algorithm's (runtime or rsr)")
+    direction: Literal["hard"] = "hard"
+
+
+class MeasureSpec(_Strict):
+    """One archive dimension."""
+
+    name: MeasureName
+    low: float
+    high: float
+    bins: int = Field(ge=1, le=1000)
+
+    @model_validator(mode="after")
+    def _range(self) -> "MeasureSpec":
+        if not self.low < self.high:
+            raise ValueError("low must be below high")
+        return self
+
+
+class RepairSpec(_Strict):
+    """The map repair."""
+
+    time_limit: float = Field(10.0, gt=0, le=600, description="CP-SAT seconds per map")
+
+
+class ExperimentConfig(_Strict):
+    """A whole QD-MAPPER experiment."""
+
+    name: str = Field(min_length=1, max_length=200)
+    seed: int = Field(0, ge=0, le=2**31 - 1)
+    map: MapSpec = MapSpec()
+    generator: GeneratorSpec = GeneratorSpec()
+    search: SearchSpec = SearchSpec()
+    instances: InstanceSpec = InstanceSpec()
+    algorithms: list[AlgorithmSpec] = Field(min_length=1)
+    objective: ObjectiveSpec = ObjectiveSpec()
+    measures: list[MeasureSpec] = Field(min_length=1, max_length=4)
+    repair: RepairSpec = RepairSpec()
+
+    @field_validator("measures")
+    @classmethod
+    def _distinct_measures(cls, measures: list[MeasureSpec]) -> list[MeasureSpec]:
+        names = [m.name for m in measures]
+        if len(set(names)) != len(names):
+            raise ValueError(f"measures repeat a name: {names}")
+        return measures
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "ExperimentConfig":
+        if self.objective.realization == "single" and len(self.algorithms) != 1:
+            raise ValueError("the 'single' realization takes exactly one algorithm")
+        free_cells = self.map.height * self.map.width - self.map.obstacle_bounds[1]
+        if self.instances.agents > free_cells:
+            raise ValueError(f"{self.instances.agents} agents do not fit in {free_cells} free cells")
+        return self
+
+
+def load_config(path: str | Path) -> ExperimentConfig:
+    """Read an experiment config from a YAML file."""
+    with open(path) as stream:
+        return ExperimentConfig.model_validate(yaml.safe_load(stream))

@@ -1,0 +1,102 @@
+"""Evaluating one generated map: repair, instances, solver runs, objective and measures."""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mapf import format_map, format_scen
+from services._objectives import MetricSpec
+from services.instances import generate_even_instances, instance_to_scen_entries
+from services.measures import MeasureSet
+from services.repair import RepairError, repair_map
+from workers import MapJob, RunResult, SolverCommand, run_map_job
+
+
+@dataclass(frozen=True)
+class EvaluationSpec:
+    """What every map of an experiment is evaluated with (shipped once to the workers)."""
+
+    obstacle_bounds: tuple[int, int]
+    repair_time_limit: float
+    instance_count: int
+    agents: int
+    commands: tuple[SolverCommand, ...]
+    metrics: tuple[MetricSpec, ...]
+    measure_set: MeasureSet
+
+
+@dataclass
+class EvaluationOutcome:
+    """Everything learnt about one map; ``success`` False carries ``failure_reason``."""
+
+    raw_map: np.ndarray
+    success: bool = False
+    failure_reason: str = ""
+    repaired_map: np.ndarray | None = None
+    repair: dict = field(default_factory=dict)
+    scen_texts: tuple[str, ...] = ()
+    runs: list[RunResult] = field(default_factory=list)
+    per_algorithm: dict[str, dict[str, float]] = field(default_factory=dict)
+    objective: float | None = None
+    measures: list[float] | None = None
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def evaluate_map(raw_map: np.ndarray, spec: EvaluationSpec, seed: int) -> EvaluationOutcome:
+    """Repair a generated map, make instances on it, run the solvers, score it.
+
+    Never raises for a bad map or a misbehaving solver: an unrepairable map is a failed
+    evaluation and solver failures are failed runs (scored as unsolved).
+    """
+    outcome = EvaluationOutcome(raw_map=raw_map)
+    clock = time.perf_counter()
+    try:
+        repair = repair_map(raw_map, spec.obstacle_bounds, time_limit=spec.repair_time_limit, seed=seed)
+    except RepairError as error:
+        outcome.failure_reason = f"repair failed: {error}"
+        outcome.timings["repair"] = time.perf_counter() - clock
+        return outcome
+    outcome.repaired_map = repair.obstacles
+    outcome.repair = {
+        "method": repair.method,
+        "hamming": int(repair.hamming),
+        "lower_bound": int(repair.lower_bound),
+        "optimal": bool(repair.optimal),
+        "seconds": float(repair.seconds),
+    }
+    outcome.timings["repair"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    try:
+        instances = generate_even_instances(repair.obstacles, spec.agents, spec.instance_count, seed)
+    except ValueError as error:
+        outcome.failure_reason = f"instance generation failed: {error}"
+        return outcome
+    outcome.scen_texts = tuple(
+        format_scen(instance_to_scen_entries(instance, "map.map", repair.obstacles)) for instance in instances
+    )
+    outcome.timings["instances"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    job = MapJob(format_map(repair.obstacles), outcome.scen_texts, spec.agents, seed, spec.commands)
+    outcome.runs = run_map_job(job)
+    outcome.timings["solve"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    outcome.measures = [float(v) for v in spec.measure_set.compute(repair.obstacles)]
+    outcome.timings["measures"] = time.perf_counter() - clock
+
+    for command, metric in zip(spec.commands, spec.metrics):
+        runs = [run for run in outcome.runs if run.algorithm == command.algorithm]
+        outcome.per_algorithm[command.algorithm] = {
+            "metric": metric.mean(runs),
+            "success_rate": float(np.mean([run.success_rate for run in runs])),
+            "solved_fraction": float(np.mean([run.solved for run in runs])),
+            "runtime": float(np.mean([min(run.cpu_seconds, command.time_limit) for run in runs])),
+            "failed_runs": sum(run.status == "failed" for run in runs),
+        }
+    first = spec.commands[0].algorithm
+    outcome.objective = spec.metrics[0].hardness_objective(outcome.per_algorithm[first]["metric"])
+    outcome.success = True
+    return outcome

@@ -1,0 +1,179 @@
+"""The coordinator's use cases (submit, inspect, cancel, archive, files, figures) for the API and CLI."""
+
+import csv
+import json
+from pathlib import Path
+import numpy as np
+
+from mapf import parse_map, parse_scen
+from services._algorithms import AlgorithmRegistry
+from services._config import ExperimentConfig
+from services._figures import archive_heatmap_png, render_map_png
+from services._queue import ExperimentQueue
+from services._runner import ExperimentRunner, evaluation_rate
+from services._settings import Settings
+from services._storage import ArchiveCellRow, EvaluationRow, ExperimentRow, Store
+
+
+class NotFoundError(LookupError):
+    """An experiment, cell or instance that does not exist."""
+
+
+class ConfigProblem(ValueError):
+    """A config that is well-formed but cannot run here (e.g. a solver not built)."""
+
+    def __init__(self, location: tuple, reason: str) -> None:
+        super().__init__(f"{'.'.join(str(part) for part in location)}: {reason}")
+        self.location = location
+        self.reason = reason
+
+
+class Coordinator:
+    """Everything the HTTP API and the CLI do, over one database and one job queue.
+
+    Parameters
+    ----------
+    settings : Settings
+        Data directory, solver directory, Ray address.
+    """
+
+    def __init__(self, settings: Settings) -> None:
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        self.settings = settings
+        self.store = Store(settings.database_url)
+        self.registry = AlgorithmRegistry(settings.solver_dir)
+        self.runner = ExperimentRunner(self.store, settings, self.registry)
+        self.queue = ExperimentQueue(self.store, self.runner, on_finished=self.export)
+
+    # -- experiments ---------------------------------------------------------------
+    def check(self, config: ExperimentConfig) -> None:
+        """Raise :class:`ConfigProblem` when a config cannot run on this coordinator."""
+        for index, algorithm in enumerate(config.algorithms):
+            problem = self.registry.problem(algorithm.name)
+            if problem:
+                raise ConfigProblem(("algorithms", index, "name"), problem)
+
+    def submit(self, config: ExperimentConfig) -> int:
+        """Queue an experiment; return its id."""
+        self.check(config)
+        total = config.search.iterations * config.search.maps_per_iteration
+        experiment_id = self.store.add_experiment(config.name, config.model_dump_json(), total)
+        self.queue.notify()
+        return experiment_id
+
+    def experiment(self, experiment_id: int) -> ExperimentRow:
+        """An experiment row; NotFoundError when absent."""
+        row = self.store.experiment(experiment_id)
+        if row is None:
+            raise NotFoundError(f"no experiment {experiment_id}")
+        return row
+
+    def progress(self, row: ExperimentRow) -> dict:
+        """Status, progress, rate and ETA of an experiment, JSON-ready."""
+        rate = evaluation_rate(row) if row.status == "running" else None
+        remaining = max(row.evaluations_total - row.evaluations_done, 0)
+        return {
+            "id": row.id,
+            "name": row.name,
+            "status": row.status,
+            "error": row.error,
+            "created_at": row.created_at.isoformat(),
+            "evaluations_done": row.evaluations_done,
+            "evaluations_total": row.evaluations_total,
+            "progress": row.evaluations_done / row.evaluations_total if row.evaluations_total else 0.0,
+            "iterations_done": row.iterations_done,
+            "qd_score": row.qd_score,
+            "coverage": row.coverage,
+            "best_objective": row.best_objective,
+            "evaluations_per_second": rate,
+            "eta_seconds": remaining / rate if rate else None,
+            "results_dir": str(self.export_dir(row.id).resolve()) if self.export_dir(row.id).is_dir() else None,
+        }
+
+    def cancel(self, experiment_id: int) -> ExperimentRow:
+        """Cancel an experiment (queued: at once; running: after the current map finishes)."""
+        self.experiment(experiment_id)
+        self.queue.cancel(experiment_id)
+        return self.experiment(experiment_id)
+
+    def config(self, row: ExperimentRow) -> ExperimentConfig:
+        """The stored config of an experiment."""
+        return ExperimentConfig.model_validate_json(row.config_json)
+
+    # -- archive --------------------------------------------------------------------
+    def archive(self, experiment_id: int) -> list[tuple[ArchiveCellRow, EvaluationRow]]:
+        """The elites of an experiment with their evaluations."""
+        self.experiment(experiment_id)
+        return [(cell, self.store.evaluation(cell.evaluation_id)) for cell in self.store.archive_cells(experiment_id)]
+
+    def elite(self, experiment_id: int, cell_index: int) -> tuple[ArchiveCellRow, EvaluationRow]:
+        """One archive cell and its evaluation; NotFoundError when empty."""
+        self.experiment(experiment_id)
+        cell = self.store.archive_cell(experiment_id, cell_index)
+        if cell is None:
+            raise NotFoundError(f"cell {cell_index} of experiment {experiment_id} is empty")
+        return cell, self.store.evaluation(cell.evaluation_id)
+
+    def scen_text(self, evaluation: EvaluationRow, instance: int) -> str:
+        """The `.scen` text of one instance of an evaluation."""
+        scens = json.loads(evaluation.scen_json)
+        if not 0 <= instance < len(scens):
+            raise NotFoundError(f"instance {instance} does not exist (the map has {len(scens)})")
+        return scens[instance]
+
+    def map_png(self, evaluation: EvaluationRow, instance: int | None = None) -> bytes:
+        """A render of the repaired map, with one instance's starts and goals if asked."""
+        obstacles = parse_map(evaluation.repaired_map)
+        starts = goals = None
+        if instance is not None:
+            row = self.config(self.experiment(evaluation.experiment_id))
+            entries = parse_scen(self.scen_text(evaluation, instance))[: row.instances.agents]
+            starts, goals = [e.start for e in entries], [e.goal for e in entries]
+        return render_map_png(obstacles, starts, goals, title=f"evaluation {evaluation.id}")
+
+    def display_value(self, config: ExperimentConfig, evaluation: EvaluationRow) -> tuple[float, str, bool]:
+        """What a heatmap shows for a map: CPU seconds or success rate of the first algorithm."""
+        name = config.algorithms[0].name
+        values = json.loads(evaluation.per_algorithm_json)[name]
+        metric = config.objective.metric or self.registry.info(name).metric
+        if metric == "runtime":
+            return values["metric"], f"{name} mean CPU seconds (capped)", True
+        return values["success_rate"], f"{name} mean success rate", False
+
+    def heatmap_png(self, experiment_id: int) -> bytes:
+        """The archive heatmap of an experiment."""
+        row = self.experiment(experiment_id)
+        config = self.config(row)
+        pairs = self.archive(experiment_id)
+        measures = np.array([json.loads(cell.measures_json) for cell, _ in pairs]).reshape(len(pairs), len(config.measures))
+        shown = [self.display_value(config, evaluation) for _, evaluation in pairs]
+        values = np.array([value for value, _, _ in shown])
+        label, higher = (shown[0][1], shown[0][2]) if shown else ("value", True)
+        return archive_heatmap_png(config, measures, values, label, higher)
+
+    # -- files ------------------------------------------------------------------------
+    def export_dir(self, experiment_id: int) -> Path:
+        """Where an experiment's result files are written."""
+        return self.settings.data_dir / "experiments" / str(experiment_id)
+
+    def export(self, experiment_id: int, hardest: int = 5) -> Path:
+        """Write heatmap.png, archive.csv and the hardest elites' .map/.scen/.png files."""
+        row = self.experiment(experiment_id)
+        config = self.config(row)
+        folder = self.export_dir(experiment_id)
+        (folder / "elites").mkdir(parents=True, exist_ok=True)
+        (folder / "heatmap.png").write_bytes(self.heatmap_png(experiment_id))
+        pairs = sorted(self.archive(experiment_id), key=lambda pair: -pair[0].objective)
+        with open(folder / "archive.csv", "w", newline="") as stream:
+            writer = csv.writer(stream)
+            writer.writerow(["cell", *[m.name for m in config.measures], "objective", "shown_value", "evaluation_id"])
+            for cell, evaluation in pairs:
+                shown, _, _ = self.display_value(config, evaluation)
+                writer.writerow([cell.cell_index, *json.loads(cell.measures_json), cell.objective, shown, evaluation.id])
+        for rank, (cell, evaluation) in enumerate(pairs[:hardest]):
+            stem = folder / "elites" / f"{rank + 1}-cell-{cell.cell_index}"
+            stem.with_suffix(".map").write_text(evaluation.repaired_map)
+            for instance, text in enumerate(json.loads(evaluation.scen_json)):
+                Path(f"{stem}-{instance}.scen").write_text(text)
+            stem.with_suffix(".png").write_bytes(self.map_png(evaluation, 0 if evaluation.scen_json != "[]" else None))
+        return folder

@@ -1,0 +1,59 @@
+"""Server-side settings: where data, solvers and Ray are (environment, never HTTP)."""
+
+import os
+from pathlib import Path
+
+from pydantic import BaseModel, Field
+
+_REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+class Settings(BaseModel):
+    """Where a coordinator keeps its files and finds its solvers.
+
+    Attributes
+    ----------
+    data_dir : Path
+        SQLite file, checkpoints and exported files live here.
+    solver_dir : Path
+        Directory holding the compiled solver binaries.
+    ray_address : str | None
+        Address of an existing Ray cluster; None starts a local one.
+    num_cpus : int
+        CPUs of the local Ray (ignored when joining a cluster).
+    solvers_file : Path | None
+        YAML file registering further solvers (server-side only).
+    """
+
+    data_dir: Path = Field(default_factory=lambda: Path("qdmapper-data"))
+    solver_dir: Path = _REPO_ROOT / "solvers" / "build" / "bin"
+    ray_address: str | None = None
+    num_cpus: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1)
+    solvers_file: Path | None = None
+
+    @property
+    def database_url(self) -> str:
+        """SQLAlchemy URL of the SQLite file."""
+        return f"sqlite:///{(self.data_dir / 'qdmapper.db').resolve()}"
+
+    @property
+    def checkpoint_dir(self) -> Path:
+        """Directory of the per-experiment scheduler checkpoints."""
+        return self.data_dir / "checkpoints"
+
+    @classmethod
+    def from_env(cls, **overrides) -> "Settings":
+        """Settings from QDMAPPER_* environment variables, then explicit overrides."""
+        values: dict = {}
+        names = {
+            "data_dir": "QDMAPPER_DATA_DIR",
+            "solver_dir": "QDMAPPER_SOLVER_DIR",
+            "ray_address": "QDMAPPER_RAY_ADDRESS",
+            "num_cpus": "QDMAPPER_NUM_CPUS",
+            "solvers_file": "QDMAPPER_SOLVERS_FILE",
+        }
+        for field, variable in names.items():
+            if os.environ.get(variable):
+                values[field] = os.environ[variable]
+        values.update({k: v for k, v in overrides.items() if v is not None})
+        return cls.model_validate(values)

@@ -1,0 +1,53 @@
+"""Shared test fixtures: paths, benchmark files, real solver binaries, one local Ray."""
+
+import os
+import zipfile
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SOLVER_DIR = REPO / "solvers" / "build" / "bin"
+SHARED = REPO.parent / "shared"
+BUILD_HINT = "build the solvers first: cmake -S solvers -B solvers/build && cmake --build solvers/build -j2 (or `make solvers`)"
+
+
+def shared_data() -> Path:
+    """The reference data folder, or skip the test where it is absent (a user's clone)."""
+    data = SHARED / "data"
+    if not data.is_dir():
+        pytest.skip(f"reference data {data} is absent (it ships beside the project only for CI and developers)")
+    return data
+
+
+def solver_binary(name: str) -> Path:
+    """A compiled solver; fails (not skips) when missing, since CI always builds them."""
+    path = SOLVER_DIR / name
+    if not path.is_file():
+        pytest.fail(f"solver binary {path} is missing: {BUILD_HINT}")
+    return path
+
+
+def benchmark_files(name: str, destination: Path, scen: str = "even-1") -> tuple[Path, Path]:
+    """Extract `<name>.map` and `<name>-<scen>.scen` from the benchmark zip."""
+    archive = shared_data() / "mapf-benchmark" / f"{name}.zip"
+    with zipfile.ZipFile(archive) as bundle:
+        members = {Path(member).name: member for member in bundle.namelist()}
+        paths = []
+        for wanted in (f"{name}.map", f"{name}-{scen}.scen"):
+            target = destination / wanted
+            target.write_bytes(bundle.read(members[wanted]))
+            paths.append(target)
+    return paths[0], paths[1]
+
+
+@pytest.fixture(scope="session")
+def ray_cluster():
+    """One local Ray for the whole test session, shut down at the end (never `ray stop`)."""
+    import ray
+
+    os.environ.setdefault("RAY_AUTH_MODE", "disabled")
+    if not ray.is_initialized():
+        ray.init(num_cpus=2, include_dashboard=False, object_store_memory=256 * 1024**2, log_to_driver=False)
+    yield ray
+    ray.shutdown()

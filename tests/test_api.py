@@ -1,0 +1,121 @@
+"""The HTTP API end to end: real app, real Ray (local), real SQLite file, real PIBT."""
+
+import sqlite3
+import time
+
+import pytest
+from fastapi.testclient import TestClient
+
+from api import create_app
+from conftest import SOLVER_DIR, solver_binary
+from mapf import is_connected, parse_map, parse_scen
+from services import Settings
+from tiny_config import tiny_config
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def client(tmp_path_factory, ray_cluster):
+    solver_binary("pibt")
+    settings = Settings(data_dir=tmp_path_factory.mktemp("api"), solver_dir=SOLVER_DIR, num_cpus=2)
+    with TestClient(create_app(settings)) as test_client:
+        yield test_client
+
+
+def _wait(client, experiment_id, statuses=("done", "failed", "cancelled"), seconds=300):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        view = client.get(f"/experiments/{experiment_id}").json()
+        if view["status"] in statuses:
+            return view
+        time.sleep(0.5)
+    raise AssertionError(f"experiment {experiment_id} still {view['status']} after {seconds} s")
+
+
+def _error_locations(response):
+    assert response.status_code == 422, response.text
+    return [tuple(error["loc"]) for error in response.json()["detail"]]
+
+
+@pytest.mark.parametrize(
+    ("change", "location"),
+    [
+        ({"algorithms": []}, ("body", "algorithms")),
+        ({"algorithms": [{"name": "no-such-solver"}]}, ("body", "algorithms", 0, "name")),
+        ({"measures": [{"name": "obstacles", "low": 0, "high": 1, "bins": 0}]}, ("body", "measures", 0, "bins")),
+        ({"measures": [{"name": "curvature", "low": 0, "high": 1, "bins": 3}]}, ("body", "measures", 0, "name")),
+        ({"map": {"height": 16, "width": 16, "obstacle_bounds": [77, 300]}}, ("body", "map")),
+        ({"instances": {"count": 2, "agents": 200}}, ("body",)),
+        ({"surprise": 1}, ("body", "surprise")),
+    ],
+)
+def test_bad_configs_get_422_with_the_field(client, change, location):
+    response = client.post("/experiments", json=tiny_config(**change))
+    locations = _error_locations(response)
+    assert location in locations, locations
+    assert all(error["msg"] for error in response.json()["detail"])
+
+
+def test_unknown_experiment_and_cell_are_404(client):
+    assert client.get("/experiments/9999").status_code == 404
+    assert client.get("/experiments/9999/archive").status_code == 404
+
+
+def test_algorithms_lists_what_can_run(client):
+    listing = {a["name"]: a for a in client.get("/algorithms").json()}
+    assert listing["pibt"]["available"] and listing["pibt"]["metric"] == "rsr"
+    assert {"cbs", "eecbs", "pbs", "lacam3", "ltf"} <= set(listing)
+
+
+def test_a_pibt_experiment_end_to_end(client):
+    response = client.post("/experiments", json=tiny_config())
+    assert response.status_code == 201, response.text
+    experiment_id = response.json()["id"]
+    # A second experiment waits in the queue and can be cancelled there.
+    queued = client.post("/experiments", json=tiny_config(name="to-cancel")).json()["id"]
+    assert client.post(f"/experiments/{queued}/cancel").json()["status"] in ("cancelled", "running")
+
+    view = _wait(client, experiment_id)
+    assert view["status"] == "done", view["error"]
+    assert view["evaluations_done"] == view["evaluations_total"] == 16
+    assert view["progress"] == 1.0 and view["iterations_done"] == 2
+    assert 0 < view["coverage"] <= 1 and view["qd_score"] > 0
+
+    cells = client.get(f"/experiments/{experiment_id}/archive").json()
+    assert cells and len(cells) == round(view["coverage"] * 36)
+    config = client.get(f"/experiments/{experiment_id}/config").json()
+    for cell in cells:
+        assert 77 <= cell["measures"][0] <= 179
+        elite = client.get(f"/experiments/{experiment_id}/archive/{cell['index']}").json()
+        obstacles = parse_map(client.get(elite["map_url"]).text)
+        assert is_connected(obstacles) and 77 <= obstacles.sum() <= 179
+        assert obstacles.sum() == cell["measures"][0]
+        entries = parse_scen(client.get(elite["scen_urls"][0]).text)
+        starts = [e.start for e in entries[:20]]
+        assert len(set(starts)) == 20 and not any(obstacles[s] for s in starts)
+        assert len(elite["runs"]) == config["instances"]["count"]
+        assert {run["status"] for run in elite["runs"]} <= {"solved", "makespan_limit", "timeout"}
+    assert client.get(elite["png_url"]).content.startswith(PNG)
+    assert client.get(elite["png_url"], params={"instance": 1}).content.startswith(PNG)
+    assert client.get(f"/experiments/{experiment_id}/archive/{cells[0]['index']}/scen/9").status_code == 404
+    assert client.get(f"/experiments/{experiment_id}/heatmap.png").content.startswith(PNG)
+
+    # Everything is in the SQLite file: every map, every run.
+    database = client.app.state.coordinator.settings.data_dir / "qdmapper.db"
+    with sqlite3.connect(database) as connection:
+        maps = connection.execute("select count(*), sum(success) from evaluations where experiment_id=?", (experiment_id,)).fetchone()
+        runs = connection.execute(
+            "select count(*) from runs join evaluations on runs.evaluation_id = evaluations.id where experiment_id=?",
+            (experiment_id,),
+        ).fetchone()[0]
+    assert maps[0] == 16 and runs == 2 * maps[1]
+
+    files = view_after = client.get(f"/experiments/{experiment_id}").json()
+    assert view_after["results_dir"]
+    from pathlib import Path
+
+    folder = Path(files["results_dir"])
+    assert (folder / "heatmap.png").read_bytes().startswith(PNG)
+    assert len((folder / "archive.csv").read_text().splitlines()) == len(cells) + 1
+    assert list((folder / "elites").glob("*.map"))

@@ -1,0 +1,115 @@
+"""Tests of the shared domain code: MovingAI I/O, connectivity, the path validator."""
+
+import zipfile
+
+import numpy as np
+import pytest
+
+from conftest import shared_data
+from mapf import (
+    MapFormatError,
+    bfs_distances,
+    format_map,
+    format_scen,
+    free_components,
+    is_connected,
+    parse_map,
+    parse_scen,
+    read_map,
+    validate_paths,
+)
+
+
+def _benchmark_texts():
+    folder = shared_data() / "mapf-benchmark"
+    for archive in sorted(folder.glob("*.zip")):
+        with zipfile.ZipFile(archive) as bundle:
+            names = bundle.namelist()
+            map_name = next(n for n in names if n.endswith(".map"))
+            scen_name = next(n for n in names if n.endswith("-even-1.scen"))
+            yield archive.stem, bundle.read(map_name).decode(), bundle.read(scen_name).decode()
+
+
+def test_every_benchmark_map_and_scen_round_trips():
+    count = 0
+    for name, map_text, scen_text in _benchmark_texts():
+        obstacles = parse_map(map_text)
+        assert parse_map(format_map(obstacles)).tolist() == obstacles.tolist(), name
+        entries = parse_scen(scen_text)
+        assert parse_scen(format_scen(entries)) == entries, name
+        height, width = obstacles.shape
+        for entry in entries:
+            assert (entry.width, entry.height) == (width, height)
+            assert not obstacles[entry.start] and not obstacles[entry.goal], name
+        count += 1
+    assert count == 33
+
+
+def test_maze_reference_maps_parse():
+    maps = sorted((shared_data() / "movingai-mazes").glob("*.map"))
+    assert len(maps) == 60
+    obstacles = read_map(maps[0])
+    assert obstacles.shape == (512, 512) and 0.2 < obstacles.mean() < 0.8
+
+
+def test_map_parser_is_lenient_on_crlf_and_strict_on_bad_tiles():
+    text = "type octile\r\nheight 2\r\nwidth 3\r\nmap\r\n.@T  \r\nG.O\r\n"
+    assert parse_map(text).tolist() == [[False, True, True], [False, False, True]]
+    with pytest.raises(MapFormatError, match="unknown tile"):
+        parse_map("type octile\nheight 1\nwidth 2\nmap\n.x\n")
+    with pytest.raises(MapFormatError, match="rows"):
+        parse_map("type octile\nheight 3\nwidth 2\nmap\n..\n")
+
+
+def test_components_and_distances():
+    obstacles = parse_map("type octile\nheight 3\nwidth 4\nmap\n.@..\n.@.@\n.@..\n")
+    labels, count = free_components(obstacles)
+    assert count == 2 and not is_connected(obstacles)
+    assert labels[0, 0] != labels[0, 2]
+    obstacles[1, 1] = False
+    assert is_connected(obstacles)
+    dist = bfs_distances(obstacles, (0, 0))
+    assert dist[0, 3] == 5 and dist[1, 3] == -1
+
+
+EMPTY = np.zeros((3, 3), dtype=bool)
+
+
+def test_validator_accepts_a_valid_plan_and_recomputes_costs():
+    starts, goals = [(0, 0), (2, 2)], [(0, 2), (2, 0)]
+    paths = [[(0, 0), (0, 1), (0, 2)], [(2, 2), (2, 1), (2, 0), (2, 0)]]
+    report = validate_paths(EMPTY, starts, goals, paths)
+    assert report.valid and report.soc == 4 and report.makespan == 2 and report.agents_at_goal == 2
+
+
+@pytest.mark.parametrize(
+    ("paths", "reason"),
+    [
+        ([[(0, 0), (0, 1)], [(0, 2), (0, 1)]], "collide"),
+        ([[(0, 0), (0, 1)], [(0, 1), (0, 0)]], "swaps"),
+        ([[(0, 0), (2, 2)], [(1, 1)]], "jumps"),
+        ([[(1, 0), (0, 0)], [(1, 1)]], "start"),
+        ([[(0, 0), (0, -1)], [(1, 1)]], "leaves"),
+        ([[(0, 0), (0, 0), (0, 1)], [(0, 2), (0, 1)]], "collide"),
+    ],
+)
+def test_validator_rejects_conflicts(paths, reason):
+    starts = [paths[0][0] if reason != "start" else (0, 0), paths[1][0]]
+    report = validate_paths(EMPTY, starts, [(0, 1), (0, 1)], paths)
+    assert not report.valid and reason in report.reason
+
+
+def test_validator_sees_agents_staying_at_their_last_cell():
+    # Agent 0 ends at (0, 1) at t=1 and stays; agent 1 walks into it at t=2.
+    paths = [[(0, 0), (0, 1)], [(1, 2), (1, 1), (0, 1)]]
+    report = validate_paths(EMPTY, [(0, 0), (1, 2)], [(0, 1), (0, 1)], paths)
+    assert not report.valid and "collide" in report.reason
+
+
+def test_validator_rejects_obstacle_cells_and_counts_partial_plans():
+    obstacles = EMPTY.copy()
+    obstacles[1, 1] = True
+    bad = validate_paths(obstacles, [(1, 0)], [(1, 2)], [[(1, 0), (1, 1)]])
+    assert not bad.valid and "obstacle" in bad.reason
+    partial = validate_paths(obstacles, [(1, 0), (0, 0)], [(1, 2), (0, 0)], [[(1, 0), (0, 0)], [(0, 0), (0, 1)]])
+    assert partial.valid and partial.agents_at_goal == 0 and partial.soc is None

@@ -1,0 +1,102 @@
+"""Running a child process with a hard wall-clock deadline and OS-measured CPU time."""
+
+import os
+import signal
+import subprocess
+import time
+from dataclasses import dataclass
+
+_POLL_SECONDS = 0.005
+_STDERR_TAIL = 2000
+
+
+@dataclass(frozen=True)
+class ProcessOutcome:
+    """How a child process ended.
+
+    Attributes
+    ----------
+    returncode : int | None
+        Exit code; negative for a signal; None when it was killed at the deadline.
+    cpu_seconds : float
+        User + system CPU time of the child and its waited-for descendants (from wait4).
+    wall_seconds : float
+        Wall-clock time from start to exit.
+    killed : bool
+        True when the deadline passed and the process group was killed.
+    stderr : str
+        The last characters the child wrote to stderr.
+    """
+
+    returncode: int | None
+    cpu_seconds: float
+    wall_seconds: float
+    killed: bool
+    stderr: str
+
+
+def run_process(argv: list[str], deadline_seconds: float, cwd: str | None = None) -> ProcessOutcome:
+    """Run ``argv``, killing its whole process group once ``deadline_seconds`` pass.
+
+    The child gets its own session so that a solver that forks helpers is killed whole;
+    its CPU time comes from the kernel's rusage, not from what it reports.
+    """
+    start = time.monotonic()
+    with open(os.devnull, "rb") as stdin, subprocess.Popen(
+        argv,
+        stdin=stdin,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        cwd=cwd,
+        start_new_session=True,
+    ) as child:
+        os.set_blocking(child.stderr.fileno(), False)
+        stderr_chunks: list[bytes] = []
+        killed = False
+        while True:
+            pid, status, usage = os.wait4(child.pid, os.WNOHANG)
+            _drain(child.stderr, stderr_chunks)
+            if pid:
+                break
+            if time.monotonic() - start > deadline_seconds:
+                _kill_group(child.pid)
+                pid, status, usage = os.wait4(child.pid, 0)
+                killed = True
+                break
+            time.sleep(_POLL_SECONDS)
+        wall = time.monotonic() - start
+        _drain(child.stderr, stderr_chunks)
+        # wait4 reaped the child; tell Popen so its context exit does not wait again.
+        child.returncode = os.waitstatus_to_exitcode(status)
+        _kill_group(child.pid)
+    stderr = b"".join(stderr_chunks).decode(errors="replace")[-_STDERR_TAIL:]
+    return ProcessOutcome(
+        returncode=None if killed else child.returncode,
+        cpu_seconds=usage.ru_utime + usage.ru_stime,
+        wall_seconds=wall,
+        killed=killed,
+        stderr=stderr,
+    )
+
+
+def _drain(stream, chunks: list[bytes]) -> None:
+    """Read what the child has written so far, so a chatty child never blocks on a full pipe."""
+    while True:
+        try:
+            data = stream.read(65536)
+        except BlockingIOError:
+            return
+        if not data:
+            return
+        chunks.append(data)
+        if sum(len(chunk) for chunk in chunks) > 4 * _STDERR_TAIL:
+            joined = b"".join(chunks)[-_STDERR_TAIL:]
+            chunks[:] = [joined]
+
+
+def _kill_group(pid: int) -> None:
+    """Kill the child's process group (the child and anything it started)."""
+    try:
+        os.killpg(pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
