@@ -3,9 +3,8 @@
 from collections import deque
 
 import numpy as np
-from scipy import ndimage
 
-_FOUR_NEIGHBOURS = ndimage.generate_binary_structure(2, 1)
+_FOUR_NEIGHBOURS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=bool)
 
 
 def free_components(obstacles: np.ndarray) -> tuple[np.ndarray, int]:
@@ -23,6 +22,8 @@ def free_components(obstacles: np.ndarray) -> tuple[np.ndarray, int]:
     count : int
         Number of free components.
     """
+    from scipy import ndimage  # imported here: solver wrappers import mapf and must start fast
+
     labels, count = ndimage.label(~np.asarray(obstacles, dtype=bool), structure=_FOUR_NEIGHBOURS)
     return labels, int(count)
 

@@ -5,8 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
-_FREE_TILES = frozenset(".G")
-_BLOCKED_TILES = frozenset("@OTSW")
+_FREE_CODES = np.frombuffer(b".G", dtype=np.uint8)
+_BLOCKED_CODES = np.frombuffer(b"@OTSW", dtype=np.uint8)
 
 
 class MapFormatError(ValueError):
@@ -50,16 +50,17 @@ def parse_map(text: str) -> np.ndarray:
     rows = lines[index + 1 : index + 1 + height]
     if len(rows) != height:
         raise MapFormatError(f"expected {height} rows, found {len(rows)}")
-    obstacles = np.zeros((height, width), dtype=bool)
     for r, row in enumerate(rows):
         if len(row) < width:
             raise MapFormatError(f"row {r} has {len(row)} characters, expected {width}")
-        for c, tile in enumerate(row[:width]):
-            if tile in _BLOCKED_TILES:
-                obstacles[r, c] = True
-            elif tile not in _FREE_TILES:
-                raise MapFormatError(f"unknown tile {tile!r} at row {r}, col {c}")
-    return obstacles
+    tiles = np.frombuffer("".join(row[:width] for row in rows).encode("latin-1", "replace"), dtype=np.uint8)
+    tiles = tiles.reshape(height, width)
+    blocked = np.isin(tiles, _BLOCKED_CODES)
+    unknown = ~blocked & ~np.isin(tiles, _FREE_CODES)
+    if unknown.any():
+        r, c = np.argwhere(unknown)[0]
+        raise MapFormatError(f"unknown tile {rows[r][c]!r} at row {r}, col {c}")
+    return blocked
 
 
 def format_map(obstacles: np.ndarray) -> str:

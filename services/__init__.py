@@ -4,7 +4,7 @@ from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmInfo, AlgorithmReg
 from services._cluster import ensure_ray
 from services._config import ExperimentConfig, load_config
 from services._evaluation import EvaluationOutcome, EvaluationSpec, evaluate_map
-from services._objectives import MetricSpec, rsr_value, runtime_value
+from services._objectives import MetricSpec, ObjectiveRule, Score, rsr_value, runtime_value, work_value
 from services._queue import ExperimentQueue
 from services._runner import ExperimentRunner, build_evaluation_spec
 from services._search import MapSearch
@@ -27,6 +27,8 @@ __all__ = [
     "MapSearch",
     "MetricSpec",
     "NotFoundError",
+    "ObjectiveRule",
+    "Score",
     "Settings",
     "Store",
     "build_evaluation_spec",
@@ -35,4 +37,5 @@ __all__ = [
     "load_config",
     "rsr_value",
     "runtime_value",
+    "work_value",
 ]

@@ -6,8 +6,9 @@ from typing import Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-MeasureName = Literal["obstacles", "tile_kl", "tile_entropy", "betweenness_std", "lambda2", "wl_kl"]
-Metric = Literal["runtime", "rsr"]
+MapMeasureName = Literal["obstacles", "tile_kl", "tile_entropy", "betweenness_std", "lambda2", "wl_kl"]
+MeasureName = Literal["obstacles", "tile_kl", "tile_entropy", "betweenness_std", "lambda2", "wl_kl", "agents"]
+Metric = Literal["runtime", "rsr", "work"]
 
 
 class _Strict(BaseModel):
@@ -63,10 +64,26 @@ class SearchSpec(_Strict):
 
 
 class InstanceSpec(_Strict):
-    """MAPF instances generated on every repaired map (even-bucket method)."""
+    """MAPF instances generated on every repaired map (even-bucket method).
+
+    With an ``agents`` measure the search also chooses the number of agents, within
+    ``agents_range``; ``agents`` is then ignored.
+    """
 
     count: int = Field(5, ge=1, le=1000, description="N_e instances per map")
     agents: int = Field(150, ge=1, le=10_000)
+    agents_range: tuple[int, int] | None = Field(None, description="[min, max] agents when 'agents' is a measure")
+
+    @model_validator(mode="after")
+    def _range(self) -> "InstanceSpec":
+        if self.agents_range is not None and not 1 <= self.agents_range[0] <= self.agents_range[1]:
+            raise ValueError("agents_range must satisfy 1 <= min <= max")
+        return self
+
+    @property
+    def max_agents(self) -> int:
+        """The most agents any instance can have."""
+        return self.agents_range[1] if self.agents_range else self.agents
 
 
 class AlgorithmSpec(_Strict):
@@ -75,14 +92,27 @@ class AlgorithmSpec(_Strict):
     name: str = Field(description="a registered algorithm: see GET /algorithms")
     time_limit: float = Field(20.0, gt=0, le=3600, description="CPU seconds per run (T)")
     makespan_limit: int | None = Field(None, ge=1, description="default: the algorithm's (PIBT 1000, LTF 512)")
+    work_limit: int | None = Field(None, ge=1, description="cap of the 'work' metric (expansions); needed for it")
 
 
 class ObjectiveSpec(_Strict):
-    """What the archive optimises."""
+    """What the archive optimises.
 
-    realization: Literal["single"] = "single"
-    metric: Metric | None = Field(None, description="default: the algorithm's (runtime or rsr)")
-    direction: Literal["hard"] = "hard"
+    - ``single``: one algorithm; hard maps maximise its runtime (or work) or minimise
+      its RSR.
+    - ``difference``: two algorithms; |v_A - v_B| of their metric (the paper's EECBS vs
+      PBS and PIBT vs LTF); the signed difference is stored per map.
+    - ``rank``: two or more algorithms; with ``target``, how much harder the map is for
+      the target than for the best of the others; without, the spread between the
+      algorithm that finds the map hardest and the one that finds it easiest.
+    ``direction: easy`` minimises the same quantity instead (maps that are easy for the
+    algorithm, or on which the algorithms agree).
+    """
+
+    realization: Literal["single", "difference", "rank"] = "single"
+    metric: Metric | None = Field(None, description="default: the algorithms' own (runtime or rsr)")
+    direction: Literal["hard", "easy"] = "hard"
+    target: str | None = Field(None, description="rank realization: the algorithm whose weak maps are sought")
 
 
 class MeasureSpec(_Strict):
@@ -130,12 +160,29 @@ class ExperimentConfig(_Strict):
 
     @model_validator(mode="after")
     def _consistent(self) -> "ExperimentConfig":
-        if self.objective.realization == "single" and len(self.algorithms) != 1:
-            raise ValueError("the 'single' realization takes exactly one algorithm")
+        objective, count = self.objective, len(self.algorithms)
+        wanted = {"single": "exactly one algorithm", "difference": "exactly two algorithms", "rank": "two or more algorithms"}
+        if (objective.realization == "single") != (count == 1) or (objective.realization == "difference" and count != 2):
+            raise ValueError(f"the '{objective.realization}' realization takes {wanted[objective.realization]}, got {count}")
+        names = [a.name for a in self.algorithms]
+        if len(set(names)) != len(names):
+            raise ValueError(f"algorithms repeat a name: {names}")
+        if objective.target is not None and (objective.realization != "rank" or objective.target not in names):
+            raise ValueError("objective.target must name one of the algorithms, with the 'rank' realization")
+        if objective.metric == "work" and any(a.work_limit is None for a in self.algorithms):
+            raise ValueError("the 'work' metric needs a work_limit on every algorithm")
         free_cells = self.map.height * self.map.width - self.map.obstacle_bounds[1]
-        if self.instances.agents > free_cells:
-            raise ValueError(f"{self.instances.agents} agents do not fit in {free_cells} free cells")
+        if self.instances.max_agents > free_cells:
+            raise ValueError(f"{self.instances.max_agents} agents do not fit in {free_cells} free cells")
+        has_agents = any(m.name == "agents" for m in self.measures)
+        if has_agents != (self.instances.agents_range is not None):
+            raise ValueError("an 'agents' measure and instances.agents_range go together")
         return self
+
+    @property
+    def searches_agents(self) -> bool:
+        """True when the number of agents is part of the search (an 'agents' measure)."""
+        return self.instances.agents_range is not None
 
 
 def load_config(path: str | Path) -> ExperimentConfig:

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mapf import format_map, format_scen
-from services._objectives import MetricSpec
+from services._objectives import ObjectiveRule
 from services.instances import generate_even_instances, instance_to_scen_entries
 from services.measures import MeasureSet
 from services.repair import RepairError, repair_map
@@ -15,15 +15,19 @@ from workers import MapJob, RunResult, SolverCommand, run_map_job
 
 @dataclass(frozen=True)
 class EvaluationSpec:
-    """What every map of an experiment is evaluated with (shipped once to the workers)."""
+    """What every map of an experiment is evaluated with (shipped once to the workers).
+
+    ``measure_names`` is the archive's measure order; ``agents`` among them is the
+    number of agents of the map's instances, the rest come from ``map_measures``.
+    """
 
     obstacle_bounds: tuple[int, int]
     repair_time_limit: float
     instance_count: int
-    agents: int
     commands: tuple[SolverCommand, ...]
-    metrics: tuple[MetricSpec, ...]
-    measure_set: MeasureSet
+    rule: ObjectiveRule
+    measure_names: tuple[str, ...]
+    map_measures: MeasureSet
 
 
 @dataclass
@@ -31,6 +35,7 @@ class EvaluationOutcome:
     """Everything learnt about one map; ``success`` False carries ``failure_reason``."""
 
     raw_map: np.ndarray
+    agents: int = 0
     success: bool = False
     failure_reason: str = ""
     repaired_map: np.ndarray | None = None
@@ -39,17 +44,29 @@ class EvaluationOutcome:
     runs: list[RunResult] = field(default_factory=list)
     per_algorithm: dict[str, dict[str, float]] = field(default_factory=dict)
     objective: float | None = None
+    details: dict = field(default_factory=dict)
     measures: list[float] | None = None
     timings: dict[str, float] = field(default_factory=dict)
 
 
-def evaluate_map(raw_map: np.ndarray, spec: EvaluationSpec, seed: int) -> EvaluationOutcome:
-    """Repair a generated map, make instances on it, run the solvers, score it.
+def _summary(runs: list[RunResult], metric_value: float, time_limit: float) -> dict[str, float]:
+    """Per-algorithm figures of one map, for storage, plots and reports."""
+    return {
+        "metric": metric_value,
+        "success_rate": float(np.mean([run.success_rate for run in runs])),
+        "solved_fraction": float(np.mean([run.solved for run in runs])),
+        "runtime": float(np.mean([min(run.cpu_seconds, time_limit) for run in runs])),
+        "failed_runs": float(sum(run.status == "failed" for run in runs)),
+    }
+
+
+def evaluate_map(raw_map: np.ndarray, spec: EvaluationSpec, seed: int, agents: int) -> EvaluationOutcome:
+    """Repair a generated map, make ``agents``-agent instances on it, run the solvers, score it.
 
     Never raises for a bad map or a misbehaving solver: an unrepairable map is a failed
     evaluation and solver failures are failed runs (scored as unsolved).
     """
-    outcome = EvaluationOutcome(raw_map=raw_map)
+    outcome = EvaluationOutcome(raw_map=raw_map, agents=agents)
     clock = time.perf_counter()
     try:
         repair = repair_map(raw_map, spec.obstacle_bounds, time_limit=spec.repair_time_limit, seed=seed)
@@ -69,7 +86,7 @@ def evaluate_map(raw_map: np.ndarray, spec: EvaluationSpec, seed: int) -> Evalua
 
     clock = time.perf_counter()
     try:
-        instances = generate_even_instances(repair.obstacles, spec.agents, spec.instance_count, seed)
+        instances = generate_even_instances(repair.obstacles, agents, spec.instance_count, seed)
     except ValueError as error:
         outcome.failure_reason = f"instance generation failed: {error}"
         return outcome
@@ -79,24 +96,20 @@ def evaluate_map(raw_map: np.ndarray, spec: EvaluationSpec, seed: int) -> Evalua
     outcome.timings["instances"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    job = MapJob(format_map(repair.obstacles), outcome.scen_texts, spec.agents, seed, spec.commands)
-    outcome.runs = run_map_job(job)
+    outcome.runs = run_map_job(MapJob(format_map(repair.obstacles), outcome.scen_texts, agents, seed, spec.commands))
     outcome.timings["solve"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    outcome.measures = [float(v) for v in spec.measure_set.compute(repair.obstacles)]
+    map_values = iter(spec.map_measures.compute(repair.obstacles))
+    outcome.measures = [float(agents) if name == "agents" else float(next(map_values)) for name in spec.measure_names]
     outcome.timings["measures"] = time.perf_counter() - clock
 
-    for command, metric in zip(spec.commands, spec.metrics):
+    values = []
+    for command, metric in zip(spec.commands, spec.rule.metrics):
         runs = [run for run in outcome.runs if run.algorithm == command.algorithm]
-        outcome.per_algorithm[command.algorithm] = {
-            "metric": metric.mean(runs),
-            "success_rate": float(np.mean([run.success_rate for run in runs])),
-            "solved_fraction": float(np.mean([run.solved for run in runs])),
-            "runtime": float(np.mean([min(run.cpu_seconds, command.time_limit) for run in runs])),
-            "failed_runs": sum(run.status == "failed" for run in runs),
-        }
-    first = spec.commands[0].algorithm
-    outcome.objective = spec.metrics[0].hardness_objective(outcome.per_algorithm[first]["metric"])
+        values.append(metric.mean(runs))
+        outcome.per_algorithm[command.algorithm] = _summary(runs, values[-1], command.time_limit)
+    score = spec.rule.score(values, agents)
+    outcome.objective, outcome.details = score.objective, score.details
     outcome.success = True
     return outcome

@@ -41,8 +41,11 @@ def render_map_png(obstacles: np.ndarray, starts=None, goals=None, title: str = 
     return _png(figure)
 
 
-def archive_heatmap_png(config: ExperimentConfig, measures: np.ndarray, values: np.ndarray, label: str, harder_is_higher: bool) -> bytes:
-    """Heatmap of an archive: one value per filled cell, yellow = hard maps.
+def archive_heatmap_png(config: ExperimentConfig, measures: np.ndarray, values: np.ndarray, label: str, cmap: str) -> bytes:
+    """Heatmap of an archive: one value per filled cell.
+
+    Only the first two measures are drawn; with more, a cell shows the last elite
+    drawn onto it.
 
     Parameters
     ----------
@@ -54,10 +57,12 @@ def archive_heatmap_png(config: ExperimentConfig, measures: np.ndarray, values: 
         (n,) the value shown per elite (e.g. CPU seconds or success rate).
     label : str
         Colour-bar label.
-    harder_is_higher : bool
-        True when larger values mean harder maps (runtime); False for success rates.
+    cmap : str
+        Matplotlib colour map: "viridis" (yellow = high), "viridis_r" (yellow = low),
+        or a diverging one ("coolwarm") for signed differences, centred on zero.
     """
-    specs = config.measures
+    specs = config.measures[:2]
+    measures = np.asarray(measures, dtype=np.float64).reshape(len(values), -1)[:, : len(specs)]
     archive = GridArchive(
         solution_dim=1,
         dims=[m.bins for m in specs],
@@ -68,11 +73,12 @@ def archive_heatmap_png(config: ExperimentConfig, measures: np.ndarray, values: 
     figure, axes = plt.subplots(figsize=(6.4, 5.2) if len(specs) > 1 else (8, 2.4))
     finite = np.asarray(values, dtype=np.float64)
     vmin, vmax = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
+    if cmap == "coolwarm":
+        vmax = max(abs(vmin), abs(vmax), 1e-9)
+        vmin = -vmax
     if vmin == vmax:
         vmin, vmax = vmin - 0.5, vmax + 0.5
-    grid_archive_heatmap(
-        archive, ax=axes, cmap="viridis" if harder_is_higher else "viridis_r", vmin=vmin, vmax=vmax, cbar_kwargs={"label": label}
-    )
+    grid_archive_heatmap(archive, ax=axes, cmap=cmap, vmin=vmin, vmax=vmax, cbar_kwargs={"label": label})
     axes.set_xlabel(specs[0].name)
     if len(specs) > 1:
         axes.set_ylabel(specs[1].name)

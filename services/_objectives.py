@@ -1,10 +1,10 @@
-"""Objectives of the paper: capped CPU runtime and the regularized success rate (RSR)."""
+"""Objectives of the paper and beyond: capped runtime, RSR, work, and how algorithms combine."""
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from services._config import Metric
+from services._config import Metric, ObjectiveSpec
 from workers import RunResult
 
 
@@ -33,6 +33,18 @@ def rsr_value(run: RunResult, makespan_limit: int) -> float:
     return success * rsr_constant(run.num_agents, makespan_limit) - run.soc
 
 
+def work_value(run: RunResult, work_limit: int) -> float:
+    """Search effort from the solver's own counters, capped; an unsolved run counts as the cap.
+
+    Unlike CPU time this does not depend on the machine or its load, so archives built
+    with it are reproducible (as long as runs end by solving, not by the time limit).
+    """
+    if not run.solved:
+        return float(work_limit)
+    work = sum(value for name, value in run.counters.items() if name.endswith("expanded") or name == "steps")
+    return float(min(work, work_limit))
+
+
 @dataclass(frozen=True)
 class MetricSpec:
     """How one algorithm's runs become a number, and that number's range."""
@@ -40,27 +52,75 @@ class MetricSpec:
     metric: Metric
     time_limit: float
     makespan_limit: int
-    num_agents: int
+    work_limit: int | None = None
 
     def value(self, run: RunResult) -> float:
         """The metric of one run."""
         if self.metric == "runtime":
             return runtime_value(run, self.time_limit)
+        if self.metric == "work":
+            return work_value(run, self.work_limit)
         return rsr_value(run, self.makespan_limit)
 
     def mean(self, runs: list[RunResult]) -> float:
         """The metric averaged over a map's instances."""
         return float(np.mean([self.value(run) for run in runs]))
 
-    @property
-    def upper(self) -> float:
-        """Largest possible value: T for runtime, C for RSR."""
-        return self.time_limit if self.metric == "runtime" else rsr_constant(self.num_agents, self.makespan_limit)
+    def upper(self, num_agents: int) -> float:
+        """Largest possible value: T for runtime, the cap for work, C for RSR."""
+        if self.metric == "runtime":
+            return float(self.time_limit)
+        if self.metric == "work":
+            return float(self.work_limit)
+        return rsr_constant(num_agents, self.makespan_limit)
 
-    def hardness_objective(self, value: float) -> float:
-        """Map a mean metric to a non-negative objective that grows with hardness.
+    def hardness(self, value: float, num_agents: int) -> float:
+        """A value in [0, upper] that grows with hardness (runtime and work as they are; C - RSR)."""
+        return value if self.metric in ("runtime", "work") else self.upper(num_agents) - value
 
-        Runtime: larger is harder, so the objective is the runtime itself. RSR: smaller
-        is harder (the paper minimises it), so the objective is C - RSR.
-        """
-        return value if self.metric == "runtime" else self.upper - value
+
+@dataclass(frozen=True)
+class Score:
+    """The objective of one map and what it was made of."""
+
+    objective: float
+    details: dict
+
+
+@dataclass(frozen=True)
+class ObjectiveRule:
+    """Turns per-algorithm mean metrics into the archive's objective (>= 0, larger is better).
+
+    Parameters
+    ----------
+    spec : ObjectiveSpec
+        Realization (single, difference, rank), direction (hard, easy), target.
+    algorithms : tuple[str, ...]
+        Algorithm names, in config order.
+    metrics : tuple[MetricSpec, ...]
+        One per algorithm.
+    """
+
+    spec: ObjectiveSpec
+    algorithms: tuple[str, ...]
+    metrics: tuple[MetricSpec, ...]
+
+    def score(self, values: list[float], num_agents: int) -> Score:
+        """The objective of a map from each algorithm's mean metric."""
+        realization, hard = self.spec.realization, self.spec.direction == "hard"
+        upper = max(m.upper(num_agents) for m in self.metrics)
+        if realization == "difference":
+            signed = values[0] - values[1]
+            gap = abs(signed)
+            return Score(gap if hard else upper - gap, {"signed_difference": signed, "gap": gap})
+        hardness = [m.hardness(v, num_agents) for m, v in zip(self.metrics, values)]
+        ranking = [self.algorithms[i] for i in np.argsort(hardness, kind="stable")[::-1]]
+        if realization == "single":
+            return Score(hardness[0] if hard else upper - hardness[0], {"hardness": hardness[0]})
+        if self.spec.target is None:
+            spread = max(hardness) - min(hardness)
+            return Score(spread if hard else upper - spread, {"spread": spread, "ranking": ranking})
+        target = self.algorithms.index(self.spec.target)
+        margin = hardness[target] - min(h for i, h in enumerate(hardness) if i != target)
+        objective = upper + margin if hard else upper - margin
+        return Score(objective, {"margin": margin, "ranking": ranking})

@@ -15,12 +15,12 @@ from services._algorithms import AlgorithmRegistry
 from services._cluster import ensure_ray
 from services._config import ExperimentConfig
 from services._evaluation import EvaluationOutcome, EvaluationSpec, evaluate_map
-from services._objectives import MetricSpec
+from services._objectives import MetricSpec, ObjectiveRule
 from services._search import MapSearch
 from services._settings import Settings
 from services._storage import ArchiveCellRow, EvaluationRow, ExperimentStatus, RunRow, Store, dumps, utcnow
 from services.generator import NCAGenerator, seed_map
-from services.measures import MeasureSet
+from services.measures import MazeReference, MeasureSet
 
 _LOG = logging.getLogger("qdmapper.runner")
 _WAIT_SECONDS = 1.0
@@ -33,27 +33,60 @@ def evaluation_seed(experiment_seed: int, iteration: int, batch_index: int) -> i
     return int.from_bytes(digest, "little") & 0x7FFFFFFF
 
 
-def build_evaluation_spec(config: ExperimentConfig, registry: AlgorithmRegistry) -> EvaluationSpec:
-    """The per-map evaluation recipe of an experiment."""
+def build_evaluation_spec(config: ExperimentConfig, registry: AlgorithmRegistry, cache_dir: Path | None = None) -> EvaluationSpec:
+    """The per-map evaluation recipe of an experiment (maze reference cached in ``cache_dir``)."""
     commands = tuple(registry.command(spec) for spec in config.algorithms)
     metrics = tuple(
         MetricSpec(
             metric=config.objective.metric or registry.info(spec.name).metric,
             time_limit=command.time_limit,
             makespan_limit=command.makespan_limit,
-            num_agents=config.instances.agents,
+            work_limit=spec.work_limit,
         )
         for spec, command in zip(config.algorithms, commands)
     )
+    names = tuple(m.name for m in config.measures)
+    map_names = [name for name in names if name != "agents"]
+    reference = MazeReference.generated(cache_dir=cache_dir) if {"tile_kl", "wl_kl"} & set(map_names) else None
     return EvaluationSpec(
         obstacle_bounds=config.map.obstacle_bounds,
         repair_time_limit=config.repair.time_limit,
         instance_count=config.instances.count,
-        agents=config.instances.agents,
         commands=commands,
-        metrics=metrics,
-        measure_set=MeasureSet([m.name for m in config.measures]),
+        rule=ObjectiveRule(config.objective, tuple(a.name for a in config.algorithms), metrics),
+        measure_names=names,
+        map_measures=MeasureSet(map_names, reference),
     )
+
+
+class SolutionDecoder:
+    """Splits a CMA-MAE solution into NCA parameters and, if searched, the agent count.
+
+    The agent count is the solution's last entry, clipped to [-1, 1] and mapped
+    linearly onto ``instances.agents_range`` (x0 = 0 starts at its middle).
+    """
+
+    def __init__(self, config: ExperimentConfig, nca_params: int) -> None:
+        self.nca_params = nca_params
+        self.agents_range = config.instances.agents_range
+        self.fixed_agents = config.instances.agents
+
+    @property
+    def solution_dim(self) -> int:
+        """Length of a CMA-MAE solution."""
+        return self.nca_params + (1 if self.agents_range else 0)
+
+    def nca(self, solutions: np.ndarray) -> np.ndarray:
+        """The NCA parameter block of each solution."""
+        return solutions[:, : self.nca_params]
+
+    def agents(self, solution: np.ndarray) -> int:
+        """The number of agents a solution's instances get."""
+        if self.agents_range is None:
+            return self.fixed_agents
+        low, high = self.agents_range
+        share = (float(np.clip(solution[-1], -1.0, 1.0)) + 1.0) / 2.0
+        return int(round(low + share * (high - low)))
 
 
 class ExperimentRunner:
@@ -113,11 +146,12 @@ class ExperimentRunner:
         seed = seed_map(config.map.height, config.map.width)
         checkpoint = self.checkpoint_path(experiment_id)
         checkpoint.parent.mkdir(parents=True, exist_ok=True)
-        search = MapSearch.load(checkpoint) if checkpoint.exists() else MapSearch(config, generator.num_params)
+        decoder = SolutionDecoder(config, generator.num_params)
+        search = MapSearch.load(checkpoint) if checkpoint.exists() else MapSearch(config, decoder.solution_dim)
         if search.iteration:
             _LOG.info("experiment %d: resuming at iteration %d", experiment_id, search.iteration)
         ensure_ray(self.settings)
-        spec_ref = ray.put(build_evaluation_spec(config, self.registry))
+        spec_ref = ray.put(build_evaluation_spec(config, self.registry, self.settings.cache_dir))
         total_iterations = config.search.iterations
         while search.iteration < total_iterations:
             if self._cancel_requested(experiment_id):
@@ -125,15 +159,16 @@ class ExperimentRunner:
             if should_stop():
                 return ExperimentStatus.QUEUED
             solutions = search.ask()
-            maps = generator.generate(solutions, seed)
-            result = self._evaluate_batch(experiment_id, config, search.iteration, solutions, maps, spec_ref, should_stop)
+            maps = generator.generate(decoder.nca(solutions), seed)
+            agents = [decoder.agents(solution) for solution in solutions]
+            result = self._evaluate_batch(experiment_id, config, search.iteration, solutions, maps, agents, spec_ref, should_stop)
             if result is not None:
                 return result
             self._tell(experiment_id, search, solutions, checkpoint)
             self._log_progress(experiment_id, search, total_iterations)
         return ExperimentStatus.DONE
 
-    def _evaluate_batch(self, experiment_id, config, iteration, solutions, maps, spec_ref, should_stop):
+    def _evaluate_batch(self, experiment_id, config, iteration, solutions, maps, agents, spec_ref, should_stop):
         """Evaluate the maps of one iteration, storing each as it finishes.
 
         Maps of this iteration already stored (a resumed run) are not evaluated again.
@@ -145,7 +180,7 @@ class ExperimentRunner:
             if index in done and done[index].params == solutions[index].astype(np.float32).tobytes():
                 continue
             map_seed = evaluation_seed(config.seed, iteration, index)
-            pending[_evaluate_remote.remote(raw, spec_ref, map_seed)] = (index, map_seed)
+            pending[_evaluate_remote.remote(raw, spec_ref, map_seed, agents[index])] = (index, map_seed)
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=_WAIT_SECONDS)
             for ref in ready:
@@ -153,7 +188,7 @@ class ExperimentRunner:
                 try:
                     outcome = ray.get(ref)
                 except (ray.exceptions.RayError, Exception) as error:  # noqa: BLE001 - a lost task is a failed evaluation
-                    outcome = EvaluationOutcome(raw_map=maps[index], failure_reason=f"worker error: {error}"[:2000])
+                    outcome = EvaluationOutcome(maps[index], agents[index], failure_reason=f"worker error: {error}"[:2000])
                 self._store_outcome(experiment_id, iteration, index, solutions[index], map_seed, outcome)
             stopping = self._cancel_requested(experiment_id) or should_stop()
             if stopping:
@@ -179,6 +214,8 @@ class ExperimentRunner:
             metric=next(iter(outcome.per_algorithm.values()), {}).get("metric"),
             measures_json=dumps(outcome.measures or []),
             per_algorithm_json=dumps(outcome.per_algorithm),
+            details_json=dumps(outcome.details),
+            agents=outcome.agents,
             timings_json=dumps(outcome.timings),
         )
         runs = [

@@ -127,18 +127,30 @@ class Coordinator:
         starts = goals = None
         if instance is not None:
             row = self.config(self.experiment(evaluation.experiment_id))
-            entries = parse_scen(self.scen_text(evaluation, instance))[: row.instances.agents]
+            entries = parse_scen(self.scen_text(evaluation, instance))[: evaluation.agents or row.instances.agents]
             starts, goals = [e.start for e in entries], [e.goal for e in entries]
         return render_map_png(obstacles, starts, goals, title=f"evaluation {evaluation.id}")
 
-    def display_value(self, config: ExperimentConfig, evaluation: EvaluationRow) -> tuple[float, str, bool]:
-        """What a heatmap shows for a map: CPU seconds or success rate of the first algorithm."""
-        name = config.algorithms[0].name
-        values = json.loads(evaluation.per_algorithm_json)[name]
-        metric = config.objective.metric or self.registry.info(name).metric
-        if metric == "runtime":
-            return values["metric"], f"{name} mean CPU seconds (capped)", True
-        return values["success_rate"], f"{name} mean success rate", False
+    def display_value(self, config: ExperimentConfig, evaluation: EvaluationRow) -> tuple[float, str, str]:
+        """What a heatmap shows for a map: (value, label, colour map), yellow = hard.
+
+        One algorithm: its mean CPU seconds (or work), or its mean success rate for RSR.
+        Two: the signed difference of their metric. Rank: the target's margin or the spread.
+        """
+        names = [a.name for a in config.algorithms]
+        metric = config.objective.metric or self.registry.info(names[0]).metric
+        details = json.loads(evaluation.details_json)
+        realization = config.objective.realization
+        if realization == "difference":
+            return details["signed_difference"], f"{metric}: {names[0]} - {names[1]}", "coolwarm"
+        if realization == "rank":
+            key = "margin" if config.objective.target else "spread"
+            return details[key], f"{metric} hardness {key}", "viridis"
+        values = json.loads(evaluation.per_algorithm_json)[names[0]]
+        if metric == "rsr":
+            return values["success_rate"], f"{names[0]} mean success rate", "viridis_r"
+        unit = "CPU seconds (capped)" if metric == "runtime" else "work (capped)"
+        return values["metric"], f"{names[0]} mean {unit}", "viridis"
 
     def heatmap_png(self, experiment_id: int) -> bytes:
         """The archive heatmap of an experiment."""
@@ -148,8 +160,8 @@ class Coordinator:
         measures = np.array([json.loads(cell.measures_json) for cell, _ in pairs]).reshape(len(pairs), len(config.measures))
         shown = [self.display_value(config, evaluation) for _, evaluation in pairs]
         values = np.array([value for value, _, _ in shown])
-        label, higher = (shown[0][1], shown[0][2]) if shown else ("value", True)
-        return archive_heatmap_png(config, measures, values, label, higher)
+        label, cmap = (shown[0][1], shown[0][2]) if shown else ("value", "viridis")
+        return archive_heatmap_png(config, measures, values, label, cmap)
 
     # -- files ------------------------------------------------------------------------
     def export_dir(self, experiment_id: int) -> Path:
@@ -166,10 +178,18 @@ class Coordinator:
         pairs = sorted(self.archive(experiment_id), key=lambda pair: -pair[0].objective)
         with open(folder / "archive.csv", "w", newline="") as stream:
             writer = csv.writer(stream)
-            writer.writerow(["cell", *[m.name for m in config.measures], "objective", "shown_value", "evaluation_id"])
+            names = [a.name for a in config.algorithms]
+            writer.writerow(
+                ["cell", *[m.name for m in config.measures], "objective", "shown_value", *[f"{n}_metric" for n in names],
+                 *[f"{n}_success_rate" for n in names], "evaluation_id"]
+            )  # fmt: skip
             for cell, evaluation in pairs:
                 shown, _, _ = self.display_value(config, evaluation)
-                writer.writerow([cell.cell_index, *json.loads(cell.measures_json), cell.objective, shown, evaluation.id])
+                per = json.loads(evaluation.per_algorithm_json)
+                writer.writerow(
+                    [cell.cell_index, *json.loads(cell.measures_json), cell.objective, shown,
+                     *[per[n]["metric"] for n in names], *[per[n]["success_rate"] for n in names], evaluation.id]
+                )  # fmt: skip
         for rank, (cell, evaluation) in enumerate(pairs[:hardest]):
             stem = folder / "elites" / f"{rank + 1}-cell-{cell.cell_index}"
             stem.with_suffix(".map").write_text(evaluation.repaired_map)

@@ -23,6 +23,8 @@ class Settings(BaseModel):
         CPUs of the local Ray (ignored when joining a cluster).
     solvers_file : Path | None
         YAML file registering further solvers (server-side only).
+    cache_dir : Path
+        Derived data shared by all experiments (the generated maze reference).
     """
 
     data_dir: Path = Field(default_factory=lambda: Path("qdmapper-data"))
@@ -30,6 +32,7 @@ class Settings(BaseModel):
     ray_address: str | None = None
     num_cpus: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1)
     solvers_file: Path | None = None
+    cache_dir: Path = Field(default_factory=lambda: Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "qdmapper")
 
     @property
     def database_url(self) -> str:
@@ -51,6 +54,7 @@ class Settings(BaseModel):
             "ray_address": "QDMAPPER_RAY_ADDRESS",
             "num_cpus": "QDMAPPER_NUM_CPUS",
             "solvers_file": "QDMAPPER_SOLVERS_FILE",
+            "cache_dir": "QDMAPPER_CACHE_DIR",
         }
         for field, variable in names.items():
             if os.environ.get(variable):

@@ -90,6 +90,8 @@ class EvaluationRow(Base):
     metric: Mapped[float | None] = mapped_column(Float, nullable=True)
     measures_json: Mapped[str] = mapped_column(Text, default="[]")
     per_algorithm_json: Mapped[str] = mapped_column(Text, default="{}")
+    details_json: Mapped[str] = mapped_column(Text, default="{}")
+    agents: Mapped[int] = mapped_column(Integer, default=0)
     timings_json: Mapped[str] = mapped_column(Text, default="{}")
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 

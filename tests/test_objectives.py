@@ -2,7 +2,8 @@
 
 import pytest
 
-from services import MetricSpec, rsr_value, runtime_value
+from services import MetricSpec, ObjectiveRule, rsr_value, runtime_value, work_value
+from services._config import ObjectiveSpec
 from workers import RunResult
 
 
@@ -28,10 +29,49 @@ def test_rsr_follows_the_paper():
     assert worst_solved > 0.99
 
 
-def test_hardness_objective_grows_with_hardness():
-    runtime = MetricSpec("runtime", 20.0, 1000, 10)
-    assert runtime.hardness_objective(18.0) > runtime.hardness_objective(2.0)
-    rsr = MetricSpec("rsr", 20.0, 1000, 10)
+def test_hardness_grows_with_hardness():
+    runtime = MetricSpec("runtime", 20.0, 1000)
+    assert runtime.hardness(18.0, 10) > runtime.hardness(2.0, 10)
+    rsr = MetricSpec("rsr", 20.0, 1000)
     hard, easy = rsr.mean([run("makespan_limit", at_goal=3, soc=None)]), rsr.mean([run(soc=40)])
-    assert rsr.hardness_objective(hard) > rsr.hardness_objective(easy) >= 0
+    assert rsr.hardness(hard, 10) > rsr.hardness(easy, 10) >= 0
     assert rsr.mean([run(soc=40), run("makespan_limit", at_goal=5, soc=None)]) == pytest.approx((10001 - 40 + 0.5) / 2)
+
+
+def test_work_metric_uses_expansion_counters_and_caps_unsolved_runs():
+    solved = RunResult("x", 0, "solved", "", 1.0, 1.0, 2, 2, 4, 2, None, None,
+                       {"high_level_expanded": 30, "low_level_expanded": 70, "generated": 999})  # fmt: skip
+    assert work_value(solved, 1000) == 100
+    assert work_value(solved, 50) == 50
+    assert work_value(run("timeout", at_goal=0, soc=None), 1000) == 1000
+
+
+def _rule(realization, names, metric="runtime", direction="hard", target=None):
+    spec = ObjectiveSpec(realization=realization, metric=metric, direction=direction, target=target)
+    return ObjectiveRule(spec, tuple(names), tuple(MetricSpec(metric, 20.0, 1000) for _ in names))
+
+
+def test_single_objective_hard_and_easy():
+    assert _rule("single", ["a"]).score([12.0], 10).objective == 12.0
+    assert _rule("single", ["a"], direction="easy").score([12.0], 10).objective == 8.0
+    rsr = _rule("single", ["a"], metric="rsr")
+    assert rsr.score([0.4], 10).objective == pytest.approx(10001 - 0.4)
+
+
+def test_difference_is_the_absolute_gap_with_the_signed_one_kept():
+    score = _rule("difference", ["eecbs", "pbs"]).score([4.3, 12.5], 50)
+    assert score.objective == pytest.approx(8.2) and score.details["signed_difference"] == pytest.approx(-8.2)
+    assert _rule("difference", ["a", "b"], direction="easy").score([4.3, 12.5], 50).objective == pytest.approx(20 - 8.2)
+    rsr = _rule("difference", ["pibt", "ltf"], metric="rsr").score([0.7, 0.56], 150)
+    assert rsr.objective == pytest.approx(0.14)
+
+
+def test_rank_spread_and_target_margin():
+    rule = _rule("rank", ["a", "b", "c"])
+    score = rule.score([3.0, 15.0, 9.0], 10)
+    assert score.objective == pytest.approx(12.0) and score.details["ranking"] == ["b", "c", "a"]
+    target = _rule("rank", ["a", "b", "c"], target="c").score([3.0, 15.0, 9.0], 10)
+    # c is 6 s harder than the easiest other (a): margin 6, shifted by T = 20 to stay >= 0.
+    assert target.details["margin"] == pytest.approx(6.0) and target.objective == pytest.approx(26.0)
+    loses = _rule("rank", ["a", "b"], target="a").score([3.0, 15.0], 10)
+    assert loses.objective == pytest.approx(20.0 - 12.0)

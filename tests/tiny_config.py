@@ -13,7 +13,7 @@ def tiny_config(name: str = "tiny-pibt", evaluations: int = 16, **overrides) -> 
         "algorithms": [{"name": "pibt", "time_limit": 5, "makespan_limit": 300}],
         "measures": [
             {"name": "obstacles", "low": 76.8, "high": 179.2, "bins": 6},
-            {"name": "tile_kl", "low": 0.0, "high": 1.0, "bins": 6},
+            {"name": "tile_kl", "low": 0.0, "high": 6.0, "bins": 6},
         ],
         "repair": {"time_limit": 5},
     }

@@ -1,0 +1,194 @@
+"""MAPF instance generation with the MAPF benchmark's "even" bucket method."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.instances._graph import (
+    FreeCellGraph,
+    build_free_cell_graph,
+    four_connected_distance_matrix,
+    octile_distance_matrix,
+)
+
+# Rejection-sampling tries before a bucket's remaining pairs are scanned in full.
+_REJECTION_TRIES = 16
+
+
+@dataclass(frozen=True)
+class Instance:
+    """One MAPF instance: agent i goes from ``starts[i]`` to ``goals[i]``.
+
+    Attributes
+    ----------
+    starts, goals : tuple[tuple[int, int], ...]
+        (row, col) cells; starts are pairwise distinct, goals are pairwise distinct.
+    distances : tuple[float, ...]
+        Octile distance (8-connected, sqrt 2 diagonals, no corner cutting) of each
+        start/goal pair: the benchmark's "optimal length" column and the bucket's input.
+    grid_distances : tuple[int, ...]
+        4-connected shortest-path length of each pair: what the MAPF solvers move on.
+    buckets : tuple[int, ...]
+        floor(distance / bucket_size) of each pair.
+    """
+
+    starts: tuple[tuple[int, int], ...]
+    goals: tuple[tuple[int, int], ...]
+    distances: tuple[float, ...]
+    grid_distances: tuple[int, ...]
+    buckets: tuple[int, ...]
+
+    @property
+    def num_agents(self) -> int:
+        """Number of agents."""
+        return len(self.starts)
+
+
+class _BucketPairs:
+    """Bucket of every ordered (start, goal) pair of a map, with per-start bucket counts."""
+
+    def __init__(self, distances: np.ndarray, bucket_size: float) -> None:
+        n = distances.shape[0]
+        # The tolerance keeps sums of 1 and sqrt 2 that equal a multiple of 4 in that bucket.
+        self.buckets = np.floor(distances / bucket_size + 1e-9).astype(np.int32)
+        np.fill_diagonal(self.buckets, -1)  # start == goal is not a useful pair
+        self.size = n
+        self.max_bucket = int(self.buckets.max()) if n else -1
+        width = self.max_bucket + 2  # column 0 collects the diagonal's -1
+        keys = (np.arange(n)[:, None] * width + self.buckets + 1).ravel()
+        counts = np.bincount(keys, minlength=n * width).reshape(n, width)
+        # goals_per_start[s, b]: number of goals in bucket b seen from start s.
+        self.goals_per_start = counts[:, 1:].astype(np.float64)
+
+
+class _EvenSampler:
+    """Draws one instance: round-robin over buckets, dropping a bucket once exhausted."""
+
+    def __init__(self, pairs: _BucketPairs, rng: np.random.Generator) -> None:
+        self._pairs = pairs
+        self._rng = rng
+
+    def draw(self, num_agents: int) -> list[tuple[int, int, int]]:
+        """Return ``num_agents`` (start index, goal index, bucket) triples, rows shuffled."""
+        n = self._pairs.size
+        used_start = np.zeros(n, dtype=bool)
+        used_goal = np.zeros(n, dtype=bool)
+        totals = self._pairs.goals_per_start.sum(axis=0)
+        # Highest buckets first in every round: they have the fewest pairs.
+        active = [b for b in range(self._pairs.max_bucket, -1, -1) if totals[b] > 0]
+        chosen: list[tuple[int, int, int]] = []
+        while len(chosen) < num_agents:
+            if not active:
+                raise ValueError(
+                    f"only {len(chosen)} of {num_agents} agents could get distinct starts and goals"
+                )
+            still_active = []
+            for bucket in active:
+                if len(chosen) == num_agents:
+                    still_active.append(bucket)
+                    continue
+                pair = self._pick(bucket, used_start, used_goal)
+                if pair is None:
+                    continue  # exhausted: no pair left with an unused start and goal
+                start, goal = pair
+                used_start[start] = True
+                used_goal[goal] = True
+                chosen.append((start, goal, bucket))
+                still_active.append(bucket)
+            active = still_active
+        order = self._rng.permutation(len(chosen))
+        return [chosen[i] for i in order]
+
+    def _pick(
+        self, bucket: int, used_start: np.ndarray, used_goal: np.ndarray
+    ) -> tuple[int, int] | None:
+        """A uniformly random pair of the bucket among those with unused start and goal."""
+        weights = np.where(used_start, 0.0, self._pairs.goals_per_start[:, bucket])
+        cumulative = np.cumsum(weights)
+        if cumulative[-1] > 0:
+            # Start with probability proportional to its goals in the bucket, then a goal
+            # uniformly among them; rejecting used goals keeps the pair uniform.
+            for _ in range(_REJECTION_TRIES):
+                start = int(np.searchsorted(cumulative, self._rng.random() * cumulative[-1], "right"))
+                start = min(start, weights.size - 1)
+                goals = np.flatnonzero(self._pairs.buckets[start] == bucket)
+                goal = int(goals[self._rng.integers(goals.size)])
+                if not used_goal[goal]:
+                    return start, goal
+        free_starts = np.flatnonzero(~used_start)
+        free_goals = np.flatnonzero(~used_goal)
+        hits = np.argwhere(self._pairs.buckets[np.ix_(free_starts, free_goals)] == bucket)
+        if hits.size == 0:
+            return None
+        row, col = hits[self._rng.integers(hits.shape[0])]
+        return int(free_starts[row]), int(free_goals[col])
+
+
+def generate_even_instances(
+    obstacles: np.ndarray,
+    num_agents: int,
+    count: int,
+    seed: int | np.random.Generator,
+    bucket_size: float = 4,
+) -> list[Instance]:
+    """Generate MAPF instances whose start/goal distances fill distance buckets evenly.
+
+    The MAPF benchmark's "even" scenarios hold the same number of pairs for every
+    bucket floor(octile distance / 4) from 0 to the highest bucket it can fill. Here the
+    ``num_agents`` pairs of an instance are dealt round-robin over the buckets the map
+    has (highest first within a round); a bucket whose pairs all clash with starts or
+    goals already taken drops out, so the buckets still in play differ by at most one
+    pair. Cells outside the largest 4-connected free component are never used.
+
+    Parameters
+    ----------
+    obstacles : np.ndarray
+        Boolean array (height, width), True = obstacle.
+    num_agents : int
+        Agents per instance.
+    count : int
+        Number of instances.
+    seed : int or np.random.Generator
+        Seed of a numpy Generator (or the generator itself).
+    bucket_size : float
+        Bucket width in octile distance (4 in the benchmark).
+
+    Returns
+    -------
+    list[Instance]
+
+    Raises
+    ------
+    ValueError
+        When the largest free component has fewer cells than agents, or the pairs run
+        out before every agent has a distinct start and a distinct goal.
+    """
+    if num_agents < 1 or count < 0:
+        raise ValueError(f"need num_agents >= 1 and count >= 0, got {num_agents}, {count}")
+    graph = build_free_cell_graph(obstacles)
+    if graph.size < num_agents:
+        raise ValueError(
+            f"the map's largest free component has {graph.size} cells, fewer than "
+            f"{num_agents} agents"
+        )
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    octile = octile_distance_matrix(graph)
+    sampler = _EvenSampler(_BucketPairs(octile, bucket_size), rng)
+    drawn = [sampler.draw(num_agents) for _ in range(count)]
+    return [_to_instance(graph, octile, rows) for rows in drawn]
+
+
+def _to_instance(
+    graph: FreeCellGraph, octile: np.ndarray, rows: list[tuple[int, int, int]]
+) -> Instance:
+    starts = np.array([r[0] for r in rows], dtype=np.int64)
+    goals = np.array([r[1] for r in rows], dtype=np.int64)
+    grid = four_connected_distance_matrix(graph, starts)[np.arange(starts.size), goals]
+    cell = graph.cells
+    return Instance(
+        starts=tuple((int(cell[s, 0]), int(cell[s, 1])) for s in starts),
+        goals=tuple((int(cell[g, 0]), int(cell[g, 1])) for g in goals),
+        distances=tuple(float(d) for d in octile[starts, goals]),
+        grid_distances=tuple(int(d) for d in grid),
+        buckets=tuple(r[2] for r in rows),
+    )

@@ -1,0 +1,5 @@
+"""Map repair: fewest flips to one connected free component with a bounded obstacle count."""
+from ._repair import repair_map
+from ._result import RepairError, RepairResult
+
+__all__ = ["repair_map", "RepairResult", "RepairError"]

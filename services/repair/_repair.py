@@ -1,0 +1,131 @@
+"""repair_map: greedy incumbent, then exact subset DP or CP-SAT, then a validity check."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ._cpsat import solve_cpsat
+from ._greedy import greedy_choice, grow_from
+from ._problem import (Candidates, ContractedGraph, candidates, cost_of, count_bounds,
+                       invalid_reason, realize)
+from ._result import RepairError, RepairResult
+from ._steiner import solve_steiner, steiner_work
+
+#: DP element-operation budget (about 2 s on one core); larger problems go to CP-SAT.
+DEFAULT_STEINER_WORK = 1.5e9
+#: Measured DP throughput (element operations per second, one core), for the time check.
+_STEINER_RATE = 5e8
+
+
+def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float = 10.0,
+               seed: int = 0, num_workers: int = 1,
+               max_steiner_work: float = DEFAULT_STEINER_WORK) -> RepairResult:
+    """Fewest cell flips making all free cells one 4-connected component with bounded count.
+
+    Parameters
+    ----------
+    obstacles : np.ndarray
+        Input map, bool (height, width), True = obstacle.
+    bounds : tuple[int, int]
+        Inclusive bounds ``(lb, ub)`` on the obstacle count. A valid map also keeps at
+        least two free cells.
+    time_limit : float
+        Wall-clock seconds for the whole repair (the CP-SAT stage gets what is left).
+    seed : int
+        CP-SAT random seed.
+    num_workers : int
+        CP-SAT search workers (1 by default: evaluations already run in parallel).
+    max_steiner_work : float
+        Above this estimated work the exact subset DP is skipped for CP-SAT.
+
+    Returns
+    -------
+    RepairResult
+        A valid map, its Hamming distance to the input, a proven lower bound, the method.
+
+    Raises
+    ------
+    RepairError
+        If the bounds admit no valid map, or (defensively) if a produced map fails the
+        final validity check.
+    """
+    start = time.perf_counter()
+    obst = np.asarray(obstacles).astype(bool)
+    if obst.ndim != 2 or obst.size == 0:
+        raise RepairError(f"expected a non-empty 2-D map, got shape {obst.shape}")
+    bounds = (int(bounds[0]), int(bounds[1]))
+    limits = count_bounds(obst.size, bounds)
+    if invalid_reason(obst, bounds) is None:
+        return RepairResult(obst.copy(), 0, 0, True, time.perf_counter() - start,
+                            "unchanged", "input map already valid")
+    graph = ContractedGraph(obst)
+    lower = max(1, limits.free_lo - graph.total_free, graph.total_free - limits.free_hi)
+    greedy = greedy_choice(graph, limits)
+    upper = cost_of(graph, limits, greedy)
+    best = realize(graph, limits, greedy)
+    best_ham = _hamming(best, obst)
+    method = "greedy"
+    detail = f"{graph.n_regions} regions; greedy {best_ham}"
+    if best_ham > lower:
+        cands = candidates(graph, upper)
+        detail += f"; {cands.nodes.size - cands.n_regions} candidate cells"
+        remaining = time_limit - (time.perf_counter() - start)
+        exact_budget = min(max_steiner_work, _STEINER_RATE * 0.5 * remaining)
+        terminals = _affordable_terminals(cands, exact_budget) if upper < 16000 else 0
+        if terminals < graph.n_regions:  # only a relaxation: spend less on it
+            terminals = _affordable_terminals(cands, 0.3 * exact_budget)
+        incumbent = greedy
+        if terminals == graph.n_regions:
+            outcome = solve_steiner(cands, limits, graph.total_free, upper)
+            lower = max(lower, outcome.cost)
+            incumbent, upper, method = outcome.choice, cost_of(graph, limits,
+                                                              outcome.choice), "steiner"
+            detail += f"; steiner optimum {outcome.cost}"
+        else:
+            if terminals >= 2:
+                relaxed = solve_steiner(cands, limits, graph.total_free, upper, terminals)
+                lower = max(lower, relaxed.cost)
+                seeded = grow_from(graph, limits, relaxed.choice)
+                seeded_cost = cost_of(graph, limits, seeded)
+                detail += (f"; steiner bound over {terminals} largest regions "
+                           f"{relaxed.cost}, seeded greedy {seeded_cost}")
+                if seeded_cost < upper:
+                    incumbent, upper, method = seeded, seeded_cost, "steiner"
+            remaining = time_limit - (time.perf_counter() - start)
+            if upper > lower and remaining > 0.05:
+                cp = solve_cpsat(cands, limits, graph.total_free, incumbent,
+                                 start + time_limit, seed, num_workers)
+                lower = max(lower, cp.bound)
+                detail += f"; cpsat {cp.status} objective {cp.cost} bound {cp.bound}"
+                if cp.choice is not None and cp.cost is not None and cp.cost < upper:
+                    incumbent, upper, method = cp.choice, cp.cost, "cpsat"
+        if incumbent is not greedy:
+            candidate_map = realize(graph, limits, incumbent)
+            candidate_ham = _hamming(candidate_map, obst)
+            if candidate_ham <= best_ham:
+                best, best_ham = candidate_map, candidate_ham
+            else:
+                method = "greedy"
+    reason = invalid_reason(best, bounds)
+    if reason is not None:
+        raise RepairError(f"repair produced an invalid map ({reason}); {detail}")
+    if lower > best_ham:
+        raise RepairError(f"inconsistent lower bound {lower} > hamming {best_ham}; {detail}")
+    return RepairResult(best, best_ham, int(lower), best_ham == lower,
+                        time.perf_counter() - start, method, detail)
+
+
+def _affordable_terminals(cands: Candidates, budget: float) -> int:
+    """Most terminals (largest regions first) whose subset DP fits the work budget."""
+    terminals = 0
+    while terminals < cands.n_regions and steiner_work(cands, terminals + 1) <= budget:
+        terminals += 1
+    return terminals
+
+
+def _hamming(a: np.ndarray, b: np.ndarray) -> int:
+    return int(np.count_nonzero(a != b))
+
+
+

@@ -1,0 +1,26 @@
+// run_solver: the whole main() of a contract-following solver binary.
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include "instance.hpp"
+#include "options.hpp"
+#include "result.hpp"
+
+namespace mapf {
+
+using FlagDeclarer = std::function<void(ArgParser&)>;
+using SolveFunction =
+    std::function<SolverResult(const Instance&, const CommonOptions&, const ArgParser&)>;
+
+// Parses the command line (bad input: stderr + return 2), loads map and scenario (any
+// failure, including too many agents: stderr + return 2), runs `solve` (an escaping
+// std::exception becomes status error), validates returned paths (a solved result must
+// reach all goals; invalid paths become status error with the reason), fills cpu_seconds
+// if the solver left it unset, and writes the output JSON (return 0; 2 if unwritable).
+// Use as: int main(int argc, char** argv) { return mapf::run_solver(argc, argv, ...); }
+int run_solver(int argc, char** argv, const std::string& name,
+               const FlagDeclarer& declare_flags, const SolveFunction& solve);
+
+}  // namespace mapf

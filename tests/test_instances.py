@@ -1,0 +1,185 @@
+"""Tests of services.instances: even-bucket MAPF instance generation and .scen export."""
+
+import collections
+import heapq
+import math
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mapf
+from services.instances import Instance, generate_even_instances, instance_to_scen_entries
+
+BENCHMARK = Path("/work/shared/data/mapf-benchmark")
+
+
+def random_connected_map(size: int, density: float, seed: int) -> np.ndarray:
+    """A random map whose free cells are one 4-connected component (small pockets filled)."""
+    rng = np.random.default_rng(seed)
+    obstacles = rng.random((size, size)) < density
+    labels, count = mapf.free_components(obstacles)
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    return obstacles | (labels != int(np.argmax(sizes)))
+
+
+def dijkstra(obstacles: np.ndarray, source: tuple[int, int], octile: bool) -> dict:
+    """Independent heap Dijkstra: 4-connected, or octile with no corner cutting."""
+    height, width = obstacles.shape
+    steps = [(-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0)]
+    if octile:
+        steps += [(dr, dc, math.sqrt(2)) for dr in (-1, 1) for dc in (-1, 1)]
+    dist = {source: 0.0}
+    heap = [(0.0, source)]
+    while heap:
+        d, (r, c) = heapq.heappop(heap)
+        if d > dist[(r, c)]:
+            continue
+        for dr, dc, w in steps:
+            nr, nc = r + dr, c + dc
+            if not (0 <= nr < height and 0 <= nc < width) or obstacles[nr, nc]:
+                continue
+            if dr and dc and (obstacles[r + dr, c] or obstacles[r, c + dc]):
+                continue
+            if d + w < dist.get((nr, nc), math.inf) - 1e-12:
+                dist[(nr, nc)] = d + w
+                heapq.heappush(heap, (d + w, (nr, nc)))
+    return dist
+
+
+@pytest.fixture(scope="module")
+def map32() -> np.ndarray:
+    return random_connected_map(32, 0.25, seed=3)
+
+
+@pytest.fixture(scope="module")
+def instances32(map32: np.ndarray) -> list[Instance]:
+    return generate_even_instances(map32, num_agents=150, count=5, seed=11)
+
+
+def test_starts_and_goals_are_distinct_free_and_connected(map32, instances32):
+    labels, _ = mapf.free_components(map32)
+    assert len(instances32) == 5
+    for inst in instances32:
+        assert inst.num_agents == 150
+        assert len(set(inst.starts)) == 150 and len(set(inst.goals)) == 150
+        cells = inst.starts + inst.goals
+        assert not any(map32[r, c] for r, c in cells)
+        assert len({labels[r, c] for r, c in cells}) == 1
+        assert all(s != g for s, g in zip(inst.starts, inst.goals))
+
+
+def test_buckets_are_balanced_and_match_distances(instances32):
+    for inst in instances32:
+        assert inst.buckets == tuple(int(d // 4) for d in inst.distances)
+        counts = collections.Counter(inst.buckets)
+        assert max(counts.values()) - min(counts.values()) <= 1 or _only_top_short(counts)
+        assert min(counts) == 0 and sorted(counts) == list(range(max(counts) + 1))
+
+
+def _only_top_short(counts: collections.Counter) -> bool:
+    # A bucket that ran out of pairs may hold fewer; all others stay within one.
+    full = [v for b, v in counts.items() if v >= max(counts.values()) - 1]
+    short = [b for b, v in counts.items() if v < max(counts.values()) - 1]
+    return max(full) - min(full) <= 1 and all(b >= max(counts) - 2 for b in short)
+
+
+def test_balance_over_buckets_still_in_play_is_within_one():
+    # An open 16x16 map: every bucket can hold far more than 30 agents' share.
+    obstacles = np.zeros((16, 16), dtype=bool)
+    obstacles[5:8, 5:8] = True
+    inst = generate_even_instances(obstacles, num_agents=30, count=1, seed=0)[0]
+    counts = collections.Counter(inst.buckets)
+    top = max(counts)
+    assert sorted(counts) == list(range(top + 1))
+    assert max(counts.values()) - min(counts.values()) <= 1
+
+
+def test_distances_match_an_independent_dijkstra(map32, instances32):
+    inst = instances32[0]
+    for start, goal, octile, grid in list(
+        zip(inst.starts, inst.goals, inst.distances, inst.grid_distances)
+    )[:25]:
+        assert octile == pytest.approx(dijkstra(map32, start, octile=True)[goal], abs=1e-9)
+        assert grid == dijkstra(map32, start, octile=False)[goal]
+        assert grid == mapf.bfs_distances(map32, start)[goal]
+
+
+def test_same_seed_same_instances_other_seed_differs(map32):
+    a = generate_even_instances(map32, 50, 2, seed=5)
+    b = generate_even_instances(map32, 50, 2, seed=5)
+    c = generate_even_instances(map32, 50, 2, seed=6)
+    assert a == b
+    assert a != c
+    assert a[0] != a[1]
+
+
+def test_rows_are_shuffled(instances32):
+    # Round-robin fills buckets top-down; after the shuffle the order is not monotone.
+    buckets = instances32[0].buckets
+    assert list(buckets) != sorted(buckets) and list(buckets) != sorted(buckets, reverse=True)
+
+
+def test_too_few_free_cells_is_a_value_error():
+    obstacles = np.ones((8, 8), dtype=bool)
+    obstacles[0, :6] = False
+    with pytest.raises(ValueError, match="fewer than 7 agents"):
+        generate_even_instances(obstacles, num_agents=7, count=1, seed=0)
+
+
+def test_only_the_largest_component_is_used():
+    obstacles = np.zeros((10, 10), dtype=bool)
+    obstacles[:, 3] = True  # columns 0-2 (30 cells) cut off from columns 4-9 (60 cells)
+    for inst in generate_even_instances(obstacles, num_agents=20, count=3, seed=1):
+        assert all(c >= 4 for _, c in inst.starts + inst.goals)
+
+
+def test_scen_entries_round_trip(tmp_path, map32, instances32):
+    inst = instances32[0]
+    entries = instance_to_scen_entries(inst, "m.map", map32)
+    path = tmp_path / "m.scen"
+    mapf.write_scen(path, entries)
+    back = mapf.read_scen(path)
+    assert [e.start for e in back] == list(inst.starts)
+    assert [e.goal for e in back] == list(inst.goals)
+    assert [e.bucket for e in back] == list(inst.buckets)
+    assert all(e.width == 32 and e.height == 32 and e.map_name == "m.map" for e in back)
+    assert [e.optimal_length for e in back] == pytest.approx(list(inst.distances), abs=1e-7)
+
+
+def _benchmark(name: str, tmp_path: Path) -> tuple[np.ndarray, list[list]]:
+    archive = BENCHMARK / f"{name}.zip"
+    if not archive.exists():
+        pytest.skip(f"benchmark data {archive} absent (/work/shared not mounted)")
+    with zipfile.ZipFile(archive) as z:
+        z.extractall(tmp_path)
+    root = next(p.parent for p in tmp_path.rglob(f"{name}.map"))
+    scens = [mapf.read_scen(root / f"{name}-even-{i}.scen") for i in (1, 2, 3)]
+    return mapf.read_map(root / f"{name}.map"), scens
+
+
+@pytest.mark.parametrize("name", ["random-32-32-20", "maze-32-32-2", "room-32-32-4"])
+def test_octile_distance_and_buckets_agree_with_benchmark_even_scens(name, tmp_path):
+    obstacles, scens = _benchmark(name, tmp_path)
+    # The benchmark's optimal-length column is our octile distance, exactly.
+    for entry in scens[0][:40]:
+        expected = dijkstra(obstacles, entry.start, octile=True)[entry.goal]
+        assert entry.optimal_length == pytest.approx(expected, abs=1e-6)
+    bench_top = max(e.bucket for e in scens[0])
+    agents = len(scens[0])
+    ours = generate_even_instances(obstacles, num_agents=agents, count=3, seed=0)
+    reachable = max(
+        int(d // 4) for d in dijkstra(obstacles, scens[0][0].start, octile=True).values()
+    )
+    for inst in ours:
+        counts = collections.Counter(inst.buckets)
+        # Every bucket the benchmark fills (10 pairs each) we fill too, about evenly.
+        # The benchmark stops at the first bucket its random sampling could not fill
+        # (9-10 of 13 on random-32-32-20, 18-27 of 33 on maze-32-32-2); we go on to
+        # the map's last reachable bucket, so there are more, smaller buckets.
+        assert set(range(bench_top + 1)) <= set(counts)
+        assert reachable <= max(counts)
+        share = agents / len(counts)
+        assert all(abs(counts[b] - share) <= 1.5 for b in range(bench_top + 1))

@@ -1,0 +1,283 @@
+"""Tests of services.measures: each map measure, the maze reference, the measure set."""
+
+import math
+import pickle
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+import pytest
+
+import mapf
+from services.measures import (
+    MEASURE_NAMES,
+    WL_ITERATIONS,
+    MazeReference,
+    MeasureSet,
+    betweenness_centrality,
+    entropy,
+    generate_maze,
+    kl_divergence,
+    lambda2,
+    make_measure,
+    normalise,
+    tile_pattern_counts,
+    wl_label_counts,
+)
+
+MAZES = Path("/work/shared/data/movingai-mazes")
+
+
+def grid_graph(obstacles: np.ndarray) -> tuple[nx.Graph, list]:
+    graph = nx.grid_2d_graph(*obstacles.shape)
+    graph.remove_nodes_from([tuple(int(x) for x in cell) for cell in np.argwhere(obstacles)])
+    return graph, sorted(graph.nodes())
+
+
+def random_map(size: int, density: float, seed: int) -> np.ndarray:
+    return np.random.default_rng(seed).random((size, size)) < density
+
+
+@pytest.fixture(scope="module")
+def small_reference() -> MazeReference:
+    rng = np.random.default_rng(7)
+    return MazeReference.from_maps([generate_maze(64, w, rng) for w in (1, 2, 4)], "test mazes")
+
+
+# --- tile patterns -------------------------------------------------------------------
+
+
+def test_tile_patterns_of_a_free_3x3_map_counted_by_hand():
+    counts = tile_pattern_counts(np.zeros((3, 3), dtype=bool))
+    assert counts.sum() == 9
+    # Bit 3*dr + dc is window cell (dr, dc); outside the map counts as obstacle.
+    top, left, bottom, right = 1 + 2 + 4, 1 + 8 + 64, 64 + 128 + 256, 4 + 32 + 256
+    expected = {
+        0: 1,  # centre: all free
+        top: 1, bottom: 1, left: 1, right: 1,  # edge middles
+        top | left: 1, top | right: 1, bottom | left: 1, bottom | right: 1,  # corners
+    }
+    assert {int(i): int(c) for i, c in enumerate(counts) if c} == expected
+
+
+def test_tile_pattern_ids_follow_the_bit_order():
+    obstacles = np.zeros((3, 3), dtype=bool)
+    obstacles[0, 2] = True  # top-right of the centre's window: bit 2
+    counts = tile_pattern_counts(obstacles)
+    centre_window = 1 << 2
+    assert counts[centre_window] == 1
+    assert tile_pattern_counts(np.ones((1, 1), dtype=bool))[511] == 1
+
+
+def test_entropy_of_one_pattern_and_of_two_equal_patterns():
+    assert entropy(normalise(tile_pattern_counts(np.ones((6, 5), dtype=bool)))) == 0.0
+    # A 1x2 free map: two different patterns, one each.
+    assert entropy(normalise(tile_pattern_counts(np.zeros((1, 2), dtype=bool)))) == pytest.approx(math.log(2))
+    assert make_measure("tile_entropy")(np.zeros((1, 2), dtype=bool)) == pytest.approx(math.log(2))
+
+
+def test_kl_is_nonnegative_zero_on_itself_and_finite_on_disjoint_supports():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        p, q = normalise(rng.random(512) ** 4), normalise(rng.random(512) ** 4)
+        assert kl_divergence(p, q) >= 0
+        assert kl_divergence(p, p) == pytest.approx(0, abs=1e-12)
+    a, b = np.zeros(512), np.zeros(512)
+    a[0], b[1] = 1, 1
+    value = kl_divergence(a, b)
+    assert math.isfinite(value) and value > 5
+    # Without smoothing it is the textbook sum p log(p / q).
+    p, q = np.array([0.5, 0.5]), np.array([0.25, 0.75])
+    expected = 0.5 * math.log(2) + 0.5 * math.log(0.5 / 0.75)
+    assert kl_divergence(p, q, epsilon=0.0) == pytest.approx(expected)
+
+
+def test_tile_kl_against_a_reference_of_the_map_itself_is_zero():
+    obstacles = random_map(16, 0.3, 1)
+    reference = MazeReference.from_maps([obstacles])
+    assert make_measure("tile_kl", reference)(obstacles) == pytest.approx(0, abs=1e-12)
+    assert make_measure("wl_kl", reference)(obstacles) == pytest.approx(0, abs=1e-12)
+    assert make_measure("tile_kl", reference)(random_map(16, 0.3, 2)) > 0
+
+
+def test_kl_is_map_against_reference():
+    # KL(map || reference): the map's own patterns weigh the sum.
+    obstacles = np.zeros((8, 8), dtype=bool)
+    reference = MazeReference.from_maps([random_map(32, 0.4, 3)])
+    p = normalise(tile_pattern_counts(obstacles))
+    assert make_measure("tile_kl", reference)(obstacles) == pytest.approx(
+        kl_divergence(p, reference.tile_distribution)
+    )
+    assert make_measure("tile_kl", reference)(obstacles) != pytest.approx(
+        kl_divergence(reference.tile_distribution, p)
+    )
+
+
+# --- betweenness and lambda_2 ----------------------------------------------------------
+
+
+@pytest.mark.parametrize("size,density,seed", [(5, 0.0, 0), (8, 0.2, 1), (12, 0.3, 2), (16, 0.25, 3)])
+def test_betweenness_matches_networkx(size, density, seed):
+    obstacles = random_map(size, density, seed)
+    graph, nodes = grid_graph(obstacles)
+    expected = nx.betweenness_centrality(graph)
+    ours = betweenness_centrality(obstacles)
+    assert ours == pytest.approx([expected[v] for v in nodes], abs=1e-12)
+    assert make_measure("betweenness_std")(obstacles) == pytest.approx(
+        np.std([expected[v] for v in nodes]), abs=1e-12
+    )
+
+
+def test_betweenness_of_a_corridor_by_hand():
+    # Path of 5 cells: middle cell lies on 2*2 of the 6 pairs not involving it ... in
+    # networkx terms: bc(v_i) = 2 * i * (n-1-i) / ((n-1)(n-2)) counting ordered pairs.
+    obstacles = np.zeros((1, 5), dtype=bool)
+    expected = [2 * i * (4 - i) / (4 * 3) for i in range(5)]
+    assert betweenness_centrality(obstacles) == pytest.approx(expected)
+
+
+def test_betweenness_on_a_maze_with_long_paths_matches_networkx():
+    obstacles = generate_maze(21, 1, np.random.default_rng(4))
+    graph, nodes = grid_graph(obstacles)
+    expected = nx.betweenness_centrality(graph)
+    assert betweenness_centrality(obstacles) == pytest.approx([expected[v] for v in nodes], abs=1e-12)
+
+
+@pytest.mark.parametrize("size,density,seed", [(6, 0.1, 0), (12, 0.15, 1), (20, 0.2, 2), (24, 0.45, 3)])
+def test_lambda2_matches_dense_eigenvalues(size, density, seed):
+    # Small maps go through the dense solver, larger ones through sparse shift-invert.
+    obstacles = random_map(size, density, seed)
+    graph, nodes = grid_graph(obstacles)
+    laplacian = nx.normalized_laplacian_matrix(graph, nodelist=nodes).toarray()
+    expected = np.linalg.eigvalsh(laplacian)[1]
+    assert lambda2(obstacles) == pytest.approx(max(expected, 0.0), abs=1e-9)
+
+
+def test_lambda2_of_a_corridor_and_of_a_split_map():
+    n = 100  # path graph P_n: normalised-Laplacian eigenvalues 1 - cos(pi k / (n - 1))
+    assert lambda2(np.zeros((1, n), dtype=bool)) == pytest.approx(1 - math.cos(math.pi / (n - 1)), rel=1e-8)
+    split = np.zeros((10, 10), dtype=bool)
+    split[:, 5] = True
+    assert lambda2(split) == pytest.approx(0.0, abs=1e-9)
+    assert make_measure("lambda2")(np.zeros((1, n), dtype=bool)) > 0
+
+
+# --- Weisfeiler-Lehman -----------------------------------------------------------------
+
+
+def test_wl_first_iteration_is_the_degree():
+    corridor = np.zeros((1, 3), dtype=bool)  # degrees 1, 2, 1
+    labels, counts = wl_label_counts(corridor, iterations=1)
+    assert sorted(counts.tolist()) == [1, 2]
+    labels3, counts3 = wl_label_counts(corridor)
+    assert counts3.sum() == 3 * WL_ITERATIONS
+
+
+def test_wl_histogram_is_invariant_under_rotation_and_shift():
+    obstacles = random_map(14, 0.3, 5)
+    base = wl_label_counts(obstacles)
+    for variant in (np.rot90(obstacles), np.fliplr(obstacles), np.pad(obstacles, 2, constant_values=True)):
+        labels, counts = wl_label_counts(variant)
+        assert np.array_equal(labels, base[0]) and np.array_equal(counts, base[1])
+    other = wl_label_counts(random_map(14, 0.3, 6))
+    assert not (np.array_equal(other[0], base[0]) and np.array_equal(other[1], base[1]))
+
+
+# --- mazes and the reference ----------------------------------------------------------
+
+
+@pytest.mark.parametrize("width", [1, 2, 4, 8])
+def test_generated_mazes_have_the_movingai_layout(width):
+    maze = generate_maze(64, width, np.random.default_rng(width))
+    period = width + 1
+    assert maze.shape == (64, 64)
+    assert maze[0].all() and maze[:, 0].all()  # wall on top and left only
+    if 63 % period:  # the map is cut inside a corridor, not on a wall line
+        assert not maze[-1].all() and not maze[:, -1].all()
+    assert maze[::period, ::period].all()  # wall lines cross on the period
+    assert not maze[1::period, 1::period].any()  # corridor cells are free
+    assert mapf.is_connected(maze)
+    if width == 1:  # a perfect maze: the free cells form a tree
+        graph, _ = grid_graph(maze)
+        assert nx.is_tree(graph)
+
+
+def test_reference_from_folder_and_disk_cache(tmp_path):
+    rng = np.random.default_rng(0)
+    maps = [generate_maze(32, w, rng) for w in (1, 2)]
+    for i, m in enumerate(maps):
+        mapf.write_map(tmp_path / f"m{i}.map", m)
+    from_files = MazeReference.from_folder(tmp_path)
+    in_memory = MazeReference.from_maps(maps)
+    assert np.array_equal(from_files.tile_counts, in_memory.tile_counts)
+    assert np.array_equal(from_files.wl_counts, in_memory.wl_counts)
+    with pytest.raises(ValueError, match="no files"):
+        MazeReference.from_folder(tmp_path / "empty")
+    cache = tmp_path / "cache"
+    built = MazeReference.generated(seed=3, size=48, mazes_per_width=1, widths=(1, 2), cache_dir=cache)
+    files = list(cache.glob("maze-reference-*.npz"))
+    assert len(files) == 1
+    stored = np.load(files[0])
+    assert np.array_equal(stored["tiles"], built.tile_counts)
+    assert np.array_equal(stored["labels"], built.wl_labels)
+    again = MazeReference.generated(seed=3, size=48, mazes_per_width=1, widths=(1, 2), cache_dir=cache)
+    assert again is built  # the per-process cache
+    other = MazeReference.generated(seed=4, size=48, mazes_per_width=1, widths=(1, 2))
+    assert not np.array_equal(other.tile_counts, built.tile_counts)
+
+
+def total_variation(p: np.ndarray, q: np.ndarray) -> float:
+    return 0.5 * float(np.abs(p - q).sum())
+
+
+def test_generated_reference_matches_the_movingai_mazes():
+    """The key test: the built-in reference stands in for the MovingAI maze512 set.
+
+    Metric: total variation (TV) and smoothed KL between pooled 3x3 tile-pattern
+    distributions. Thresholds: TV < 0.03 and KL < 0.005 (measured on all 60: TV 0.0126,
+    KL 0.0011; two halves of the real set differ by TV 0.0013). A random 30 % map is
+    far: TV > 0.5, KL > 1; a generated maze of one width is far from the pooled set.
+    """
+    if not MAZES.is_dir():
+        pytest.skip(f"{MAZES} absent: the MovingAI maze maps live in /work/shared only")
+    # Maps 0-2 of each width (18 of 60) keep the test fast; the pooled distribution of
+    # any 30 of them differs from the rest by TV 0.0013 only.
+    real = MazeReference.from_folder(MAZES, "maze512-*-[0-2].map")
+    generated = MazeReference.generated()
+    tv = total_variation(generated.tile_distribution, real.tile_distribution)
+    kl = kl_divergence(generated.tile_distribution, real.tile_distribution)
+    assert tv < 0.03 and kl < 0.005
+    noise = random_map(512, 0.3, 0)
+    noise_p = normalise(tile_pattern_counts(noise))
+    assert total_variation(noise_p, real.tile_distribution) > 0.5
+    assert kl_divergence(noise_p, real.tile_distribution) > 1
+    # The WL histograms agree too.
+    p, q = real.wl_distributions(generated.wl_labels, generated.wl_counts)
+    assert kl_divergence(p, q) < 0.005
+    # And the measure gives nearly the same value on a map under either reference.
+    obstacles = generate_maze(32, 2, np.random.default_rng(1))
+    a = make_measure("tile_kl", real)(obstacles)
+    b = make_measure("tile_kl", generated)(obstacles)
+    assert abs(a - b) < 0.05 * a
+
+
+# --- the measure set -------------------------------------------------------------------
+
+
+def test_measure_set_computes_in_order_and_pickles(small_reference):
+    names = list(MEASURE_NAMES)
+    measures = MeasureSet(names, small_reference)
+    obstacles = random_map(16, 0.25, 9)
+    values = measures.compute(obstacles)
+    assert values.shape == (6,) and values.dtype == np.float64
+    assert values[names.index("obstacles")] == obstacles.sum()
+    for name, value in zip(names, values):
+        assert value == pytest.approx(make_measure(name, small_reference)(obstacles))
+    clone = pickle.loads(pickle.dumps(measures))
+    assert np.array_equal(clone.compute(obstacles), values)
+    assert MeasureSet(["lambda2", "obstacles"]).compute(obstacles)[1] == obstacles.sum()
+
+
+def test_unknown_measure_is_a_value_error():
+    with pytest.raises(ValueError, match="unknown measure 'nope'"):
+        MeasureSet(["obstacles", "nope"])

@@ -1,0 +1,312 @@
+"""Tests of services.repair: validity, optimality against independent oracles, edge cases."""
+from __future__ import annotations
+
+import itertools
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from ortools.sat.python import cp_model
+from scipy import ndimage
+
+from services.repair import RepairError, RepairResult, repair_map
+from services.repair._greedy import greedy_choice
+from services.repair._problem import ContractedGraph, count_bounds, realize
+
+RELEASED = Path("/work/shared/data/qdmapper-released")
+
+
+# ----------------------------------------------------------------------------- helpers
+def noise_map(rng: np.random.Generator, h: int, w: int, density: float) -> np.ndarray:
+    """Independent per-cell noise: many small free regions."""
+    return rng.random((h, w)) < density
+
+
+def blobby_map(rng: np.random.Generator, h: int, w: int, density: float,
+               sigma: float = 1.2) -> np.ndarray:
+    """Smoothed noise thresholded at a quantile: NCA-like blobs and corridors."""
+    field = ndimage.gaussian_filter(rng.random((h, w)), sigma)
+    return field < np.quantile(field, density)
+
+
+def paper_bounds(n_cells: int) -> tuple[int, int]:
+    """The paper's 30%-70% obstacle bounds ([307, 717] on 32x32)."""
+    return int(round(0.3 * n_cells)), int(n_cells * 0.7)
+
+
+def assert_valid(result: RepairResult, original: np.ndarray, bounds: tuple[int, int]) -> None:
+    obst = result.obstacles
+    assert obst.shape == original.shape and obst.dtype == bool
+    _, count = ndimage.label(~obst)
+    assert count == 1, "free cells must form one 4-connected component"
+    assert (~obst).sum() >= 2
+    assert bounds[0] <= obst.sum() <= bounds[1]
+    assert result.hamming == int((obst != original).sum())
+    assert 0 <= result.lower_bound <= result.hamming
+    assert result.optimal == (result.hamming == result.lower_bound)
+    assert result.method in {"unchanged", "steiner", "greedy", "cpsat"}
+
+
+def greedy_hamming(obst: np.ndarray, bounds: tuple[int, int]) -> int:
+    graph = ContractedGraph(obst)
+    limits = count_bounds(obst.size, bounds)
+    return int((realize(graph, limits, greedy_choice(graph, limits)) != obst).sum())
+
+
+def oracle_cpsat(obst: np.ndarray, bounds: tuple[int, int], upper: int) -> int:
+    """Minimum Hamming distance by an independent cell-level CP-SAT model, solved to optimum.
+
+    Free cell variables, a root variable per cell (the lowest-index free cell), single-
+    commodity flow along grid edges between free cells (the root supplies every free
+    cell one unit). ``upper`` (a known valid repair's distance) only prunes: the model
+    still has to prove that nothing below its answer exists.
+    """
+    h, w = obst.shape
+    n = h * w
+    m = cp_model.CpModel()
+    free = [m.NewBoolVar(f"x{c}") for c in range(n)]
+    root = [m.NewBoolVar(f"r{c}") for c in range(n)]
+    m.AddExactlyOne(root)
+    arcs = []
+    for r, c in itertools.product(range(h), range(w)):
+        for dr, dc in ((0, 1), (1, 0), (0, -1), (-1, 0)):
+            rr, cc = r + dr, c + dc
+            if 0 <= rr < h and 0 <= cc < w:
+                arcs.append((r * w + c, rr * w + cc))
+    flow = {a: m.NewIntVar(0, n, f"f{a}") for a in arcs}
+    for (u, v), f in flow.items():
+        m.Add(f == 0).OnlyEnforceIf(free[u].Not())
+        m.Add(f == 0).OnlyEnforceIf(free[v].Not())
+    for c in range(n):
+        m.AddImplication(root[c], free[c])
+        for before in range(c):
+            m.AddImplication(root[c], free[before].Not())
+        supply = m.NewIntVar(0, n, f"s{c}")
+        m.Add(supply == 0).OnlyEnforceIf(root[c].Not())
+        inflow = sum(f for (u, v), f in flow.items() if v == c)
+        outflow = sum(f for (u, v), f in flow.items() if u == c)
+        m.Add(inflow - outflow == free[c] - supply)
+    n_free = sum(free)
+    m.Add(n_free >= max(2, n - bounds[1]))
+    m.Add(n_free <= n - bounds[0])
+    flat = obst.ravel()
+    distance = sum(free[c] if flat[c] else 1 - free[c] for c in range(n))
+    m.Add(distance <= upper)
+    m.Minimize(distance)
+    solver = cp_model.CpSolver()
+    solver.parameters.num_workers = 2
+    solver.parameters.max_time_in_seconds = 120.0
+    status = solver.Solve(m)
+    assert status == cp_model.OPTIMAL, solver.StatusName(status)
+    return int(round(solver.ObjectiveValue()))
+
+
+@pytest.fixture(scope="module")
+def valid_4x4() -> tuple[np.ndarray, np.ndarray]:
+    """Every 4x4 map whose free cells are one component of >= 2 cells: (maps bits, counts)."""
+    codes = np.arange(1 << 16)
+    bits = ((codes[:, None] >> np.arange(16)) & 1).astype(bool)
+    keep = []
+    for code, row in zip(codes, bits):
+        free = ~row.reshape(4, 4)
+        if free.sum() >= 2 and ndimage.label(free)[1] == 1:
+            keep.append(code)
+    keep = np.array(keep)
+    return bits[keep], bits[keep].sum(axis=1)
+
+
+# ----------------------------------------------------------------------------- validity
+@pytest.mark.parametrize("size", [8, 12, 16, 24, 32])
+@pytest.mark.parametrize("kind", ["noise", "blobby"])
+def test_random_maps_valid_and_not_worse_than_greedy(size: int, kind: str) -> None:
+    rng = np.random.default_rng(size * 7 + len(kind))
+    bounds = paper_bounds(size * size)
+    for _ in range(3):
+        density = rng.uniform(0.3, 0.7)
+        make = noise_map if kind == "noise" else blobby_map
+        obst = make(rng, size, size, density)
+        result = repair_map(obst, bounds, time_limit=2.0)
+        assert_valid(result, obst, bounds)
+        assert result.hamming <= greedy_hamming(obst, bounds)
+
+
+def test_non_square_map() -> None:
+    rng = np.random.default_rng(5)
+    obst = blobby_map(rng, 10, 23, 0.5)
+    bounds = paper_bounds(obst.size)
+    result = repair_map(obst, bounds)
+    assert_valid(result, obst, bounds)
+
+
+# ----------------------------------------------------------------------------- optimality
+def test_matches_brute_force_on_4x4(valid_4x4: tuple[np.ndarray, np.ndarray]) -> None:
+    maps, counts = valid_4x4
+    rng = np.random.default_rng(0)
+    for trial in range(60):
+        obst = rng.random((4, 4)) < rng.uniform(0.2, 0.8)
+        lb = int(rng.integers(0, 9))
+        ub = int(rng.integers(lb, 17))
+        ok = (counts >= lb) & (counts <= ub)
+        if not ok.any():
+            with pytest.raises(RepairError):
+                repair_map(obst, (lb, ub))
+            continue
+        best = int((maps[ok] != obst.ravel()).sum(axis=1).min())
+        for work in (None, 0.0):  # exact DP, then CP-SAT forced
+            kwargs = {} if work is None else {"max_steiner_work": work}
+            result = repair_map(obst, (lb, ub), **kwargs)
+            assert_valid(result, obst, (lb, ub))
+            assert result.hamming == best, (trial, obst.astype(int), lb, ub)
+            assert result.optimal
+
+
+@pytest.mark.parametrize("size,seed", [(6, 1), (6, 2), (7, 3), (8, 4)])
+def test_matches_cpsat_oracle(size: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    cases = [
+        (blobby_map(rng, size, size, 0.5, sigma=0.8), paper_bounds(size * size)),
+        (noise_map(rng, size, size, 0.45), paper_bounds(size * size)),
+        (noise_map(rng, size, size, 0.2), (int(0.6 * size * size), size * size)),  # lb binds
+        (noise_map(rng, size, size, 0.8), (0, int(0.5 * size * size))),  # ub binds
+    ]
+    for obst, bounds in cases:
+        results = [repair_map(obst, bounds, time_limit=30.0),
+                   repair_map(obst, bounds, time_limit=30.0, max_steiner_work=0.0)]
+        best = oracle_cpsat(obst, bounds, upper=max(r.hamming for r in results))
+        for result in results:
+            assert_valid(result, obst, bounds)
+            assert result.hamming == best
+            assert result.optimal, result.message
+
+
+def test_steiner_claims_are_exact_on_blobby_maps() -> None:
+    """Where the DP claims optimality, the forced-CP-SAT path (a different model) agrees."""
+    rng = np.random.default_rng(11)
+    checked = 0
+    for _ in range(6):
+        obst = blobby_map(rng, 12, 12, rng.uniform(0.4, 0.6), sigma=1.0)
+        bounds = paper_bounds(obst.size)
+        dp = repair_map(obst, bounds)
+        cp = repair_map(obst, bounds, time_limit=30.0, max_steiner_work=0.0)
+        assert_valid(dp, obst, bounds)
+        if dp.method == "steiner" and cp.optimal:
+            assert dp.hamming == cp.hamming
+            checked += 1
+    assert checked >= 3
+
+
+# ----------------------------------------------------------------------------- bounds
+def test_lower_bound_binds_on_mostly_empty_map() -> None:
+    rng = np.random.default_rng(3)
+    obst = rng.random((20, 20)) < 0.05
+    bounds = (240, 400)  # 60 % obstacles at least
+    result = repair_map(obst, bounds)
+    assert_valid(result, obst, bounds)
+    assert result.obstacles.sum() == 240
+    # Each missing obstacle costs a flip; closing originally free cells suffices.
+    assert result.hamming == 240 - int(obst.sum())
+    assert result.optimal
+
+
+def test_upper_bound_binds_on_mostly_full_map() -> None:
+    rng = np.random.default_rng(4)
+    obst = rng.random((20, 20)) < 0.9
+    bounds = (0, 200)
+    result = repair_map(obst, bounds)
+    assert_valid(result, obst, bounds)
+    assert result.obstacles.sum() <= 200
+    assert result.hamming >= int(obst.sum()) - 200
+
+
+def test_all_obstacle_map() -> None:
+    obst = np.ones((10, 10), dtype=bool)
+    result = repair_map(obst, (30, 70))
+    assert_valid(result, obst, (30, 70))
+    assert result.hamming == 30 and result.optimal
+
+
+def test_all_free_map_with_lower_bound() -> None:
+    obst = np.zeros((10, 10), dtype=bool)
+    result = repair_map(obst, (30, 70))
+    assert_valid(result, obst, (30, 70))
+    assert result.hamming == 30 and result.optimal
+
+
+@pytest.mark.parametrize("bounds", [(99, 100), (100, 100), (60, 50), (-5, -1)])
+def test_impossible_bounds_raise(bounds: tuple[int, int]) -> None:
+    with pytest.raises(RepairError):
+        repair_map(np.zeros((10, 10), dtype=bool), bounds)
+
+
+def test_single_cell_grid_raises() -> None:
+    with pytest.raises(RepairError):
+        repair_map(np.zeros((1, 1), dtype=bool), (0, 1))
+
+
+# ----------------------------------------------------------------------------- misc
+def test_valid_map_is_unchanged() -> None:
+    obst = np.zeros((8, 8), dtype=bool)
+    obst[2:6, 3] = True
+    result = repair_map(obst, (2, 40))
+    assert result.method == "unchanged"
+    assert result.hamming == 0 and result.lower_bound == 0 and result.optimal
+    assert np.array_equal(result.obstacles, obst)
+    assert result.obstacles is not obst
+
+
+def test_out_of_bounds_connected_map_is_changed() -> None:
+    obst = np.zeros((8, 8), dtype=bool)
+    result = repair_map(obst, (5, 40))
+    assert_valid(result, obst, (5, 40))
+    assert result.hamming == 5 and result.method != "unchanged"
+
+
+def test_input_not_modified_and_result_frozen() -> None:
+    rng = np.random.default_rng(8)
+    obst = noise_map(rng, 16, 16, 0.5)
+    copy = obst.copy()
+    result = repair_map(obst, paper_bounds(obst.size), time_limit=1.0)
+    assert np.array_equal(obst, copy)
+    with pytest.raises(AttributeError):
+        result.hamming = 0  # type: ignore[misc]
+
+
+def test_deterministic() -> None:
+    rng = np.random.default_rng(9)
+    for make in (noise_map, blobby_map):
+        obst = make(rng, 24, 24, 0.5)
+        bounds = paper_bounds(obst.size)
+        a = repair_map(obst, bounds, time_limit=3.0, seed=1)
+        b = repair_map(obst, bounds, time_limit=3.0, seed=1)
+        if a.optimal and b.optimal:  # a wall-clock limit may stop CP-SAT at different points
+            assert a.hamming == b.hamming
+        if a.method == b.method and a.method in {"steiner", "greedy", "unchanged"}:
+            assert np.array_equal(a.obstacles, b.obstacles)
+
+
+def test_int_map_accepted() -> None:
+    obst = np.zeros((6, 6), dtype=np.int64)
+    obst[:, 3] = 1
+    result = repair_map(obst, (3, 25))
+    assert_valid(result, obst.astype(bool), (3, 25))
+    assert result.hamming == 1 and result.optimal
+
+
+def _released_maps() -> list[Path]:
+    return sorted(RELEASED.glob("*/*.json")) if RELEASED.is_dir() else []
+
+
+def test_released_maps_unchanged_and_perturbed_repairable() -> None:
+    paths = _released_maps()
+    if not paths:
+        pytest.skip(f"released QD-MAPPER maps not found under {RELEASED}")
+    rng = np.random.default_rng(12)
+    for path in paths[:10]:
+        layout = json.loads(path.read_text())["layout"]
+        obst = np.array([[ch != "." for ch in row] for row in layout])
+        bounds = (307, 717)
+        assert repair_map(obst, bounds).method == "unchanged", path.name
+        noisy = obst ^ (rng.random(obst.shape) < 0.03)
+        result = repair_map(noisy, bounds, time_limit=5.0)
+        assert_valid(result, noisy, bounds)
