@@ -4,7 +4,7 @@ from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
 
-from api.routers import algorithms, experiments
+from api.routers import algorithms, experiments, validations
 from services import Coordinator, Settings
 
 
@@ -23,10 +23,10 @@ def create_app(settings: Settings | None = None, run_queue: bool = True) -> Fast
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         if run_queue:
-            coordinator.queue.start()
+            coordinator.start()
         yield
         if run_queue:
-            coordinator.queue.stop()
+            coordinator.stop()
 
     app = FastAPI(
         title="QD-MAPPER",
@@ -36,6 +36,7 @@ def create_app(settings: Settings | None = None, run_queue: bool = True) -> Fast
     )
     app.state.coordinator = coordinator
     app.include_router(experiments.router)
+    app.include_router(validations.router)
     app.include_router(algorithms.router)
 
     @app.get("/health", tags=["health"])

@@ -11,6 +11,8 @@ import httpx
 import yaml
 from pydantic import ValidationError
 
+from mapf import format_map
+
 DEFAULT_URL = "http://127.0.0.1:8000"
 _POLL_SECONDS = 2.0
 _FINAL = {"done", "failed", "cancelled"}
@@ -148,6 +150,65 @@ def cmd_run(args) -> int:
     return _report(view, None)
 
 
+def _algorithm_spec(text: str) -> dict:
+    """NAME or NAME:TIME_LIMIT, as given to --algorithm."""
+    name, _, limit = text.partition(":")
+    if not limit:
+        return {"name": name}
+    try:
+        return {"name": name, "time_limit": float(limit)}
+    except ValueError as error:
+        raise UsageError(f"--algorithm {text}: the time limit after ':' must be a number") from error
+
+
+def cmd_validate(args) -> int:
+    """Run algorithms on K fresh even instances of map files; print a table, write CSV."""
+    from services import ConfigProblem, Coordinator, Settings, ValidationRequest, read_map_file, report_csv, report_text
+
+    maps = []
+    for path in args.maps:
+        try:
+            maps.append(read_map_file(path))
+        except (OSError, ValueError, KeyError) as error:
+            raise UsageError(f"cannot read map {path}: {error}") from error
+    try:
+        request = ValidationRequest(
+            maps=[{"name": name, "map": format_map(obstacles)} for name, obstacles in maps],
+            algorithms=[_algorithm_spec(text) for text in args.algorithm],
+            instances=args.instances,
+            agents=args.agents,
+            seed=args.seed,
+        )
+    except ValidationError as error:
+        raise UsageError(f"invalid validation request\n{_format_errors(error.errors())}") from error
+    coordinator = Coordinator(Settings.from_env(data_dir=args.data_dir))
+    for index, spec in enumerate(request.algorithms):
+        problem = coordinator.registry.problem(spec.name)
+        if problem:
+            raise UsageError(str(ConfigProblem(("algorithm", index), problem)))
+    started = time.monotonic()
+    shown = [0.0]
+    interactive = sys.stderr.isatty()
+
+    def progress(done: int, total: int) -> None:
+        elapsed = time.monotonic() - started
+        if not interactive and done < total and elapsed - shown[0] < 10:
+            return  # one line every 10 s in logs; a live line on a terminal
+        shown[0] = elapsed
+        rate = done / elapsed if elapsed else 0.0
+        eta = f"{(total - done) / rate:.0f} s" if rate else "-"
+        line = f"{done}/{total} runs, {rate:.1f} runs/s, ETA {eta}"
+        print(f"\r{line}   " if interactive else line, end="" if interactive else "\n", file=sys.stderr, flush=True)
+
+    rows = coordinator.validations.validator.run(maps, request, progress)
+    print(file=sys.stderr)
+    print(report_text(rows))
+    if args.csv:
+        Path(args.csv).write_text(report_csv(rows))
+        print(f"CSV: {args.csv}")
+    return 0
+
+
 def cmd_status(args) -> int:
     """Print one experiment's status, or all of them."""
     with _client(args.url) as client:
@@ -192,6 +253,17 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("config")
     run.add_argument("--data-dir", type=Path)
     run.set_defaults(handler=cmd_run)
+
+    validate = commands.add_parser("validate", help="run algorithms on K fresh even instances of map files")
+    validate.add_argument("maps", nargs="+", type=Path, help="MovingAI .map files or released QD-MAPPER .json maps")
+    validate.add_argument("--algorithm", action="append", required=True, metavar="NAME[:SECONDS]",
+                          help="algorithm and optional time limit; repeat for several")
+    validate.add_argument("--agents", type=int, required=True)
+    validate.add_argument("--instances", type=int, default=200, help="K instances per map (default 200)")
+    validate.add_argument("--seed", type=int, default=0)
+    validate.add_argument("--csv", type=Path, help="also write the report as CSV")
+    validate.add_argument("--data-dir", type=Path)
+    validate.set_defaults(handler=cmd_validate)
     return parser
 
 

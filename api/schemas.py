@@ -77,3 +77,28 @@ class AlgorithmOut(BaseModel):
     description: str
     available: bool
     problem: str | None
+
+
+class ValidationLineOut(BaseModel):
+    """One map x algorithm line of a validation report."""
+
+    map: str
+    algorithm: str
+    instances: int
+    solved_fraction: float
+    mean_success_rate: float
+    mean_runtime: float
+    failed_runs: int
+
+
+class ValidationOut(BaseModel):
+    """A validation job: status, progress and (when done) its report."""
+
+    id: int
+    status: str
+    error: str
+    runs_done: int
+    runs_total: int
+    progress: float
+    report: list[ValidationLineOut]
+    csv_url: str

@@ -11,6 +11,15 @@ from services._search import MapSearch
 from services._service import ConfigProblem, Coordinator, NotFoundError
 from services._settings import Settings
 from services._storage import ExperimentStatus, Store
+from services._validation import (
+    MapSource,
+    ValidationRequest,
+    ValidationRow,
+    Validator,
+    read_map_file,
+    report_csv,
+    report_text,
+)
 
 __all__ = [
     "BUILTIN_ALGORITHMS",
@@ -25,16 +34,23 @@ __all__ = [
     "ExperimentRunner",
     "ExperimentStatus",
     "MapSearch",
+    "MapSource",
     "MetricSpec",
     "NotFoundError",
     "ObjectiveRule",
     "Score",
     "Settings",
     "Store",
+    "ValidationRequest",
+    "ValidationRow",
+    "Validator",
     "build_evaluation_spec",
     "ensure_ray",
     "evaluate_map",
     "load_config",
+    "read_map_file",
+    "report_csv",
+    "report_text",
     "rsr_value",
     "runtime_value",
     "work_value",

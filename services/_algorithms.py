@@ -3,9 +3,14 @@
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from services._config import AlgorithmSpec, Metric
 from workers import SolverCommand
+from workers.adapters import ADAPTER_KINDS, AdapterSpec
 
 
 @dataclass(frozen=True)
@@ -25,6 +30,8 @@ class AlgorithmInfo:
         Default makespan limit M.
     description : str
         One line for listings.
+    adapter : AdapterSpec | None
+        For a reference program run through its adapter (``program`` is then unused).
     """
 
     name: str
@@ -32,6 +39,7 @@ class AlgorithmInfo:
     metric: Metric
     makespan_limit: int
     description: str
+    adapter: AdapterSpec | None = None
 
 
 BUILTIN_ALGORITHMS = (
@@ -69,7 +77,10 @@ class AlgorithmRegistry:
 
     def executable(self, name: str) -> list[str]:
         """The argv prefix of an algorithm, with the binary's absolute path."""
-        program = self.info(name).program
+        info = self.info(name)
+        if info.adapter is not None:
+            return info.adapter.argv()
+        program = info.program
         if program[0] == "@python":
             return [sys.executable, *program[1:]]
         path = Path(program[0]) if Path(program[0]).is_absolute() else self.solver_dir / program[0]
@@ -79,6 +90,8 @@ class AlgorithmRegistry:
         """Why ``name`` cannot run here, or None when it can."""
         if name not in self._algorithms:
             return f"unknown algorithm {name!r}; registered: {', '.join(self.names())}"
+        if self.info(name).adapter is not None:
+            return self.info(name).adapter.problem()
         argv = self.executable(name)
         if argv[0] != sys.executable and not Path(argv[0]).is_file():
             return f"solver binary {argv[0]} is not built (run `make solvers`)"
@@ -93,3 +106,58 @@ class AlgorithmRegistry:
             time_limit=spec.time_limit,
             makespan_limit=spec.makespan_limit or info.makespan_limit,
         )
+
+
+class _AdapterEntry(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    kind: Literal[ADAPTER_KINDS]  # type: ignore[valid-type]
+    binary: str
+    extra: str = ""
+
+
+class SolverEntry(BaseModel):
+    """One user solver in the server-side solvers file.
+
+    Exactly one of ``program`` (a binary that follows the project's contract, absolute
+    path first, then fixed arguments) or ``adapter`` (a reference EECBS, PBS, lacam3 or
+    pibt2 build, run through its adapter).
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")
+    program: list[str] | None = None
+    adapter: _AdapterEntry | None = None
+    metric: Metric
+    makespan_limit: int = Field(1000, ge=1)
+    description: str = ""
+
+    @model_validator(mode="after")
+    def _one_way_to_run(self) -> "SolverEntry":
+        if (self.program is None) == (self.adapter is None):
+            raise ValueError("give exactly one of 'program' or 'adapter'")
+        binary = self.program[0] if self.program else self.adapter.binary
+        if not Path(binary).is_absolute():
+            raise ValueError(f"solver paths must be absolute, not {binary!r}")
+        return self
+
+    def info(self) -> AlgorithmInfo:
+        """The registration this entry makes."""
+        adapter = AdapterSpec(self.adapter.kind, self.adapter.binary, self.adapter.extra) if self.adapter else None
+        return AlgorithmInfo(
+            self.name, tuple(self.program or ()), self.metric, self.makespan_limit, self.description or self.name, adapter
+        )
+
+
+def load_solvers_file(path: Path) -> tuple[AlgorithmInfo, ...]:
+    """Read a server-side solvers file (YAML: ``solvers: [entries]``); ValueError on problems."""
+    try:
+        data = yaml.safe_load(Path(path).read_text()) or {}
+        entries = [SolverEntry.model_validate(entry) for entry in data.get("solvers", [])]
+    except (OSError, yaml.YAMLError, ValidationError, AttributeError) as error:
+        raise ValueError(f"solvers file {path}: {error}") from error
+    builtin = {info.name for info in BUILTIN_ALGORITHMS}
+    names = [entry.name for entry in entries]
+    clashes = sorted(builtin & set(names)) + sorted({n for n in names if names.count(n) > 1})
+    if clashes:
+        raise ValueError(f"solvers file {path}: names already taken: {', '.join(clashes)}")
+    return tuple(entry.info() for entry in entries)

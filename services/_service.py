@@ -6,13 +6,14 @@ from pathlib import Path
 import numpy as np
 
 from mapf import parse_map, parse_scen
-from services._algorithms import AlgorithmRegistry
+from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmRegistry, load_solvers_file
 from services._config import ExperimentConfig
 from services._figures import archive_heatmap_png, render_map_png
 from services._queue import ExperimentQueue
 from services._runner import ExperimentRunner, evaluation_rate
 from services._settings import Settings
-from services._storage import ArchiveCellRow, EvaluationRow, ExperimentRow, Store
+from services._storage import ArchiveCellRow, EvaluationRow, ExperimentRow, Store, ValidationJobRow
+from services._validation import MapSource, ValidationJobs, ValidationRequest, ValidationRow, Validator
 
 
 class NotFoundError(LookupError):
@@ -41,9 +42,20 @@ class Coordinator:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         self.settings = settings
         self.store = Store(settings.database_url)
-        self.registry = AlgorithmRegistry(settings.solver_dir)
+        extra = load_solvers_file(settings.solvers_file) if settings.solvers_file else ()
+        self.registry = AlgorithmRegistry(settings.solver_dir, BUILTIN_ALGORITHMS + extra)
         self.runner = ExperimentRunner(self.store, settings, self.registry)
         self.queue = ExperimentQueue(self.store, self.runner, on_finished=self.export)
+        self.validations = ValidationJobs(self.store, Validator(settings, self.registry), self.resolve_map)
+
+    def start(self) -> None:
+        """Start the background work: the experiment queue and unfinished validations."""
+        self.queue.start()
+        self.validations.resume_unfinished()
+
+    def stop(self) -> None:
+        """Stop the experiment queue (the running experiment is requeued)."""
+        self.queue.stop()
 
     # -- experiments ---------------------------------------------------------------
     def check(self, config: ExperimentConfig) -> None:
@@ -162,6 +174,40 @@ class Coordinator:
         values = np.array([value for value, _, _ in shown])
         label, cmap = (shown[0][1], shown[0][2]) if shown else ("value", "viridis")
         return archive_heatmap_png(config, measures, values, label, cmap)
+
+    # -- validation -------------------------------------------------------------------
+    def resolve_map(self, source: MapSource, index: int) -> tuple[str, np.ndarray]:
+        """The name and obstacles of a map to validate (an archive elite or given text)."""
+        if source.map is not None:
+            return source.name or f"map-{index}", parse_map(source.map)
+        _, evaluation = self.elite(source.experiment_id, source.cell)
+        return source.name or f"experiment-{source.experiment_id}-cell-{source.cell}", parse_map(evaluation.repaired_map)
+
+    def submit_validation(self, request: ValidationRequest) -> int:
+        """Check and start a validation job; return its id."""
+        for index, algorithm in enumerate(request.algorithms):
+            problem = self.registry.problem(algorithm.name)
+            if problem:
+                raise ConfigProblem(("algorithms", index, "name"), problem)
+        for index, source in enumerate(request.maps):
+            if source.map is None:
+                try:
+                    self.elite(source.experiment_id, source.cell)
+                except NotFoundError as error:
+                    raise ConfigProblem(("maps", index), str(error)) from error
+        return self.validations.submit(request)
+
+    def validation(self, job_id: int) -> ValidationJobRow:
+        """A validation job; NotFoundError when absent."""
+        row = self.store.validation(job_id)
+        if row is None:
+            raise NotFoundError(f"no validation {job_id}")
+        return row
+
+    @staticmethod
+    def validation_rows(row: ValidationJobRow) -> list[ValidationRow]:
+        """The report lines of a finished validation job."""
+        return [ValidationRow(**line) for line in json.loads(row.report_json)]
 
     # -- files ------------------------------------------------------------------------
     def export_dir(self, experiment_id: int) -> Path:

@@ -129,6 +129,20 @@ class ArchiveCellRow(Base):
     evaluation_id: Mapped[int] = mapped_column(ForeignKey("evaluations.id"))
 
 
+class ValidationJobRow(Base):
+    """A validation run: algorithms on K fresh instances of chosen maps."""
+
+    __tablename__ = "validations"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    request_json: Mapped[str] = mapped_column(Text)
+    status: Mapped[str] = mapped_column(String(20), default="queued")
+    error: Mapped[str] = mapped_column(Text, default="")
+    runs_total: Mapped[int] = mapped_column(Integer)
+    runs_done: Mapped[int] = mapped_column(Integer, default=0)
+    report_json: Mapped[str] = mapped_column(Text, default="[]")
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
 class Store:
     """Access to one SQLite database, with the pragmas and locking it needs.
 
@@ -270,6 +284,31 @@ class Store:
         """One archive cell, or None."""
         with self.session() as session:
             return session.get(ArchiveCellRow, (experiment_id, cell_index))
+
+
+    def add_validation(self, request_json: str, runs_total: int) -> int:
+        """Store a new validation job; return its id."""
+        with self.session() as session:
+            row = ValidationJobRow(request_json=request_json, runs_total=runs_total)
+            session.add(row)
+            session.flush()
+            return row.id
+
+    def validation(self, job_id: int) -> ValidationJobRow | None:
+        """One validation job, or None."""
+        with self.session() as session:
+            return session.get(ValidationJobRow, job_id)
+
+    def update_validation(self, job_id: int, **values) -> None:
+        """Set columns of one validation job."""
+        with self.session() as session:
+            session.execute(update(ValidationJobRow).where(ValidationJobRow.id == job_id).values(**values))
+
+    def unfinished_validations(self) -> list[int]:
+        """Validation jobs that are queued or were running when a coordinator stopped."""
+        with self.session() as session:
+            query = select(ValidationJobRow.id).where(ValidationJobRow.status.in_(("queued", "running")))
+            return list(session.scalars(query))
 
 
 def dumps(value) -> str:

@@ -23,8 +23,8 @@ def _tiny(tmp_path):
     return obstacles, map_path, scen_path
 
 
-def _fake(mode, time_limit=2.0, grace=1.0):
-    return SolverCommand("fake", (sys.executable, str(FAKE), mode), time_limit, 100, grace)
+def _fake(mode, time_limit=2.0, grace=1.0, wall_factor=4.0):
+    return SolverCommand("fake", (sys.executable, str(FAKE), mode), time_limit, 100, grace, wall_factor)
 
 
 @pytest.mark.parametrize(
@@ -43,11 +43,18 @@ def test_misbehaving_solvers_become_failed_runs(tmp_path, mode, reason):
     assert result.success_rate == 0.0
 
 
-def test_a_hanging_solver_is_killed_after_the_limit_plus_grace(tmp_path):
+def test_a_sleeping_hung_solver_is_killed_at_the_wall_deadline(tmp_path):
     obstacles, map_path, scen_path = _tiny(tmp_path)
-    result = run_instance(_fake("hang", time_limit=0.5, grace=0.5), obstacles, map_path, scen_path, 2, 0, 0)
+    result = run_instance(_fake("hang", time_limit=0.5, grace=0.5, wall_factor=2.0), obstacles, map_path, scen_path, 2, 0, 0)
     assert result.status == "failed" and "killed" in result.reason
-    assert 1.0 <= result.wall_seconds < 10.0
+    assert 2.0 <= result.wall_seconds < 10.0
+
+
+def test_a_spinning_solver_is_killed_once_its_cpu_budget_is_spent(tmp_path):
+    obstacles, map_path, scen_path = _tiny(tmp_path)
+    result = run_instance(_fake("spin", time_limit=0.3, grace=0.3, wall_factor=100.0), obstacles, map_path, scen_path, 2, 0, 0)
+    assert result.status == "failed" and "killed" in result.reason
+    assert 0.6 <= result.cpu_seconds < 5.0
 
 
 def test_cpu_time_comes_from_the_os_not_the_solver(tmp_path):
@@ -76,7 +83,7 @@ def test_run_process_kills_the_whole_process_group(tmp_path):
     child.write_text(f"import time\ntime.sleep(2)\nopen({str(marker)!r}, 'w').close()\n")
     parent = tmp_path / "parent.py"
     parent.write_text(f"import subprocess, sys, time\nsubprocess.Popen([sys.executable, {str(child)!r}])\ntime.sleep(60)\n")
-    outcome = run_process([sys.executable, str(parent)], 0.5)
+    outcome = run_process([sys.executable, str(parent)], 5.0, 0.5)
     assert outcome.killed and outcome.returncode is None
     time.sleep(2.5)
     assert not marker.exists()

@@ -1,4 +1,4 @@
-"""Running a child process with a hard wall-clock deadline and OS-measured CPU time."""
+"""Running a child process with hard CPU and wall-clock deadlines and OS-measured CPU time."""
 
 import os
 import signal
@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 _POLL_SECONDS = 0.005
 _STDERR_TAIL = 2000
+_CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 
 
 @dataclass(frozen=True)
@@ -23,7 +24,7 @@ class ProcessOutcome:
     wall_seconds : float
         Wall-clock time from start to exit.
     killed : bool
-        True when the deadline passed and the process group was killed.
+        True when a deadline passed and the process group was killed.
     stderr : str
         The last characters the child wrote to stderr.
     """
@@ -35,12 +36,18 @@ class ProcessOutcome:
     stderr: str
 
 
-def run_process(argv: list[str], deadline_seconds: float, cwd: str | None = None) -> ProcessOutcome:
-    """Run ``argv``, killing its whole process group once ``deadline_seconds`` pass.
+def run_process(
+    argv: list[str], cpu_deadline: float, wall_deadline: float | None = None, cwd: str | None = None
+) -> ProcessOutcome:
+    """Run ``argv``, killing its whole process group past either deadline.
 
-    The child gets its own session so that a solver that forks helpers is killed whole;
-    its CPU time comes from the kernel's rusage, not from what it reports.
+    ``cpu_deadline`` bounds the child's own CPU seconds, so a loaded machine does not
+    cut a solver short that is still within its CPU budget; ``wall_deadline`` (default
+    the CPU deadline) catches a child that hangs without using CPU. The child gets its
+    own session so that a solver that forks helpers is killed whole; its CPU time comes
+    from the kernel's rusage, not from what it reports.
     """
+    wall_deadline = cpu_deadline if wall_deadline is None else wall_deadline
     start = time.monotonic()
     with open(os.devnull, "rb") as stdin, subprocess.Popen(
         argv,
@@ -58,7 +65,7 @@ def run_process(argv: list[str], deadline_seconds: float, cwd: str | None = None
             _drain(child.stderr, stderr_chunks)
             if pid:
                 break
-            if time.monotonic() - start > deadline_seconds:
+            if time.monotonic() - start > wall_deadline or _cpu_seconds(child.pid) > cpu_deadline:
                 _kill_group(child.pid)
                 pid, status, usage = os.wait4(child.pid, 0)
                 killed = True
@@ -92,6 +99,17 @@ def _drain(stream, chunks: list[bytes]) -> None:
         if sum(len(chunk) for chunk in chunks) > 4 * _STDERR_TAIL:
             joined = b"".join(chunks)[-_STDERR_TAIL:]
             chunks[:] = [joined]
+
+
+def _cpu_seconds(pid: int) -> float:
+    """CPU seconds a running process has used so far (user + system, from /proc)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as stream:
+            fields = stream.read().rsplit(b")", 1)[1].split()
+    except OSError:
+        return 0.0
+    # After the command name: state is field 3, utime field 14 and stime field 15.
+    return (int(fields[11]) + int(fields[12])) / _CLOCK_TICKS
 
 
 def _kill_group(pid: int) -> None:

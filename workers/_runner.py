@@ -27,7 +27,10 @@ class SolverCommand:
     makespan_limit : int
         Passed as --makespan-limit.
     grace_seconds : float
-        Wall-clock slack past the time limit before the process group is killed.
+        CPU-time slack past the time limit before the process group is killed.
+    wall_factor : float
+        A run is also killed after ``wall_factor`` x (limit + grace) wall seconds, which
+        catches solvers that hang without using CPU even on a loaded machine.
     """
 
     algorithm: str
@@ -35,6 +38,17 @@ class SolverCommand:
     time_limit: float
     makespan_limit: int
     grace_seconds: float = 5.0
+    wall_factor: float = 4.0
+
+    @property
+    def cpu_deadline(self) -> float:
+        """CPU seconds after which the solver is killed."""
+        return self.time_limit + self.grace_seconds
+
+    @property
+    def wall_deadline(self) -> float:
+        """Wall seconds after which the solver is killed."""
+        return self.wall_factor * self.cpu_deadline
 
 
 @dataclass(frozen=True)
@@ -115,12 +129,13 @@ def run_instance(
         "--output", str(output),
     ]  # fmt: skip
     try:
-        outcome = run_process(argv, command.time_limit + command.grace_seconds, cwd=str(scen_path.parent))
+        outcome = run_process(argv, command.cpu_deadline, command.wall_deadline, cwd=str(scen_path.parent))
     except OSError as error:
         return _failed(command, instance, agents, f"could not start solver: {error}", 0.0, 0.0)
     cpu, wall = outcome.cpu_seconds, outcome.wall_seconds
     if outcome.killed:
-        return _failed(command, instance, agents, f"killed after {wall:.1f} s wall (hung past the time limit)", cpu, wall)
+        reason = f"killed after {cpu:.1f} s CPU, {wall:.1f} s wall: ran past its {command.time_limit} s limit"
+        return _failed(command, instance, agents, reason, cpu, wall)
     if outcome.returncode != 0:
         return _failed(command, instance, agents, f"exit code {outcome.returncode}: {outcome.stderr.strip()[-300:]}", cpu, wall)
     try:

@@ -1,5 +1,5 @@
 """HTTP routers of the coordinator."""
 
-from api.routers import algorithms, experiments
+from api.routers import algorithms, experiments, validations
 
-__all__ = ["algorithms", "experiments"]
+__all__ = ["algorithms", "experiments", "validations"]

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._problem import UNREACHABLE, Choice, ContractedGraph, CountBounds, choice_cost
+from ._problem import (UNREACHABLE, Choice, ContractedGraph, CountBounds, choice_cost,
+                       cost_of)
 
 
 def greedy_choice(graph: ContractedGraph, bounds: CountBounds, n_roots: int = 3) -> Choice:
@@ -19,16 +20,11 @@ def greedy_choice(graph: ContractedGraph, bounds: CountBounds, n_roots: int = 3)
     best_cost = 0
     for root in range(min(n_roots, graph.n_regions)):
         choice = _prune(graph, bounds, _grow(graph, bounds, root), root)
-        cost = _cost(graph, bounds, choice)
+        cost = cost_of(graph, bounds, choice)
         if best is None or cost < best_cost:
             best, best_cost = choice, cost
     assert best is not None
     return best
-
-
-def _cost(graph: ContractedGraph, bounds: CountBounds, choice: Choice) -> int:
-    size = int(graph.region_sizes[list(choice.kept)].sum())
-    return choice_cost(graph, bounds, size, len(choice.tunnel))
 
 
 def grow_from(graph: ContractedGraph, bounds: CountBounds, start: Choice) -> Choice:
@@ -75,7 +71,7 @@ def _prune(graph: ContractedGraph, bounds: CountBounds, choice: Choice, root: in
     removal, smallest regions first, until none helps.
     """
     kept, tunnel = set(choice.kept), set(choice.tunnel)
-    current = _cost(graph, bounds, choice)
+    current = cost_of(graph, bounds, choice)
     improved = True
     while improved:
         improved = False
@@ -85,7 +81,7 @@ def _prune(graph: ContractedGraph, bounds: CountBounds, choice: Choice, root: in
             if not _connected(graph, trial_kept | trial_tunnel, root):
                 continue
             trial = Choice(frozenset(trial_kept), frozenset(trial_tunnel))
-            cost = _cost(graph, bounds, trial)
+            cost = cost_of(graph, bounds, trial)
             if cost < current:
                 kept, tunnel, current, improved = trial_kept, trial_tunnel, cost, True
     return Choice(frozenset(kept), frozenset(tunnel))

@@ -132,11 +132,6 @@ class ContractedGraph:
         nodes.sort(axis=1)
         return np.unique(nodes, axis=0) if nodes.size else np.zeros((0, 2), np.int64)
 
-    def region_cells(self, region: int) -> np.ndarray:
-        """Flat cell ids of region ``region``."""
-        return np.flatnonzero(self.node_of_cell == region) if region < self.n_regions \
-            else np.zeros(0, np.int64)
-
     def obstacle_distances(self, sources: np.ndarray) -> np.ndarray:
         """Obstacle cells on a cheapest path from each source to every node (target counted).
 

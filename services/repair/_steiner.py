@@ -11,8 +11,10 @@ for node weights:
 
 ST(S) = dp[S][r] for any region r in S, and the optimum of the repair is min_S J(S)
 (see ``_problem``). Values are capped at upper + 1: every operation is monotone and
-counts v's weight at most once, so values <= upper stay exact. All subsets of one level
-are processed together as numpy arrays.
+counts v's weight at most once, so values <= upper stay exact. Merges are only
+evaluated at regions and at cells of candidate degree >= 3 (``_merge_first_order``). All
+subsets of one level are processed together as numpy arrays (node-major for the grow
+step), int8 when the cap allows.
 """
 from __future__ import annotations
 
@@ -27,7 +29,7 @@ _CHUNK = 1 << 22  # elements per temporary array
 
 @dataclass(frozen=True)
 class SteinerOutcome:
-    """Exact optimum J* of the contracted problem and a choice attaining it."""
+    """Optimum J* of the (possibly relaxed) contracted problem and a choice attaining it."""
 
     choice: Choice
     cost: int

@@ -24,6 +24,8 @@ def main() -> None:
         os.kill(os.getpid(), signal.SIGSEGV)
     if args.mode == "hang":
         time.sleep(3600)
+    while args.mode == "spin":
+        pass
     if args.mode == "chatty":
         for _ in range(20000):
             sys.stderr.write("noise " * 20 + "\n")
