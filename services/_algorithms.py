@@ -32,6 +32,8 @@ class AlgorithmInfo:
         One line for listings.
     adapter : AdapterSpec | None
         For a reference program run through its adapter (``program`` is then unused).
+    needs_weights : bool
+        True for learned policies: the registry appends ``--weights DIR`` (server-side).
     """
 
     name: str
@@ -40,6 +42,7 @@ class AlgorithmInfo:
     makespan_limit: int
     description: str
     adapter: AdapterSpec | None = None
+    needs_weights: bool = False
 
 
 BUILTIN_ALGORITHMS = (
@@ -48,7 +51,7 @@ BUILTIN_ALGORITHMS = (
     AlgorithmInfo("eecbs", ("eecbs", "--suboptimality", "1.5"), "runtime", 1000, "EECBS with w = 1.5"),
     AlgorithmInfo("pbs", ("pbs",), "runtime", 1000, "Priority-Based Search, incomplete"),
     AlgorithmInfo("lacam3", ("lacam3",), "runtime", 1000, "LaCAM3 (LaCAM*), time to first solution"),
-    AlgorithmInfo("ltf", ("@python", "-m", "ltf.cli"), "rsr", 512, "Learn-to-Follow (Follower policy)"),
+    AlgorithmInfo("ltf", ("@python", "-m", "ltf.cli"), "rsr", 512, "Learn-to-Follow (Follower policy)", needs_weights=True),
 )
 
 
@@ -63,8 +66,11 @@ class AlgorithmRegistry:
         The registered algorithms.
     """
 
-    def __init__(self, solver_dir: Path, algorithms: tuple[AlgorithmInfo, ...] = BUILTIN_ALGORITHMS) -> None:
+    def __init__(
+        self, solver_dir: Path, algorithms: tuple[AlgorithmInfo, ...] = BUILTIN_ALGORITHMS, weights_dir: Path | None = None
+    ) -> None:
         self.solver_dir = Path(solver_dir)
+        self.weights_dir = None if weights_dir is None else Path(weights_dir)
         self._algorithms = {info.name: info for info in algorithms}
 
     def names(self) -> list[str]:
@@ -81,10 +87,11 @@ class AlgorithmRegistry:
         if info.adapter is not None:
             return info.adapter.argv()
         program = info.program
+        weights = ["--weights", str(self.weights_dir)] if info.needs_weights and self.weights_dir else []
         if program[0] == "@python":
-            return [sys.executable, *program[1:]]
+            return [sys.executable, *program[1:], *weights]
         path = Path(program[0]) if Path(program[0]).is_absolute() else self.solver_dir / program[0]
-        return [str(path), *program[1:]]
+        return [str(path), *program[1:], *weights]
 
     def problem(self, name: str) -> str | None:
         """Why ``name`` cannot run here, or None when it can."""
@@ -92,6 +99,8 @@ class AlgorithmRegistry:
             return f"unknown algorithm {name!r}; registered: {', '.join(self.names())}"
         if self.info(name).adapter is not None:
             return self.info(name).adapter.problem()
+        if self.info(name).needs_weights and (self.weights_dir is None or not self.weights_dir.is_dir()):
+            return f"{name} needs trained weights: set QDMAPPER_LTF_WEIGHTS to a checkpoint folder (see README)"
         argv = self.executable(name)
         if argv[0] != sys.executable and not Path(argv[0]).is_file():
             return f"solver binary {argv[0]} is not built (run `make solvers`)"

@@ -36,11 +36,14 @@ def evaluation_seed(experiment_seed: int, iteration: int, batch_index: int) -> i
 def build_evaluation_spec(config: ExperimentConfig, registry: AlgorithmRegistry, cache_dir: Path | None = None) -> EvaluationSpec:
     """The per-map evaluation recipe of an experiment (maze reference cached in ``cache_dir``)."""
     commands = tuple(registry.command(spec) for spec in config.algorithms)
+    # Compared algorithms share one RSR constant C (from the largest makespan limit), so
+    # that |r_A - r_B| does not pick up a difference of constants.
+    shared_makespan = max(command.makespan_limit for command in commands)
     metrics = tuple(
         MetricSpec(
             metric=config.objective.metric or registry.info(spec.name).metric,
             time_limit=command.time_limit,
-            makespan_limit=command.makespan_limit,
+            makespan_limit=shared_makespan,
             work_limit=spec.work_limit,
         )
         for spec, command in zip(config.algorithms, commands)

@@ -43,7 +43,7 @@ class Coordinator:
         self.settings = settings
         self.store = Store(settings.database_url)
         extra = load_solvers_file(settings.solvers_file) if settings.solvers_file else ()
-        self.registry = AlgorithmRegistry(settings.solver_dir, BUILTIN_ALGORITHMS + extra)
+        self.registry = AlgorithmRegistry(settings.solver_dir, BUILTIN_ALGORITHMS + extra, settings.ltf_weights)
         self.runner = ExperimentRunner(self.store, settings, self.registry)
         self.queue = ExperimentQueue(self.store, self.runner, on_finished=self.export)
         self.validations = ValidationJobs(self.store, Validator(settings, self.registry), self.resolve_map)
@@ -64,6 +64,10 @@ class Coordinator:
             problem = self.registry.problem(algorithm.name)
             if problem:
                 raise ConfigProblem(("algorithms", index, "name"), problem)
+        if config.objective.metric is None:
+            metrics = {a.name: self.registry.info(a.name).metric for a in config.algorithms}
+            if len(set(metrics.values())) > 1:
+                raise ConfigProblem(("objective", "metric"), f"the algorithms' own metrics differ ({metrics}): set one")
 
     def submit(self, config: ExperimentConfig) -> int:
         """Queue an experiment; return its id."""

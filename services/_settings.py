@@ -23,6 +23,8 @@ class Settings(BaseModel):
         CPUs of the local Ray (ignored when joining a cluster).
     solvers_file : Path | None
         YAML file registering further solvers (server-side only).
+    ltf_weights : Path | None
+        Folder of a Learn-to-Follow checkpoint (config.json + .pth).
     cache_dir : Path
         Derived data shared by all experiments (the generated maze reference).
     """
@@ -32,6 +34,7 @@ class Settings(BaseModel):
     ray_address: str | None = None
     num_cpus: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1)
     solvers_file: Path | None = None
+    ltf_weights: Path | None = None
     cache_dir: Path = Field(default_factory=lambda: Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "qdmapper")
 
     @property
@@ -55,6 +58,7 @@ class Settings(BaseModel):
             "num_cpus": "QDMAPPER_NUM_CPUS",
             "solvers_file": "QDMAPPER_SOLVERS_FILE",
             "cache_dir": "QDMAPPER_CACHE_DIR",
+            "ltf_weights": "QDMAPPER_LTF_WEIGHTS",
         }
         for field, variable in names.items():
             if os.environ.get(variable):

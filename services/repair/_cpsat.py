@@ -44,13 +44,20 @@ class _Model:
 
 def solve_cpsat(cands: Candidates, bounds: CountBounds, total_free: int, hint: Choice,
                 deadline: float, seed: int, num_workers: int,
+                deterministic_time: float | None = None,
                 **parameters: object) -> CpsatOutcome:
-    """Minimise J on the candidate graph, stopping at ``deadline`` (time.perf_counter)."""
+    """Minimise J on the candidate graph, stopping at ``deadline`` (time.perf_counter).
+
+    ``deterministic_time`` adds CP-SAT's reproducible work limit: when it is reached
+    before the wall-clock deadline, the same input and seed give the same result.
+    """
     built = _build(cands, bounds, total_free)
     _add_hint(built, cands, bounds, hint)
     solver = cp_model.CpSolver()
     solver.parameters.max_time_in_seconds = max(0.01, deadline - time.perf_counter())
     solver.parameters.num_workers = int(num_workers)
+    if deterministic_time is not None:
+        solver.parameters.max_deterministic_time = max(0.01, float(deterministic_time))
     solver.parameters.random_seed = int(seed)
     # Measured on noisy 32x32 maps: level 2 (cuts at every node) gives clearly better
     # bounds and sometimes better solutions than the default.

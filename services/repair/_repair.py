@@ -14,13 +14,17 @@ from ._steiner import solve_steiner, steiner_work
 
 #: DP element-operation budget (about 2 s on one core); larger problems go to CP-SAT.
 DEFAULT_STEINER_WORK = 1.5e9
+#: Deterministic CP-SAT budget per remaining wall second. Measured: one deterministic
+#: unit took about 4 wall seconds on the shared 2-core machine under load 8.
+_DETERMINISTIC_FRACTION = 0.2
 #: Measured DP throughput (element operations per second, one core), for the time check.
 _STEINER_RATE = 5e8
 
 
 def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float = 10.0,
                seed: int = 0, num_workers: int = 1,
-               max_steiner_work: float = DEFAULT_STEINER_WORK) -> RepairResult:
+               max_steiner_work: float = DEFAULT_STEINER_WORK,
+               deterministic: bool = True) -> RepairResult:
     """Fewest cell flips making all free cells one 4-connected component with bounded count.
 
     Parameters
@@ -38,6 +42,11 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
         CP-SAT search workers (1 by default: evaluations already run in parallel).
     max_steiner_work : float
         Above this estimated work the exact subset DP is skipped for CP-SAT.
+    deterministic : bool
+        Also stop CP-SAT at a reproducible work limit (``_DETERMINISTIC_FRACTION`` of
+        the remaining seconds, in CP-SAT's deterministic time units), so that results
+        repeat for the same input and seed unless the machine is so loaded that the
+        wall-clock limit comes first. False: wall-clock limit only (more search).
 
     Returns
     -------
@@ -95,7 +104,8 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
             remaining = time_limit - (time.perf_counter() - start)
             if upper > lower and remaining > 0.05:
                 cp = solve_cpsat(cands, limits, graph.total_free, incumbent,
-                                 start + time_limit, seed, num_workers)
+                                 start + time_limit, seed, num_workers,
+                                 _DETERMINISTIC_FRACTION * remaining if deterministic else None)
                 lower = max(lower, cp.bound)
                 detail += f"; cpsat {cp.status} objective {cp.cost} bound {cp.bound}"
                 if cp.choice is not None and cp.cost is not None and cp.cost < upper:

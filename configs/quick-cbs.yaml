@@ -1,0 +1,26 @@
+# Small CBS experiment (minutes on 2 cores): T = 2 s instead of 20.
+name: quick-cbs
+seed: 1
+map:
+  height: 32
+  width: 32
+  obstacle_bounds: [307, 717]
+generator:
+  iterations: 50
+search:
+  evaluations: 100
+  emitters: 5
+  batch_size: 10
+instances:
+  count: 2
+  agents: 30
+algorithms:
+  - {name: cbs, time_limit: 2}
+objective:
+  realization: single
+  metric: runtime
+measures:
+  - {name: obstacles, low: 307.2, high: 716.8, bins: 20}
+  - {name: tile_kl, low: 0.0, high: 6.0, bins: 20}
+repair:
+  time_limit: 10

@@ -1,0 +1,27 @@
+# Small EECBS vs PBS comparison: maximise |t_EECBS - t_PBS|.
+name: quick-eecbs-vs-pbs
+seed: 1
+map:
+  height: 32
+  width: 32
+  obstacle_bounds: [307, 717]
+generator:
+  iterations: 50
+search:
+  evaluations: 100
+  emitters: 5
+  batch_size: 10
+instances:
+  count: 2
+  agents: 50
+algorithms:
+  - {name: eecbs, time_limit: 2}
+  - {name: pbs, time_limit: 2}
+objective:
+  realization: difference
+  metric: runtime
+measures:
+  - {name: obstacles, low: 307.2, high: 716.8, bins: 20}
+  - {name: tile_kl, low: 0.0, high: 6.0, bins: 20}
+repair:
+  time_limit: 10

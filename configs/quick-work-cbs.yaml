@@ -1,0 +1,26 @@
+# Beyond the paper: a deterministic objective (CBS expansions, capped) for reproducible archives.
+name: quick-work-cbs
+seed: 1
+map:
+  height: 32
+  width: 32
+  obstacle_bounds: [307, 717]
+generator:
+  iterations: 50
+search:
+  evaluations: 100
+  emitters: 5
+  batch_size: 10
+instances:
+  count: 2
+  agents: 20
+algorithms:
+  - {name: cbs, time_limit: 10, work_limit: 200000}
+objective:
+  realization: single
+  metric: work
+measures:
+  - {name: obstacles, low: 307.2, high: 716.8, bins: 20}
+  - {name: tile_kl, low: 0.0, high: 6.0, bins: 20}
+repair:
+  time_limit: 10
