@@ -48,7 +48,7 @@ def main() -> None:
         "# CMA-ES variant for CMA-MAE at 1,730 dimensions (5 emitters x 10)",
         "",
         f"Command: `python benchmarks/bench_es.py`; machine: {platform.machine()}, {os.cpu_count()} cores, "
-        f"{platform.processor() or platform.platform()}; date: {datetime.date.today()}.",
+        f"load average {os.getloadavg()[0]:.1f}; date: {datetime.date.today()}. Ratios are within this one run.",
         "",
         "| es | median s per ask+tell | ratio vs sep_cma_es | max s | scheduler pickle MB |",
         "| --- | --- | --- | --- | --- |",
@@ -57,10 +57,11 @@ def main() -> None:
         lines.append(f"| {es} | {row['median']:.4f} | {row['median'] / base:.1f}x | {row['max']:.3f} | {row['pickle_mb']:.1f} |")
     lines += [
         "",
-        "Default: `sep_cma_es` (diagonal covariance): the full `cma_es` pays an O(D^3)",
-        "eigendecomposition at D = 1,730 and a pickle of several D x D matrices per emitter,",
-        "every iteration's checkpoint included; `lm_ma_es` is close in cost but sep-CMA-ES is",
-        "the cheaper of the two and the one the pyribs docs recommend at high dimension.",
+        "Default: `sep_cma_es` (diagonal covariance). The full `cma_es` pays an O(D^3)",
+        "eigendecomposition at D = 1,730 and keeps D x D matrices per emitter, which every",
+        "iteration's checkpoint must write; `lm_ma_es` costs about the same as sep-CMA-ES,",
+        "which is the cheapest in time and checkpoint size. The pickle size is dominated by",
+        "the archives' stored solutions (6,400 cells x 1,730 float32 each).",
     ]
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text("\n".join(lines) + "\n")

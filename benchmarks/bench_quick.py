@@ -44,7 +44,8 @@ def main() -> None:
         f"# Throughput of `{args.config}`",
         "",
         f"Command: `python benchmarks/bench_quick.py --config {args.config}`; machine: {platform.machine()}, "
-        f"{cores} cores; date: {datetime.date.today()}; status {status.value}, coverage {row.coverage:.3f}.",
+        f"{cores} cores, load average {os.getloadavg()[0]:.1f} at the end; date: {datetime.date.today()}; "
+        f"status {status.value}, coverage {row.coverage:.3f}.",
         "",
         f"- maps evaluated: {len(rows)} ({sum(r[0] for r in rows)} succeeded) in {elapsed:.1f} s wall (Ray start-up included)",
         f"- maps per second: {rate:.2f}; per core: {rate / cores:.2f}",
