@@ -2,6 +2,8 @@
 
 from enum import Enum
 
+import numpy as np
+
 from pydantic import BaseModel, Field
 
 
@@ -31,8 +33,8 @@ class SolverResult(BaseModel):
     counters: dict[str, int] = Field(default_factory=dict)
     paths: list[list[tuple[int, int]]] | None = None
 
-    def paths_row_col(self) -> list[list[tuple[int, int]]] | None:
-        """Paths converted from the file's [x, y] to (row, col)."""
+    def paths_row_col(self) -> list[np.ndarray] | None:
+        """Paths converted from the file's [x, y] to (row, col) arrays of shape (length, 2)."""
         if self.paths is None:
             return None
-        return [[(y, x) for x, y in path] for path in self.paths]
+        return [np.asarray(path, dtype=np.int64).reshape(-1, 2)[:, ::-1] for path in self.paths]

@@ -50,7 +50,7 @@ def validate_paths(
     obstacles: np.ndarray,
     starts: list[tuple[int, int]],
     goals: list[tuple[int, int]],
-    paths: list[list[tuple[int, int]]],
+    paths: list,
 ) -> PathReport:
     """Check paths on a grid; agents stay at their last cell after their path ends.
 
@@ -60,8 +60,9 @@ def validate_paths(
         Boolean obstacle array of shape (height, width).
     starts, goals : list[tuple[int, int]]
         (row, col) per agent.
-    paths : list[list[tuple[int, int]]]
-        One path per agent, (row, col) per timestep from timestep 0.
+    paths : list
+        One path per agent: a sequence of (row, col) per timestep from timestep 0, or an
+        integer array of shape (length, 2).
 
     Returns
     -------
@@ -75,13 +76,14 @@ def validate_paths(
         return _invalid(f"{len(paths)} paths for {len(starts)} agents")
     if not paths:
         return PathReport(True, "", 0, 0, 0)
-    if any(len(path) == 0 for path in paths):
+    arrays = [np.asarray(path, dtype=np.int64).reshape(-1, 2) for path in paths]
+    if any(len(cells) == 0 for cells in arrays):
         return _invalid("an agent has an empty path")
-    horizon = max(len(path) for path in paths)
-    rows = np.empty((horizon, len(paths)), dtype=np.int64)
+    horizon = max(len(cells) for cells in arrays)
+    agents = len(arrays)
+    rows = np.empty((horizon, agents), dtype=np.int64)
     cols = np.empty_like(rows)
-    for agent, path in enumerate(paths):
-        cells = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+    for agent, cells in enumerate(arrays):
         rows[: len(cells), agent], cols[: len(cells), agent] = cells[:, 0], cells[:, 1]
         rows[len(cells) :, agent], cols[len(cells) :, agent] = cells[-1, 0], cells[-1, 1]
     start_array = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
@@ -104,26 +106,32 @@ def validate_paths(
         return _invalid(f"agent {agent} jumps between timesteps {t} and {t + 1}")
 
     cells = rows * width + cols
-    for t in range(horizon):
-        occupied, counts = np.unique(cells[t], return_counts=True)
-        if (counts > 1).any():
-            cell = occupied[np.argmax(counts > 1)]
-            agents = np.flatnonzero(cells[t] == cell)
-            return _invalid(f"agents {agents[0]} and {agents[1]} collide at timestep {t}")
-        if t + 1 < horizon:
-            moving = np.flatnonzero(cells[t] != cells[t + 1])
-            forward = cells[t, moving] * cells.size + cells[t + 1, moving]
-            backward = cells[t + 1, moving] * cells.size + cells[t, moving]
-            swapped = np.intersect1d(forward, backward)
-            if swapped.size:
-                agent = moving[np.flatnonzero(forward == swapped[0])[0]]
-                return _invalid(f"agent {agent} swaps with another agent at timestep {t}")
+    size = height * width
+    # Vertex conflicts: two (timestep, cell) keys alike, over all timesteps at once.
+    keys = (np.arange(horizon)[:, None] * size + cells).ravel()
+    order = np.argsort(keys, kind="stable")
+    same = np.flatnonzero(keys[order][1:] == keys[order][:-1])
+    if same.size:
+        first, second = order[same[0]], order[same[0] + 1]
+        t = first // agents
+        return _invalid(f"agents {first % agents} and {second % agents} collide at timestep {t}")
+    # Swap conflicts: a move a -> b at t while another agent moves b -> a.
+    t_index, movers = np.nonzero(cells[:-1] != cells[1:])
+    before, after = cells[t_index, movers], cells[t_index + 1, movers]
+    forward = (t_index * size + before) * size + after
+    backward = (t_index * size + after) * size + before
+    swapped = np.isin(forward, backward)
+    if swapped.any():
+        index = np.flatnonzero(swapped)[0]
+        return _invalid(f"agent {movers[index]} swaps with another agent at timestep {t_index[index]}")
 
     at_goal = (rows[-1] == goal_array[:, 0]) & (cols[-1] == goal_array[:, 1])
     agents_at_goal = int(at_goal.sum())
-    if agents_at_goal < len(paths):
+    if agents_at_goal < agents:
         return PathReport(True, "", agents_at_goal, None, None)
-    goal_paths = [[(int(r), int(c)) for r, c in zip(rows[:, a], cols[:, a])] for a in range(len(paths))]
-    goal_list = [tuple(int(v) for v in g) for g in goal_array]
-    arrivals = [sum_of_costs([p], [g]) for p, g in zip(goal_paths, goal_list)]
-    return PathReport(True, "", agents_at_goal, int(sum(arrivals)), int(max(arrivals)))
+    goal_cells = goal_array[:, 0] * width + goal_array[:, 1]
+    away = cells != goal_cells[None, :]
+    # Arrival = one past the last timestep spent away from the goal (0 if never away).
+    last_away = np.where(away.any(axis=0), horizon - 1 - np.argmax(away[::-1], axis=0), -1)
+    arrivals = last_away + 1
+    return PathReport(True, "", agents_at_goal, int(arrivals.sum()), int(arrivals.max()))

@@ -12,7 +12,9 @@ from scipy import ndimage
 
 from services.repair import RepairError, RepairResult, repair_map
 from services.repair._greedy import greedy_choice
-from services.repair._problem import ContractedGraph, count_bounds, realize
+from services.repair._problem import (ContractedGraph, candidates, cost_of, count_bounds,
+                                     realize)
+from services.repair._steiner import solve_steiner
 
 RELEASED = Path("/work/shared/data/qdmapper-released")
 
@@ -171,13 +173,40 @@ def test_matches_cpsat_oracle(size: int, seed: int) -> None:
         (noise_map(rng, size, size, 0.8), (0, int(0.5 * size * size))),  # ub binds
     ]
     for obst, bounds in cases:
-        results = [repair_map(obst, bounds, time_limit=30.0),
-                   repair_map(obst, bounds, time_limit=30.0, max_steiner_work=0.0)]
+        results = [repair_map(obst, bounds, time_limit=30.0),  # exact DP when it applies
+                   repair_map(obst, bounds, time_limit=30.0, max_steiner_work=0.0),  # CP-SAT
+                   repair_map(obst, bounds, time_limit=30.0, max_steiner_work=3e5)]  # relaxed
         best = oracle_cpsat(obst, bounds, upper=max(r.hamming for r in results))
         for result in results:
             assert_valid(result, obst, bounds)
             assert result.hamming == best
             assert result.optimal, result.message
+
+
+@pytest.mark.parametrize("seed", [21, 22, 23])
+def test_relaxed_steiner_bound_is_a_lower_bound(seed: int) -> None:
+    """The DP over only the largest regions never exceeds the true optimum."""
+    rng = np.random.default_rng(seed)
+    checked = 0
+    for _ in range(8):
+        obst = noise_map(rng, 7, 7, rng.uniform(0.35, 0.6))
+        bounds = paper_bounds(obst.size)
+        graph = ContractedGraph(obst)
+        if graph.n_regions < 4:
+            continue
+        limits = count_bounds(obst.size, bounds)
+        greedy = greedy_choice(graph, limits)
+        upper = cost_of(graph, limits, greedy)
+        cands = candidates(graph, upper)
+        best = oracle_cpsat(obst, bounds, upper=int((realize(graph, limits, greedy)
+                                                     != obst).sum()))
+        for terminals in (2, graph.n_regions // 2, graph.n_regions):
+            relaxed = solve_steiner(cands, limits, graph.total_free, upper, terminals)
+            assert relaxed.cost <= best
+            if terminals == graph.n_regions:
+                assert relaxed.cost == best
+        checked += 1
+    assert checked >= 2
 
 
 def test_steiner_claims_are_exact_on_blobby_maps() -> None:
@@ -272,17 +301,23 @@ def test_input_not_modified_and_result_frozen() -> None:
         result.hamming = 0  # type: ignore[misc]
 
 
-def test_deterministic() -> None:
+def test_deterministic(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Same input and seed, same map: CP-SAT stops at its deterministic work limit.
+
+    The work budget is shrunk so that machine load cannot make the wall clock decide.
+    """
+    import services.repair._repair as repair_module
+
+    monkeypatch.setattr(repair_module, "_DETERMINISTIC_FRACTION", 0.05)
     rng = np.random.default_rng(9)
     for make in (noise_map, blobby_map):
         obst = make(rng, 24, 24, 0.5)
         bounds = paper_bounds(obst.size)
-        a = repair_map(obst, bounds, time_limit=3.0, seed=1)
-        b = repair_map(obst, bounds, time_limit=3.0, seed=1)
-        if a.optimal and b.optimal:  # a wall-clock limit may stop CP-SAT at different points
-            assert a.hamming == b.hamming
-        if a.method == b.method and a.method in {"steiner", "greedy", "unchanged"}:
-            assert np.array_equal(a.obstacles, b.obstacles)
+        a = repair_map(obst, bounds, time_limit=5.0, seed=1)
+        b = repair_map(obst, bounds, time_limit=5.0, seed=1)
+        assert a.method == b.method and a.hamming == b.hamming
+        assert a.lower_bound == b.lower_bound
+        assert np.array_equal(a.obstacles, b.obstacles)
 
 
 def test_int_map_accepted() -> None:

@@ -1,6 +1,5 @@
 """Running one solver on the instances of a map and checking every answer."""
 
-import json
 import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -139,8 +138,8 @@ def run_instance(
     if outcome.returncode != 0:
         return _failed(command, instance, agents, f"exit code {outcome.returncode}: {outcome.stderr.strip()[-300:]}", cpu, wall)
     try:
-        result = SolverResult.model_validate(json.loads(output.read_text()))
-    except (OSError, ValueError, ValidationError) as error:
+        result = SolverResult.model_validate_json(output.read_bytes())
+    except (OSError, ValidationError) as error:
         return _failed(command, instance, agents, f"unreadable output: {str(error)[:300]}", cpu, wall)
     return _checked(command, instance, agents, result, obstacles, starts, goals, cpu, wall)
 
