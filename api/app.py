@@ -2,10 +2,11 @@
 
 from contextlib import asynccontextmanager
 
-from fastapi import FastAPI
+from fastapi import FastAPI, Request, status
+from fastapi.responses import JSONResponse
 
 from api.routers import algorithms, experiments, validations
-from services import Coordinator, Settings
+from services import ConfigProblem, Coordinator, NotFoundError, Settings
 
 
 def create_app(settings: Settings | None = None, run_queue: bool = True) -> FastAPI:
@@ -35,6 +36,16 @@ def create_app(settings: Settings | None = None, run_queue: bool = True) -> Fast
         lifespan=lifespan,
     )
     app.state.coordinator = coordinator
+
+    @app.exception_handler(ConfigProblem)
+    async def config_problem(_request: Request, problem: ConfigProblem) -> JSONResponse:
+        # Same shape as pydantic's 422s: the field's location and the reason.
+        detail = [{"loc": ["body", *problem.location], "msg": problem.reason, "type": "value_error"}]
+        return JSONResponse({"detail": detail}, status_code=status.HTTP_422_UNPROCESSABLE_CONTENT)
+
+    @app.exception_handler(NotFoundError)
+    async def not_found(_request: Request, error: NotFoundError) -> JSONResponse:
+        return JSONResponse({"detail": str(error)}, status_code=status.HTTP_404_NOT_FOUND)
     app.include_router(experiments.router)
     app.include_router(validations.router)
     app.include_router(algorithms.router)

@@ -2,6 +2,8 @@
 
 from pydantic import BaseModel
 
+from services import ValidationRow
+
 
 class SubmitResponse(BaseModel):
     """The answer to POST /experiments."""
@@ -79,18 +81,6 @@ class AlgorithmOut(BaseModel):
     problem: str | None
 
 
-class ValidationLineOut(BaseModel):
-    """One map x algorithm line of a validation report."""
-
-    map: str
-    algorithm: str
-    instances: int
-    solved_fraction: float
-    mean_success_rate: float
-    mean_runtime: float
-    failed_runs: int
-
-
 class ValidationOut(BaseModel):
     """A validation job: status, progress and (when done) its report."""
 
@@ -100,5 +90,5 @@ class ValidationOut(BaseModel):
     runs_done: int
     runs_total: int
     progress: float
-    report: list[ValidationLineOut]
+    report: list[ValidationRow]
     csv_url: str

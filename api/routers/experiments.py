@@ -2,10 +2,10 @@
 
 import json
 
-from fastapi import APIRouter, HTTPException, Request, Response, status
+from fastapi import APIRouter, Request, Response, status
 
 from api.schemas import CellOut, EliteOut, ExperimentOut, RunOut, SubmitResponse
-from services import ConfigProblem, Coordinator, ExperimentConfig, NotFoundError
+from services import Coordinator, ExperimentConfig
 
 router = APIRouter(prefix="/experiments", tags=["experiments"])
 _PNG = "image/png"
@@ -16,18 +16,10 @@ def _coordinator(request: Request) -> Coordinator:
     return request.app.state.coordinator
 
 
-def _not_found(error: NotFoundError) -> HTTPException:
-    return HTTPException(status.HTTP_404_NOT_FOUND, str(error))
-
-
 @router.post("", response_model=SubmitResponse, status_code=status.HTTP_201_CREATED)
 def submit(config: ExperimentConfig, request: Request) -> SubmitResponse:
     """Queue an experiment. 422 names the field and the reason when the config is bad."""
-    try:
-        experiment_id = _coordinator(request).submit(config)
-    except ConfigProblem as problem:
-        detail = [{"loc": ["body", *problem.location], "msg": problem.reason, "type": "value_error"}]
-        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, detail) from problem
+    experiment_id = _coordinator(request).submit(config)
     return SubmitResponse(id=experiment_id, status="queued", url=f"/experiments/{experiment_id}")
 
 
@@ -42,30 +34,21 @@ def list_experiments(request: Request) -> list[ExperimentOut]:
 def get_experiment(experiment_id: int, request: Request) -> ExperimentOut:
     """Status, progress, QD score, coverage, best objective, rate and ETA."""
     coordinator = _coordinator(request)
-    try:
-        return ExperimentOut(**coordinator.progress(coordinator.experiment(experiment_id)))
-    except NotFoundError as error:
-        raise _not_found(error) from error
+    return ExperimentOut(**coordinator.progress(coordinator.experiment(experiment_id)))
 
 
 @router.get("/{experiment_id}/config", response_model=ExperimentConfig)
 def get_config(experiment_id: int, request: Request) -> ExperimentConfig:
     """The config the experiment runs with (defaults filled in)."""
     coordinator = _coordinator(request)
-    try:
-        return coordinator.config(coordinator.experiment(experiment_id))
-    except NotFoundError as error:
-        raise _not_found(error) from error
+    return coordinator.config(coordinator.experiment(experiment_id))
 
 
 @router.post("/{experiment_id}/cancel", response_model=ExperimentOut)
 def cancel(experiment_id: int, request: Request) -> ExperimentOut:
     """Cancel a queued experiment, or stop a running one after its current maps."""
     coordinator = _coordinator(request)
-    try:
-        return ExperimentOut(**coordinator.progress(coordinator.cancel(experiment_id)))
-    except NotFoundError as error:
-        raise _not_found(error) from error
+    return ExperimentOut(**coordinator.progress(coordinator.cancel(experiment_id)))
 
 
 def _cell_out(experiment_id: int, cell, evaluation) -> dict:
@@ -83,10 +66,7 @@ def _cell_out(experiment_id: int, cell, evaluation) -> dict:
 @router.get("/{experiment_id}/archive", response_model=list[CellOut])
 def archive(experiment_id: int, request: Request) -> list[CellOut]:
     """Every filled cell of the result archive."""
-    try:
-        pairs = _coordinator(request).archive(experiment_id)
-    except NotFoundError as error:
-        raise _not_found(error) from error
+    pairs = _coordinator(request).archive(experiment_id)
     return [CellOut(**_cell_out(experiment_id, cell, evaluation)) for cell, evaluation in pairs]
 
 
@@ -94,10 +74,7 @@ def archive(experiment_id: int, request: Request) -> list[CellOut]:
 def elite(experiment_id: int, cell_index: int, request: Request) -> EliteOut:
     """One cell's elite: its map, repair record, instances and solver runs."""
     coordinator = _coordinator(request)
-    try:
-        cell, evaluation = coordinator.elite(experiment_id, cell_index)
-    except NotFoundError as error:
-        raise _not_found(error) from error
+    cell, evaluation = coordinator.elite(experiment_id, cell_index)
     base = f"/experiments/{experiment_id}/archive/{cell_index}"
     count = len(json.loads(evaluation.scen_json))
     runs = [RunOut(**{k: getattr(r, k) for k in RunOut.model_fields}) for r in coordinator.store.runs(evaluation.id)]
@@ -116,10 +93,7 @@ def elite(experiment_id: int, cell_index: int, request: Request) -> EliteOut:
 @router.get("/{experiment_id}/archive/{cell_index}/map", response_class=Response, responses={200: {"content": {_TEXT: {}}}})
 def elite_map(experiment_id: int, cell_index: int, request: Request) -> Response:
     """The elite's repaired map as a MovingAI `.map` file."""
-    try:
-        _, evaluation = _coordinator(request).elite(experiment_id, cell_index)
-    except NotFoundError as error:
-        raise _not_found(error) from error
+    _, evaluation = _coordinator(request).elite(experiment_id, cell_index)
     name = f"experiment-{experiment_id}-cell-{cell_index}.map"
     return Response(evaluation.repaired_map, media_type=_TEXT, headers={"Content-Disposition": f'attachment; filename="{name}"'})
 
@@ -129,11 +103,8 @@ def elite_map(experiment_id: int, cell_index: int, request: Request) -> Response
 def elite_scen(experiment_id: int, cell_index: int, instance: int, request: Request) -> Response:
     """One of the elite's instances as a MovingAI `.scen` file."""
     coordinator = _coordinator(request)
-    try:
-        _, evaluation = coordinator.elite(experiment_id, cell_index)
-        text = coordinator.scen_text(evaluation, instance)
-    except NotFoundError as error:
-        raise _not_found(error) from error
+    _, evaluation = coordinator.elite(experiment_id, cell_index)
+    text = coordinator.scen_text(evaluation, instance)
     name = f"experiment-{experiment_id}-cell-{cell_index}-{instance}.scen"
     return Response(text, media_type=_TEXT, headers={"Content-Disposition": f'attachment; filename="{name}"'})
 
@@ -142,17 +113,11 @@ def elite_scen(experiment_id: int, cell_index: int, instance: int, request: Requ
 def elite_png(experiment_id: int, cell_index: int, request: Request, instance: int | None = None) -> Response:
     """A PNG render of the elite's map (with one instance's starts and goals if asked)."""
     coordinator = _coordinator(request)
-    try:
-        _, evaluation = coordinator.elite(experiment_id, cell_index)
-        return Response(coordinator.map_png(evaluation, instance), media_type=_PNG)
-    except NotFoundError as error:
-        raise _not_found(error) from error
+    _, evaluation = coordinator.elite(experiment_id, cell_index)
+    return Response(coordinator.map_png(evaluation, instance), media_type=_PNG)
 
 
 @router.get("/{experiment_id}/heatmap.png", response_class=Response, responses={200: {"content": {_PNG: {}}}})
 def heatmap(experiment_id: int, request: Request) -> Response:
     """The archive heatmap (yellow = hard for the algorithm)."""
-    try:
-        return Response(_coordinator(request).heatmap_png(experiment_id), media_type=_PNG)
-    except NotFoundError as error:
-        raise _not_found(error) from error
+    return Response(_coordinator(request).heatmap_png(experiment_id), media_type=_PNG)
