@@ -30,7 +30,8 @@ run: install solvers
 	@$(PYTHON) -m api.cli serve --port $(PORT) --data-dir $(DATA) > $(DATA)/server.log 2>&1 & \
 	server=$$!; trap 'kill $$server 2>/dev/null; wait $$server 2>/dev/null' EXIT; \
 	echo "coordinator on http://127.0.0.1:$(PORT) (log: $(DATA)/server.log)"; \
-	$(PYTHON) -m api.cli submit configs/quick.yaml --url http://127.0.0.1:$(PORT) --wait-for-server 180
+	$(PYTHON) -m api.cli submit configs/quick.yaml --url http://127.0.0.1:$(PORT) --wait-for-server 180; \
+	status=$$?; echo "the coordinator stops now; \`make serve\` serves the same data again (docs at /docs)"; exit $$status
 
 serve: install solvers
 	$(PYTHON) -m api.cli serve --port $(PORT) --data-dir $(DATA)

@@ -11,7 +11,7 @@ search:
   evaluations: 300                # 6 iterations of 5 emitters x 10 maps
   emitters: 5
   batch_size: 10
-  sigma0: 0.2
+  sigma0: 0.5                     # the paper uses 0.2; 0.5 spreads a 300-map run wider (with 0.2 nearly every early map is empty or full)
   es: sep_cma_es
   learning_rate: 0.01
   threshold_min: 0.0
