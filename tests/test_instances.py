@@ -183,3 +183,17 @@ def test_octile_distance_and_buckets_agree_with_benchmark_even_scens(name, tmp_p
         assert reachable <= max(counts)
         share = agents / len(counts)
         assert all(abs(counts[b] - share) <= 1.5 for b in range(bench_top + 1))
+
+
+def test_bucket_table_matches_an_independent_dijkstra_on_every_pair():
+    # The sampler draws from this table, so every pair's bucket must be exact.
+    from services.instances._graph import build_free_cell_graph, octile_bucket_matrix
+
+    obstacles = random_connected_map(12, 0.3, seed=8)
+    graph = build_free_cell_graph(obstacles)
+    table = octile_bucket_matrix(graph, 4)
+    cells = [tuple(int(x) for x in c) for c in graph.cells]
+    for i, start in enumerate(cells):
+        dist = dijkstra(obstacles, start, octile=True)
+        expected = [-1 if j == i else int(math.floor(dist[g] / 4 + 1e-9)) for j, g in enumerate(cells)]
+        assert table[i].tolist() == expected

@@ -143,6 +143,15 @@ def test_betweenness_on_a_maze_with_long_paths_matches_networkx():
     assert betweenness_centrality(obstacles) == pytest.approx([expected[v] for v in nodes], abs=1e-12)
 
 
+def test_betweenness_of_a_disconnected_map_matches_networkx():
+    # Pairs in different components contribute nothing; n in the normalisation is all cells.
+    obstacles = random_map(14, 0.45, 6)
+    graph, nodes = grid_graph(obstacles)
+    assert not nx.is_connected(graph)
+    expected = nx.betweenness_centrality(graph)
+    assert betweenness_centrality(obstacles) == pytest.approx([expected[v] for v in nodes], abs=1e-12)
+
+
 @pytest.mark.parametrize("size,density,seed", [(6, 0.1, 0), (12, 0.15, 1), (20, 0.2, 2), (24, 0.45, 3)])
 def test_lambda2_matches_dense_eigenvalues(size, density, seed):
     # Small maps go through the dense solver, larger ones through sparse shift-invert.

@@ -2,13 +2,14 @@
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from services.instances._graph import (
     FreeCellGraph,
     build_free_cell_graph,
-    four_connected_distance_matrix,
-    octile_distance_matrix,
+    octile_bucket_matrix,
+    pair_distances,
 )
 
 # Rejection-sampling tries before a bucket's remaining pairs are scanned in full.
@@ -45,20 +46,26 @@ class Instance:
 
 
 class _BucketPairs:
-    """Bucket of every ordered (start, goal) pair of a map, with per-start bucket counts."""
+    """Bucket of every ordered (start, goal) pair of a map, with per-bucket goal counts."""
 
-    def __init__(self, distances: np.ndarray, bucket_size: float) -> None:
-        n = distances.shape[0]
-        # The tolerance keeps sums of 1 and sqrt 2 that equal a multiple of 4 in that bucket.
-        self.buckets = np.floor(distances / bucket_size + 1e-9).astype(np.int32)
-        np.fill_diagonal(self.buckets, -1)  # start == goal is not a useful pair
-        self.size = n
-        self.max_bucket = int(self.buckets.max()) if n else -1
-        width = self.max_bucket + 2  # column 0 collects the diagonal's -1
-        keys = (np.arange(n)[:, None] * width + self.buckets + 1).ravel()
-        counts = np.bincount(keys, minlength=n * width).reshape(n, width)
-        # goals_per_start[s, b]: number of goals in bucket b seen from start s.
-        self.goals_per_start = counts[:, 1:].astype(np.float64)
+    def __init__(self, buckets: np.ndarray) -> None:
+        # buckets[s, g]: bucket of the pair, -1 on the diagonal (start == goal).
+        self.buckets = buckets
+        self.size = buckets.shape[0]
+        self.max_bucket = int(buckets.max()) if self.size else -1
+        # goals_per_bucket[b, s]: number of goals in bucket b seen from start s (one
+        # contiguous row per bucket: the sampler reads a bucket at a time).
+        self.goals_per_bucket = _goals_per_bucket(buckets, self.max_bucket + 1).astype(np.float64)
+
+
+@numba.njit(cache=True, nogil=True)
+def _goals_per_bucket(buckets, count):
+    out = np.zeros((count, buckets.shape[0]), dtype=np.int64)
+    for s in range(buckets.shape[0]):
+        for g in range(buckets.shape[1]):
+            if buckets[s, g] >= 0:
+                out[buckets[s, g], s] += 1
+    return out
 
 
 class _EvenSampler:
@@ -73,7 +80,7 @@ class _EvenSampler:
         n = self._pairs.size
         used_start = np.zeros(n, dtype=bool)
         used_goal = np.zeros(n, dtype=bool)
-        totals = self._pairs.goals_per_start.sum(axis=0)
+        totals = self._pairs.goals_per_bucket.sum(axis=1)
         # Highest buckets first in every round: they have the fewest pairs.
         active = [b for b in range(self._pairs.max_bucket, -1, -1) if totals[b] > 0]
         chosen: list[tuple[int, int, int]] = []
@@ -103,25 +110,51 @@ class _EvenSampler:
         self, bucket: int, used_start: np.ndarray, used_goal: np.ndarray
     ) -> tuple[int, int] | None:
         """A uniformly random pair of the bucket among those with unused start and goal."""
-        weights = np.where(used_start, 0.0, self._pairs.goals_per_start[:, bucket])
+        weights = np.where(used_start, 0.0, self._pairs.goals_per_bucket[bucket])
         cumulative = np.cumsum(weights)
-        if cumulative[-1] > 0:
-            # Start with probability proportional to its goals in the bucket, then a goal
-            # uniformly among them; rejecting used goals keeps the pair uniform.
-            for _ in range(_REJECTION_TRIES):
-                start = int(np.searchsorted(cumulative, self._rng.random() * cumulative[-1], "right"))
-                start = min(start, weights.size - 1)
-                goals = np.flatnonzero(self._pairs.buckets[start] == bucket)
-                goal = int(goals[self._rng.integers(goals.size)])
-                if not used_goal[goal]:
-                    return start, goal
-        free_starts = np.flatnonzero(~used_start)
-        free_goals = np.flatnonzero(~used_goal)
-        hits = np.argwhere(self._pairs.buckets[np.ix_(free_starts, free_goals)] == bucket)
-        if hits.size == 0:
+        if cumulative[-1] <= 0:
+            return None  # no unused start has a goal in the bucket
+        # Start with probability proportional to its goals in the bucket, then a goal
+        # uniformly among them; rejecting used goals keeps the pair uniform.
+        for _ in range(_REJECTION_TRIES):
+            start = int(np.searchsorted(cumulative, self._rng.random() * cumulative[-1], "right"))
+            start = min(start, weights.size - 1)
+            goals = np.flatnonzero(self._pairs.buckets[start] == bucket)
+            goal = int(goals[self._rng.integers(goals.size)])
+            if not used_goal[goal]:
+                return start, goal
+        # Rejection kept failing: choose uniformly among all the bucket's pairs with
+        # unused start and goal, numbered row-major (start, then goal).
+        hits = _count_free_pairs(self._pairs.buckets, used_start, used_goal, bucket)
+        if hits == 0:
             return None
-        row, col = hits[self._rng.integers(hits.shape[0])]
-        return int(free_starts[row]), int(free_goals[col])
+        start, goal = _nth_free_pair(
+            self._pairs.buckets, used_start, used_goal, bucket, int(self._rng.integers(hits))
+        )
+        return int(start), int(goal)
+
+
+@numba.njit(cache=True, nogil=True)
+def _count_free_pairs(buckets, used_start, used_goal, bucket):
+    hits = 0
+    for s in range(buckets.shape[0]):
+        if not used_start[s]:
+            for g in range(buckets.shape[1]):
+                if buckets[s, g] == bucket and not used_goal[g]:
+                    hits += 1
+    return hits
+
+
+@numba.njit(cache=True, nogil=True)
+def _nth_free_pair(buckets, used_start, used_goal, bucket, index):
+    for s in range(buckets.shape[0]):
+        if not used_start[s]:
+            for g in range(buckets.shape[1]):
+                if buckets[s, g] == bucket and not used_goal[g]:
+                    if index == 0:
+                        return s, g
+                    index -= 1
+    return -1, -1
 
 
 def generate_even_instances(
@@ -172,23 +205,20 @@ def generate_even_instances(
             f"{num_agents} agents"
         )
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    octile = octile_distance_matrix(graph)
-    sampler = _EvenSampler(_BucketPairs(octile, bucket_size), rng)
+    sampler = _EvenSampler(_BucketPairs(octile_bucket_matrix(graph, bucket_size)), rng)
     drawn = [sampler.draw(num_agents) for _ in range(count)]
-    return [_to_instance(graph, octile, rows) for rows in drawn]
+    return [_to_instance(graph, rows) for rows in drawn]
 
 
-def _to_instance(
-    graph: FreeCellGraph, octile: np.ndarray, rows: list[tuple[int, int, int]]
-) -> Instance:
+def _to_instance(graph: FreeCellGraph, rows: list[tuple[int, int, int]]) -> Instance:
     starts = np.array([r[0] for r in rows], dtype=np.int64)
     goals = np.array([r[1] for r in rows], dtype=np.int64)
-    grid = four_connected_distance_matrix(graph, starts)[np.arange(starts.size), goals]
+    octile, grid = pair_distances(graph, starts, goals)
     cell = graph.cells
     return Instance(
         starts=tuple((int(cell[s, 0]), int(cell[s, 1])) for s in starts),
         goals=tuple((int(cell[g, 0]), int(cell[g, 1])) for g in goals),
-        distances=tuple(float(d) for d in octile[starts, goals]),
+        distances=tuple(float(d) for d in octile),
         grid_distances=tuple(int(d) for d in grid),
         buckets=tuple(r[2] for r in rows),
     )

@@ -3,10 +3,10 @@
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import shortest_path
 
 _FOUR = ndimage.generate_binary_structure(2, 1)
 _SQRT2 = math.sqrt(2.0)
@@ -101,12 +101,139 @@ def build_free_cell_graph(obstacles: np.ndarray) -> FreeCellGraph:
     return FreeCellGraph(np.stack([rows, cols], axis=1), four, octile)
 
 
-def octile_distance_matrix(graph: FreeCellGraph, sources: np.ndarray | None = None) -> np.ndarray:
-    """Octile shortest-path distances (Dijkstra) from ``sources`` (default: all cells)."""
-    # The matrices are symmetric already; directed=True skips scipy's symmetrisation.
-    return shortest_path(graph.octile, method="D", directed=True, indices=sources)
+def octile_bucket_matrix(graph: FreeCellGraph, bucket_size: float) -> np.ndarray:
+    """floor(octile distance / bucket_size) of every ordered pair of cells, -1 on the diagonal.
+
+    One Dijkstra per cell on the 8-connected graph; int16 (int32 on huge maps) keeps
+    the n x n table a quarter of the float64 distance matrix it replaces.
+    """
+    octile = graph.octile
+    # Octile distances are below sqrt(2) * n, so the largest bucket bounds the dtype.
+    largest = math.sqrt(2.0) * graph.size / bucket_size
+    dtype = np.int16 if largest < np.iinfo(np.int16).max else np.int32
+    out = np.empty((graph.size, graph.size), dtype=dtype)
+    _octile_bucket_rows(octile.indptr, octile.indices, octile.data, float(bucket_size), out)
+    return out
 
 
-def four_connected_distance_matrix(graph: FreeCellGraph, sources: np.ndarray) -> np.ndarray:
-    """4-connected (unit-step) shortest-path distances from ``sources`` to every cell."""
-    return shortest_path(graph.four, method="D", directed=True, unweighted=True, indices=sources)
+def pair_distances(
+    graph: FreeCellGraph, starts: np.ndarray, goals: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Octile and 4-connected shortest-path lengths of the pairs (starts[i], goals[i]).
+
+    Returns
+    -------
+    octile : np.ndarray
+        float64 distances (sqrt 2 diagonals, no corner cutting).
+    grid : np.ndarray
+        int64 unit-step 4-connected distances.
+    """
+    starts = np.ascontiguousarray(starts, dtype=np.int64)
+    goals = np.ascontiguousarray(goals, dtype=np.int64)
+    octile = np.empty(starts.size)
+    grid = np.empty(starts.size, dtype=np.int64)
+    eight, four = graph.octile, graph.four
+    _octile_pair_distances(eight.indptr, eight.indices, eight.data, starts, goals, octile)
+    _grid_pair_distances(four.indptr, four.indices, starts, goals, grid)
+    return octile, grid
+
+
+# The kernels below are compiled with numba (installed with ribs): Dijkstra and BFS are
+# sequences of tiny dependent steps that scipy only offers one whole matrix row at a
+# time (0.3 ms per source on a 64x64 map, 1 s for all pairs).
+
+
+@numba.njit(cache=True, nogil=True)
+def _octile_search(indptr, indices, weights, source, target, dist, settled, cells, keys):
+    """Dijkstra from ``source`` into ``dist``; stops once ``target`` (>= 0) is settled.
+
+    Edges weigh 1 or sqrt 2, so two FIFO queues replace the heap: cells are settled in
+    order of distance, so the keys pushed into each queue (distance + its weight) never
+    decrease, and the next cell to settle is at the head of one of the two queues.
+    ``cells`` and ``keys`` are (2, capacity) buffers: queue 0 orthogonal, 1 diagonal.
+    """
+    dist[:] = np.inf
+    settled[:] = False
+    dist[source] = 0.0
+    cells[0, 0] = source
+    keys[0, 0] = 0.0
+    head0, tail0, head1, tail1 = 0, 1, 0, 0
+    while True:
+        if head0 < tail0 and (head1 == tail1 or keys[0, head0] <= keys[1, head1]):
+            v = cells[0, head0]
+            key = keys[0, head0]
+            head0 += 1
+        elif head1 < tail1:
+            v = cells[1, head1]
+            key = keys[1, head1]
+            head1 += 1
+        else:
+            break  # the rest is unreachable
+        if settled[v] or key > dist[v]:
+            continue  # a stale entry: v was reached more cheaply later
+        settled[v] = True
+        if v == target:
+            break
+        for e in range(indptr[v], indptr[v + 1]):
+            w = indices[e]
+            candidate = key + weights[e]
+            if candidate < dist[w]:
+                dist[w] = candidate
+                if weights[e] < 1.2:
+                    cells[0, tail0] = w
+                    keys[0, tail0] = candidate
+                    tail0 += 1
+                else:
+                    cells[1, tail1] = w
+                    keys[1, tail1] = candidate
+                    tail1 += 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _octile_bucket_rows(indptr, indices, weights, bucket_size, out):
+    n = indptr.size - 1
+    dist = np.empty(n)
+    settled = np.empty(n, dtype=np.bool_)
+    cells = np.empty((2, indices.size + 1), dtype=np.int64)
+    keys = np.empty((2, indices.size + 1))
+    for source in range(n):
+        _octile_search(indptr, indices, weights, source, -1, dist, settled, cells, keys)
+        for v in range(n):
+            # The tolerance keeps sums of 1 and sqrt 2 that equal a multiple of the
+            # bucket size in that bucket.
+            out[source, v] = int(np.floor(dist[v] / bucket_size + 1e-9)) if settled[v] else -1
+        out[source, source] = -1  # start == goal is not a useful pair
+
+
+@numba.njit(cache=True, nogil=True)
+def _octile_pair_distances(indptr, indices, weights, starts, goals, out):
+    n = indptr.size - 1
+    dist = np.empty(n)
+    settled = np.empty(n, dtype=np.bool_)
+    cells = np.empty((2, indices.size + 1), dtype=np.int64)
+    keys = np.empty((2, indices.size + 1))
+    for i in range(starts.size):
+        _octile_search(indptr, indices, weights, starts[i], goals[i], dist, settled, cells, keys)
+        out[i] = dist[goals[i]]
+
+
+@numba.njit(cache=True, nogil=True)
+def _grid_pair_distances(indptr, indices, starts, goals, out):
+    n = indptr.size - 1
+    dist = np.empty(n, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    for i in range(starts.size):
+        dist[:] = -1
+        dist[starts[i]] = 0
+        queue[0] = starts[i]
+        head, tail = 0, 1
+        while head < tail and dist[goals[i]] < 0:
+            v = queue[head]
+            head += 1
+            for e in range(indptr[v], indptr[v + 1]):
+                w = indices[e]
+                if dist[w] < 0:
+                    dist[w] = dist[v] + 1
+                    queue[tail] = w
+                    tail += 1
+        out[i] = dist[goals[i]]

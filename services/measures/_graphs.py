@@ -1,13 +1,11 @@
 """Betweenness centrality and the normalised-Laplacian lambda_2 of a map's free-cell graph."""
 
+import numba
 import numpy as np
 import scipy.linalg
 from scipy.sparse import csr_matrix, diags, identity
-from scipy.sparse.csgraph import shortest_path
 from scipy.sparse.linalg import eigsh
 
-# Entries (sources x cells) handled per chunk of sources in the betweenness sweep.
-_CHUNK_ENTRIES = 1 << 22
 # Up to this many nodes lambda_2 uses a dense eigensolver; above, sparse shift-invert
 # (measured: 11 ms vs 92 ms dense at 511 nodes, 102 ms vs 10 s at 3248 nodes).
 _DENSE_LIMIT = 64
@@ -51,14 +49,17 @@ class FreeCellGrid:
 def betweenness_centrality(obstacles: np.ndarray) -> np.ndarray:
     """Exact betweenness centrality of every free cell, normalised as networkx does.
 
-    Brandes' algorithm, vectorised over many sources at once: scipy gives the BFS
-    distances of a chunk of sources; entries (source, cell) are then taken level by
-    level (all cells at distance d from their source together). Shortest-path counts
-    sigma are pulled from the level below and dependencies delta from the level above;
-    because neighbours of a level-d cell sit at levels d-1, d or d+1 only, and the
-    arrays hold zeros until a level is done, no masks are needed. The result is
-    networkx's ``betweenness_centrality(G)`` (normalized=True, endpoints=False): the
-    sum over ordered source/target pairs divided by (n - 1)(n - 2).
+    Brandes' algorithm: one BFS per source counts shortest paths (sigma), then the
+    cells are walked back in reverse BFS order accumulating dependencies (delta). The
+    result is networkx's ``betweenness_centrality(G)`` (normalized=True,
+    endpoints=False): the sum over ordered source/target pairs divided by
+    (n - 1)(n - 2).
+
+    The kernel is compiled with numba (installed with ribs): Brandes is a sequence of
+    tiny dependent steps, and numpy versions of it (sources batched level by level or
+    BFS position by position, counts in float64) are bound by random gathers and stayed
+    3-4x slower (measured 0.8-1.0 s vs 0.25 s of CPU on the random 64x64 map of
+    benchmarks/bench_measures.py).
 
     Returns
     -------
@@ -69,42 +70,55 @@ def betweenness_centrality(obstacles: np.ndarray) -> np.ndarray:
     n = grid.size
     if n <= 2:
         return np.zeros(n)
+    return _dependency_sums(grid.neighbours.astype(np.int32)) / ((n - 1) * (n - 2))
+
+
+@numba.njit(cache=True, nogil=True)
+def _dependency_sums(neighbours: np.ndarray) -> np.ndarray:
+    """Sum over all sources s of Brandes' delta_s(v), for every node v != s.
+
+    ``neighbours`` is (n, 4) with ``n`` marking a missing neighbour: that dummy node
+    has distance -2 forever, so it is never discovered and never a predecessor.
+    """
+    n = neighbours.shape[0]
     total = np.zeros(n + 1)
-    chunk = max(1, min(n, _CHUNK_ENTRIES // (n + 1)))
-    for first in range(0, n, chunk):
-        sources = np.arange(first, min(n, first + chunk))
-        total += _dependencies(grid, sources).sum(axis=0)
-    return total[:n] / ((n - 1) * (n - 2))
-
-
-def _dependencies(grid: FreeCellGrid, sources: np.ndarray) -> np.ndarray:
-    """Brandes dependencies delta[s, v] for a chunk of sources (k x (n + 1))."""
-    n = grid.size
-    k = sources.size
-    dist = shortest_path(grid.adjacency, method="D", directed=True, unweighted=True, indices=sources)
-    dist = np.where(np.isinf(dist), -1, dist).astype(np.int16 if n < 32000 else np.int32)
-    flat = dist.ravel()
-    order = np.argsort(flat, kind="stable")  # radix sort for int16
-    levels = np.searchsorted(flat[order], np.arange(-1, int(flat.max()) + 2))
-    stride = n + 1
-    # Entry (s, v) of the chunk lives at s * stride + v; column n is the dummy node.
-    entries = (order // n) * stride + order % n
-    sigma = np.zeros(k * stride)
-    sigma[np.arange(k) * stride + sources] = 1.0
-    # Neighbour entries of each level's entries, gathered once for both sweeps.
-    levels_at = []
-    for d in range(1, levels.size - 2):
-        at = entries[levels[d + 1] : levels[d + 2]]
-        cell = at % stride
-        levels_at.append((at, (at - cell)[:, None] + grid.neighbours[cell]))
-    for at, nbr in levels_at:
-        sigma[at] = sigma[nbr].sum(axis=1)
-    ratio = np.zeros(k * stride)  # (1 + delta) / sigma, zero until a level is done
-    delta = np.zeros(k * stride)
-    for at, nbr in reversed(levels_at):
-        delta[at] = sigma[at] * ratio[nbr].sum(axis=1)
-        ratio[at] = (1.0 + delta[at]) / sigma[at]
-    return delta.reshape(k, stride)
+    dist = np.full(n + 1, -1, dtype=np.int32)
+    sigma = np.zeros(n + 1)
+    delta = np.zeros(n + 1)
+    queue = np.empty(n, dtype=np.int32)
+    dist[n] = -2
+    for source in range(n):
+        dist[source] = 0
+        sigma[source] = 1.0
+        queue[0] = source
+        head, tail = 0, 1
+        while head < tail:
+            v = queue[head]
+            head += 1
+            next_level = dist[v] + 1
+            for j in range(4):
+                w = neighbours[v, j]
+                if dist[w] == -1:
+                    dist[w] = next_level
+                    queue[tail] = w
+                    tail += 1
+                if dist[w] == next_level:
+                    sigma[w] += sigma[v]
+        for i in range(tail - 1, 0, -1):
+            w = queue[i]
+            share = (1.0 + delta[w]) / sigma[w]
+            previous_level = dist[w] - 1
+            for j in range(4):
+                v = neighbours[w, j]
+                if dist[v] == previous_level:
+                    delta[v] += sigma[v] * share
+            total[w] += delta[w]
+        for i in range(tail):  # reset only what this source touched
+            v = queue[i]
+            dist[v] = -1
+            sigma[v] = 0.0
+            delta[v] = 0.0
+    return total[:n]
 
 
 def betweenness_std(obstacles: np.ndarray) -> float:
