@@ -50,7 +50,8 @@ BUILTIN_ALGORITHMS = (
     AlgorithmInfo("cbs", ("eecbs", "--suboptimality", "1"), "runtime", 1000, "CBS: EECBS with w = 1, optimal"),
     AlgorithmInfo("eecbs", ("eecbs", "--suboptimality", "1.5"), "runtime", 1000, "EECBS with w = 1.5"),
     AlgorithmInfo("pbs", ("pbs",), "runtime", 1000, "Priority-Based Search, incomplete"),
-    AlgorithmInfo("lacam3", ("lacam3",), "runtime", 1000, "LaCAM3 (LaCAM*), time to first solution"),
+    # LaCAM's first solutions on dense mazes run past 1,000 steps; the reference has no limit.
+    AlgorithmInfo("lacam3", ("lacam3",), "runtime", 1_000_000, "LaCAM3 (LaCAM*), time to first solution"),
     AlgorithmInfo("ltf", ("@python", "-m", "ltf.cli"), "rsr", 512, "Learn-to-Follow (Follower policy)", needs_weights=True),
 )
 

@@ -16,12 +16,16 @@ def rsr_constant(num_agents: int, makespan_limit: int) -> float:
 def runtime_value(run: RunResult, time_limit: float) -> float:
     """CPU runtime capped at T; a run that did not solve counts as T.
 
-    Anytime solvers (LaCAM3) report the CPU time to their first solution, which is the
-    hardness figure; otherwise the OS-measured CPU time of the whole process is used.
+    The OS-measured CPU time of the whole process is the figure, except that a solver's
+    own report of its CPU time to the first solution is used when it is smaller: that is
+    the hardness figure of anytime solvers (LaCAM3), which may go on improving. A report
+    can never raise the figure above what the OS measured.
     """
     if not run.solved:
         return float(time_limit)
-    seconds = run.first_solution_cpu_seconds if run.first_solution_cpu_seconds is not None else run.cpu_seconds
+    seconds = run.cpu_seconds
+    if run.first_solution_cpu_seconds is not None:
+        seconds = min(seconds, run.first_solution_cpu_seconds)
     return float(min(seconds, time_limit))
 
 

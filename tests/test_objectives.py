@@ -17,6 +17,7 @@ def test_runtime_is_capped_and_unsolved_counts_as_the_limit():
     assert runtime_value(run("timeout", cpu=19.0, at_goal=0, soc=None), 20) == 20.0
     assert runtime_value(run("failed", cpu=0.1, at_goal=0, soc=None), 20) == 20.0
     assert runtime_value(run(cpu=5.0, first=0.5), 20) == 0.5
+    assert runtime_value(run(cpu=1.0, first=3.0), 20) == 1.0  # a report cannot exceed the OS figure
 
 
 def test_rsr_follows_the_paper():
