@@ -112,13 +112,13 @@ def _result(episode: EpisodeResult, cpu_seconds: float, time_limit: float) -> So
     )
 
 
-def _error_result(num_agents: int, message: str) -> SolverResult:
+def _error_result(num_agents: int, message: str, cpu_seconds: float) -> SolverResult:
     return SolverResult(
         solver=SOLVER_NAME,
         status=SolverStatus.ERROR,
         message=message,
         num_agents=num_agents,
-        cpu_seconds=time.process_time(),
+        cpu_seconds=cpu_seconds,
         agents_at_goal=0,
     )
 
@@ -144,7 +144,12 @@ def _set_threads(threads: int) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the solver; exit code 2 on bad usage or weights, else 0 with the output written."""
+    """Run the solver; exit code 2 on bad usage or weights, else 0 with the output written.
+
+    CPU time counts from here, so that an in-process call is timed like a fresh process
+    (the worker measures the whole process, imports included, from the OS anyway).
+    """
+    started = time.process_time()
     args = _parser().parse_args(argv)
     try:
         _check_values(args)
@@ -157,11 +162,11 @@ def main(argv: list[str] | None = None) -> int:
     _set_threads(args.threads)
     try:
         episode = FollowerSolver(network).solve(
-            obstacles, starts, goals, args.makespan_limit, args.seed, cpu_deadline=args.time_limit
+            obstacles, starts, goals, args.makespan_limit, args.seed, cpu_deadline=started + args.time_limit
         )
-        result = _result(episode, time.process_time(), args.time_limit)
+        result = _result(episode, time.process_time() - started, args.time_limit)
     except Exception as error:  # the contract's "error" status: report, do not crash
-        result = _error_result(args.agents, f"{type(error).__name__}: {error}")
+        result = _error_result(args.agents, f"{type(error).__name__}: {error}", time.process_time() - started)
     write_result(args.output, result)
     return 0
 
