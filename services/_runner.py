@@ -33,8 +33,12 @@ def evaluation_seed(experiment_seed: int, iteration: int, batch_index: int) -> i
     return int.from_bytes(digest, "little") & 0x7FFFFFFF
 
 
-def build_evaluation_spec(config: ExperimentConfig, registry: AlgorithmRegistry, cache_dir: Path | None = None) -> EvaluationSpec:
-    """The per-map evaluation recipe of an experiment (maze reference cached in ``cache_dir``)."""
+def build_evaluation_spec(config: ExperimentConfig, registry: AlgorithmRegistry, settings: Settings) -> EvaluationSpec:
+    """The per-map evaluation recipe of an experiment.
+
+    The KL measures' reference comes from ``settings.reference_maps`` when set, else from
+    the generated perfect mazes (cached in ``settings.cache_dir``).
+    """
     commands = tuple(registry.command(spec) for spec in config.algorithms)
     # Compared algorithms share one RSR constant C (from the largest makespan limit), so
     # that |r_A - r_B| does not pick up a difference of constants.
@@ -50,7 +54,12 @@ def build_evaluation_spec(config: ExperimentConfig, registry: AlgorithmRegistry,
     )
     names = tuple(m.name for m in config.measures)
     map_names = [name for name in names if name != "agents"]
-    reference = MazeReference.generated(cache_dir=cache_dir) if {"tile_kl", "wl_kl"} & set(map_names) else None
+    reference = None
+    if {"tile_kl", "wl_kl"} & set(map_names):
+        if settings.reference_maps is not None:
+            reference = MazeReference.from_folder(settings.reference_maps)
+        else:
+            reference = MazeReference.generated(cache_dir=settings.cache_dir)
     return EvaluationSpec(
         obstacle_bounds=config.map.obstacle_bounds,
         repair_time_limit=config.repair.time_limit,
@@ -154,7 +163,7 @@ class ExperimentRunner:
         if search.iteration:
             _LOG.info("experiment %d: resuming at iteration %d", experiment_id, search.iteration)
         ensure_ray(self.settings)
-        spec_ref = ray.put(build_evaluation_spec(config, self.registry, self.settings.cache_dir))
+        spec_ref = ray.put(build_evaluation_spec(config, self.registry, self.settings))
         total_iterations = config.search.iterations
         while search.iteration < total_iterations:
             if self._cancel_requested(experiment_id):

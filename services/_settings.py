@@ -25,6 +25,9 @@ class Settings(BaseModel):
         YAML file registering further solvers (server-side only).
     ltf_weights : Path | None
         Folder of a Learn-to-Follow checkpoint (config.json + .pth).
+    reference_maps : Path | None
+        Folder of `.map` files for the KL measures' reference (e.g. the MovingAI maze
+        maps); None uses the perfect mazes the project generates itself.
     cache_dir : Path
         Derived data shared by all experiments (the generated maze reference).
     """
@@ -35,6 +38,7 @@ class Settings(BaseModel):
     num_cpus: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1)
     solvers_file: Path | None = None
     ltf_weights: Path | None = None
+    reference_maps: Path | None = None
     cache_dir: Path = Field(default_factory=lambda: Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "qdmapper")
 
     @property
@@ -59,6 +63,7 @@ class Settings(BaseModel):
             "solvers_file": "QDMAPPER_SOLVERS_FILE",
             "cache_dir": "QDMAPPER_CACHE_DIR",
             "ltf_weights": "QDMAPPER_LTF_WEIGHTS",
+            "reference_maps": "QDMAPPER_REFERENCE_MAPS",
         }
         for field, variable in names.items():
             if os.environ.get(variable):

@@ -1,0 +1,50 @@
+"""One map's evaluation without Ray: repair, instances, runs, measures, objective."""
+
+import numpy as np
+
+from conftest import SOLVER_DIR, solver_binary
+from mapf import is_connected, parse_scen, write_map
+from services import AlgorithmRegistry, ExperimentConfig, Settings, build_evaluation_spec, evaluate_map
+from tiny_config import tiny_config
+
+
+def _spec(tmp_path, **settings):
+    solver_binary("pibt")
+    config = ExperimentConfig.model_validate(tiny_config())
+    return config, build_evaluation_spec(config, AlgorithmRegistry(SOLVER_DIR), Settings(data_dir=tmp_path, **settings))
+
+
+def test_an_unrepaired_map_is_repaired_evaluated_and_scored(tmp_path):
+    config, spec = _spec(tmp_path)
+    raw = np.zeros((16, 16), dtype=bool)  # all free: below the lower obstacle bound
+    outcome = evaluate_map(raw, spec, seed=5, agents=20)
+    assert outcome.success, outcome.failure_reason
+    repaired = outcome.repaired_map
+    assert is_connected(repaired) and 77 <= repaired.sum() <= 179
+    assert outcome.repair["hamming"] == int((repaired != raw).sum()) >= 77
+    assert len(outcome.scen_texts) == 2 and all(len(parse_scen(t)) >= 20 for t in outcome.scen_texts)
+    assert [run.instance for run in outcome.runs] == [0, 1]
+    assert outcome.measures[0] == repaired.sum()
+    pibt = outcome.per_algorithm["pibt"]
+    assert 0.0 <= pibt["success_rate"] <= 1.0 and pibt["failed_runs"] == 0
+    assert outcome.objective == spec.rule.score([pibt["metric"]], 20).objective
+
+
+def test_an_unrepairable_map_is_a_failed_evaluation(tmp_path):
+    _, spec = _spec(tmp_path)
+    impossible = spec.__class__(**{**spec.__dict__, "obstacle_bounds": (300, 300)})
+    outcome = evaluate_map(np.zeros((16, 16), dtype=bool), impossible, seed=1, agents=20)
+    assert not outcome.success and "repair failed" in outcome.failure_reason and outcome.runs == []
+
+
+def test_a_folder_of_user_maps_can_replace_the_generated_reference(tmp_path):
+    folder = tmp_path / "reference"
+    folder.mkdir()
+    stripes = np.zeros((16, 16), dtype=bool)
+    stripes[::2, 1:] = True
+    stripes[1::4, 0] = True
+    write_map(folder / "stripes.map", stripes)
+    _, own = _spec(tmp_path, reference_maps=folder)
+    _, generated = _spec(tmp_path)
+    # tile_kl is the second measure: zero against a reference made of the map itself.
+    assert own.map_measures.compute(stripes)[1] < 1e-3 < generated.map_measures.compute(stripes)[1]
