@@ -41,6 +41,20 @@ def benchmark_files(name: str, destination: Path, scen: str = "even-1") -> tuple
     return paths[0], paths[1]
 
 
+def write_instance(directory: Path, rows: list[str], pairs: list[tuple[tuple[int, int], tuple[int, int]]],
+                   name: str = "tiny") -> tuple[Path, Path]:
+    """Write a map (rows of '.'/'@') and a scen of ((sr, sc), (gr, gc)) pairs; return their paths."""
+    height, width = len(rows), len(rows[0])
+    map_path = directory / f"{name}.map"
+    map_path.write_text(f"type octile\nheight {height}\nwidth {width}\nmap\n" + "\n".join(rows) + "\n")
+    lines = ["version 1"]
+    for (sr, sc), (gr, gc) in pairs:
+        lines.append(f"0\t{name}.map\t{width}\t{height}\t{sc}\t{sr}\t{gc}\t{gr}\t1.0")
+    scen_path = directory / f"{name}.scen"
+    scen_path.write_text("\n".join(lines) + "\n")
+    return map_path, scen_path
+
+
 @pytest.fixture(scope="session")
 def ray_cluster():
     """One local Ray for the whole test session, shut down at the end (never `ray stop`)."""

@@ -4,18 +4,17 @@ import heapq
 import itertools
 import json
 import subprocess
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import benchmark_files, write_instance
 from mapf import SolverResult, free_components, read_map, read_scen, validate_paths
 
 REPO = Path(__file__).resolve().parents[1]
 EECBS = REPO / "solvers" / "build" / "bin" / "eecbs"
 BUILD_COMMAND = "cmake -S solvers -B solvers/build && cmake --build solvers/build -j2"
-SHARED_DATA = REPO.parent / "shared" / "data"
 
 Cell = tuple[int, int]
 
@@ -53,18 +52,6 @@ def eecbs() -> Path:
     return EECBS
 
 
-def write_instance(directory: Path, rows: list[str], pairs: list[tuple[Cell, Cell]],
-                   name: str = "tiny") -> tuple[Path, Path]:
-    """Write a map (rows of '.'/'@') and a scen of ((sr, sc), (gr, gc)) pairs."""
-    height, width = len(rows), len(rows[0])
-    map_path = directory / f"{name}.map"
-    map_path.write_text(f"type octile\nheight {height}\nwidth {width}\nmap\n" + "\n".join(rows) + "\n")
-    lines = ["version 1"]
-    for (sr, sc), (gr, gc) in pairs:
-        lines.append(f"0\t{name}.map\t{width}\t{height}\t{sc}\t{sr}\t{gc}\t{gr}\t1.0")
-    scen_path = directory / f"{name}.scen"
-    scen_path.write_text("\n".join(lines) + "\n")
-    return map_path, scen_path
 
 
 def random_tiny(seed: int) -> tuple[list[str], list[tuple[Cell, Cell]]]:
@@ -180,24 +167,12 @@ def test_cbs_matches_brute_force_optimum(eecbs: Path, tmp_path: Path, name: str,
         assert eecbs_data["lower_bound"] <= optimum <= eecbs_data["soc"] <= 1.5 * eecbs_data["lower_bound"]
 
 
-def benchmark(tmp_path: Path, name: str, scen: str) -> tuple[Path, Path]:
-    archive = SHARED_DATA / "mapf-benchmark" / f"{name}.zip"
-    if not archive.is_file():
-        pytest.skip(f"benchmark data {archive} is absent")
-    with zipfile.ZipFile(archive) as bundle:
-        members = {Path(m).name: m for m in bundle.namelist()}
-        out = []
-        for wanted in (f"{name}.map", f"{name}-{scen}.scen"):
-            target = tmp_path / wanted
-            target.write_bytes(bundle.read(members[wanted]))
-            out.append(target)
-    return out[0], out[1]
 
 
 @pytest.mark.parametrize("name,agents", [("random-32-32-20", 40), ("maze-32-32-4", 15),
                                          ("room-32-32-4", 30), ("empty-32-32", 60)])
 def test_benchmark_solutions_valid_and_bounded(eecbs: Path, tmp_path: Path, name: str, agents: int) -> None:
-    map_path, scen_path = benchmark(tmp_path, name, "random-1")
+    map_path, scen_path = benchmark_files(name, tmp_path, "random-1")
     obstacles = read_map(map_path)
     entries = read_scen(scen_path)[:agents]
     starts, goals = [e.start for e in entries], [e.goal for e in entries]
@@ -214,7 +189,7 @@ def test_benchmark_solutions_valid_and_bounded(eecbs: Path, tmp_path: Path, name
 
 
 def test_timeout_on_hard_instance(eecbs: Path, tmp_path: Path) -> None:
-    map_path, scen_path = benchmark(tmp_path, "random-32-32-20", "random-1")
+    map_path, scen_path = benchmark_files("random-32-32-20", tmp_path, "random-1")
     data = run(eecbs, map_path, scen_path, 150, tmp_path / "out.json", "--suboptimality", "1",
                time_limit=0.3)
     assert data["status"] == "timeout"
@@ -224,7 +199,7 @@ def test_timeout_on_hard_instance(eecbs: Path, tmp_path: Path) -> None:
 
 
 def test_deterministic_for_a_seed(eecbs: Path, tmp_path: Path) -> None:
-    map_path, scen_path = benchmark(tmp_path, "maze-32-32-2", "even-1")
+    map_path, scen_path = benchmark_files("maze-32-32-2", tmp_path, "even-1")
     runs = [run(eecbs, map_path, scen_path, 30, tmp_path / f"out{i}.json", "--suboptimality", "1.2",
                 seed=7) for i in range(2)]
     assert runs[0]["status"] == "solved"

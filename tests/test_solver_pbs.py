@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import write_instance
 from mapf import SolverResult, free_components, read_map, read_scen, validate_paths
 
 REPO = Path(__file__).resolve().parents[1]
@@ -33,19 +34,6 @@ def pbs() -> Path:
     return PBS
 
 
-def write_instance(directory: Path, rows: list[str],
-                   pairs: list[tuple[tuple[int, int], tuple[int, int]]],
-                   name: str = "tiny") -> tuple[Path, Path]:
-    """Write a map (rows of '.'/'@') and a scen of ((sr, sc), (gr, gc)) pairs."""
-    height, width = len(rows), len(rows[0])
-    map_path = directory / f"{name}.map"
-    map_path.write_text(f"type octile\nheight {height}\nwidth {width}\nmap\n" + "\n".join(rows) + "\n")
-    lines = ["version 1"]
-    for (sr, sc), (gr, gc) in pairs:
-        lines.append(f"0\t{name}.map\t{width}\t{height}\t{sc}\t{sr}\t{gc}\t{gr}\t1.0")
-    scen_path = directory / f"{name}.scen"
-    scen_path.write_text("\n".join(lines) + "\n")
-    return map_path, scen_path
 
 
 def random_instance(directory: Path, size: int, density: float, agents: int,
