@@ -2,10 +2,11 @@
 
 import csv
 import json
+from dataclasses import replace
 from pathlib import Path
 import numpy as np
 
-from mapf import parse_map, parse_scen
+from mapf import format_scen, parse_map, parse_scen
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmRegistry, load_solvers_file
 from services._config import ExperimentConfig
 from services._figures import archive_heatmap_png, render_map_png
@@ -130,12 +131,15 @@ class Coordinator:
             raise NotFoundError(f"cell {cell_index} of experiment {experiment_id} is empty")
         return cell, self.store.evaluation(cell.evaluation_id)
 
-    def scen_text(self, evaluation: EvaluationRow, instance: int) -> str:
-        """The `.scen` text of one instance of an evaluation."""
+    def scen_text(self, evaluation: EvaluationRow, instance: int, map_name: str | None = None) -> str:
+        """The `.scen` text of one instance of an evaluation, naming ``map_name`` if given."""
         scens = json.loads(evaluation.scen_json)
         if not 0 <= instance < len(scens):
             raise NotFoundError(f"instance {instance} does not exist (the map has {len(scens)})")
-        return scens[instance]
+        if map_name is None:
+            return scens[instance]
+        # The .scen's map column names the map file it goes with, as benchmark files do.
+        return format_scen([replace(entry, map_name=map_name) for entry in parse_scen(scens[instance])])
 
     def map_png(self, evaluation: EvaluationRow, instance: int | None = None) -> bytes:
         """A render of the repaired map, with one instance's starts and goals if asked."""
@@ -243,7 +247,8 @@ class Coordinator:
         for rank, (cell, evaluation) in enumerate(pairs[:hardest]):
             stem = folder / "elites" / f"{rank + 1}-cell-{cell.cell_index}"
             stem.with_suffix(".map").write_text(evaluation.repaired_map)
-            for instance, text in enumerate(json.loads(evaluation.scen_json)):
+            for instance in range(len(json.loads(evaluation.scen_json))):
+                text = self.scen_text(evaluation, instance, stem.with_suffix(".map").name)
                 Path(f"{stem}-{instance}.scen").write_text(text)
             stem.with_suffix(".png").write_bytes(self.map_png(evaluation, 0 if evaluation.scen_json != "[]" else None))
         return folder

@@ -92,6 +92,7 @@ def test_a_pibt_experiment_end_to_end(client):
         assert is_connected(obstacles) and 77 <= obstacles.sum() <= 179
         assert obstacles.sum() == cell["measures"][0]
         entries = parse_scen(client.get(elite["scen_urls"][0]).text)
+        assert entries[0].map_name == f"experiment-{experiment_id}-cell-{cell['index']}.map"
         starts = [e.start for e in entries[:20]]
         assert len(set(starts)) == 20 and not any(obstacles[s] for s in starts)
         assert len(elite["runs"]) == config["instances"]["count"]

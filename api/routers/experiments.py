@@ -104,7 +104,7 @@ def elite_scen(experiment_id: int, cell_index: int, instance: int, request: Requ
     """One of the elite's instances as a MovingAI `.scen` file."""
     coordinator = _coordinator(request)
     _, evaluation = coordinator.elite(experiment_id, cell_index)
-    text = coordinator.scen_text(evaluation, instance)
+    text = coordinator.scen_text(evaluation, instance, f"experiment-{experiment_id}-cell-{cell_index}.map")
     name = f"experiment-{experiment_id}-cell-{cell_index}-{instance}.scen"
     return Response(text, media_type=_TEXT, headers={"Content-Disposition": f'attachment; filename="{name}"'})
 
