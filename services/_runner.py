@@ -199,13 +199,14 @@ class ExperimentRunner:
                 index, map_seed = pending.pop(ref)
                 try:
                     outcome = ray.get(ref)
-                except (ray.exceptions.RayError, Exception) as error:  # noqa: BLE001 - a lost task is a failed evaluation
+                except Exception as error:  # noqa: BLE001 - a lost or crashed task is a failed evaluation
                     outcome = EvaluationOutcome(maps[index], agents[index], failure_reason=f"worker error: {error}"[:2000])
                 self._store_outcome(experiment_id, iteration, index, solutions[index], map_seed, outcome)
             stopping = self._cancel_requested(experiment_id) or should_stop()
             if stopping:
                 for ref in pending:
-                    ray.cancel(ref, force=True)
+                    # Not force: the task is interrupted and kills its solver's process group.
+                    ray.cancel(ref)
                 return ExperimentStatus.CANCELLED if self._cancel_requested(experiment_id) else ExperimentStatus.QUEUED
         return None
 

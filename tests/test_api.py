@@ -120,3 +120,19 @@ def test_a_pibt_experiment_end_to_end(client):
     assert (folder / "heatmap.png").read_bytes().startswith(PNG)
     assert len((folder / "archive.csv").read_text().splitlines()) == len(cells) + 1
     assert list((folder / "elites").glob("*.map"))
+
+
+def test_cancelling_a_running_experiment_keeps_what_it_stored(client):
+    experiment_id = client.post("/experiments", json=tiny_config(name="cancel-me", evaluations=64)).json()["id"]
+    deadline = time.monotonic() + 300
+    while client.get(f"/experiments/{experiment_id}").json()["evaluations_done"] < 2:
+        assert time.monotonic() < deadline, "the experiment never started"
+        time.sleep(0.3)
+    assert client.post(f"/experiments/{experiment_id}/cancel").status_code == 200
+    view = _wait(client, experiment_id, seconds=120)
+    assert view["status"] == "cancelled"
+    assert 2 <= view["evaluations_done"] < 64
+    assert client.get(f"/experiments/{experiment_id}/archive").status_code == 200
+    # The queue is free again: a new experiment runs to the end.
+    after = client.post("/experiments", json=tiny_config(name="after-cancel", evaluations=8)).json()["id"]
+    assert _wait(client, after)["status"] == "done"

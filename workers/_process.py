@@ -60,17 +60,23 @@ def run_process(
         os.set_blocking(child.stderr.fileno(), False)
         stderr_chunks: list[bytes] = []
         killed = False
-        while True:
-            pid, status, usage = os.wait4(child.pid, os.WNOHANG)
-            _drain(child.stderr, stderr_chunks)
-            if pid:
-                break
-            if time.monotonic() - start > wall_deadline or _cpu_seconds(child.pid) > cpu_deadline:
-                _kill_group(child.pid)
-                pid, status, usage = os.wait4(child.pid, 0)
-                killed = True
-                break
-            time.sleep(_POLL_SECONDS)
+        try:
+            while True:
+                pid, status, usage = os.wait4(child.pid, os.WNOHANG)
+                _drain(child.stderr, stderr_chunks)
+                if pid:
+                    break
+                if time.monotonic() - start > wall_deadline or _cpu_seconds(child.pid) > cpu_deadline:
+                    _kill_group(child.pid)
+                    pid, status, usage = os.wait4(child.pid, 0)
+                    killed = True
+                    break
+                time.sleep(_POLL_SECONDS)
+        except BaseException:
+            # Interrupted (e.g. a cancelled Ray task): never leave the solver running.
+            _kill_group(child.pid)
+            child.wait()
+            raise
         wall = time.monotonic() - start
         _drain(child.stderr, stderr_chunks)
         # wait4 reaped the child; tell Popen so its context exit does not wait again.
