@@ -66,7 +66,7 @@ def run_process(
                 _drain(child.stderr, stderr_chunks)
                 if pid:
                     break
-                if time.monotonic() - start > wall_deadline or _cpu_seconds(child.pid) > cpu_deadline:
+                if time.monotonic() - start > wall_deadline or (process_cpu_seconds(child.pid) or 0.0) > cpu_deadline:
                     _kill_group(child.pid)
                     pid, status, usage = os.wait4(child.pid, 0)
                     killed = True
@@ -107,15 +107,15 @@ def _drain(stream, chunks: list[bytes]) -> None:
             chunks[:] = [joined]
 
 
-def _cpu_seconds(pid: int) -> float:
-    """CPU seconds a running process has used so far (user + system, from /proc)."""
+def process_cpu_seconds(pid: int) -> float | None:
+    """CPU seconds a running process (all its threads) has used so far, from /proc; None if unreadable."""
     try:
         with open(f"/proc/{pid}/stat", "rb") as stream:
             fields = stream.read().rsplit(b")", 1)[1].split()
-    except OSError:
-        return 0.0
-    # After the command name: state is field 3, utime field 14 and stime field 15.
-    return (int(fields[11]) + int(fields[12])) / _CLOCK_TICKS
+        # After the command name: state is field 3, utime field 14 and stime field 15.
+        return (int(fields[11]) + int(fields[12])) / _CLOCK_TICKS
+    except (OSError, IndexError, ValueError):
+        return None
 
 
 def _kill_group(pid: int) -> None:

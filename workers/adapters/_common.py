@@ -15,6 +15,7 @@ from typing import Protocol
 import numpy as np
 
 from mapf import MapFormatError, ScenarioEntry, SolverStatus, format_map, format_scen, parse_map, parse_scen, validate_paths
+from workers._process import process_cpu_seconds  # the module, not the package face: keeps start-up light
 
 _OUTPUT_TAIL = 400
 _MAP_FILE = "map.map"
@@ -192,16 +193,6 @@ class Deadline:
 
 
 _POLL_SECONDS = 0.05
-_CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
-
-
-def _process_cpu_seconds(pid: int) -> float | None:
-    """CPU time so far of a running process (all its threads), from /proc; None when unreadable."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / _CLOCK_TICKS
-    except (OSError, IndexError, ValueError):
-        return None
 
 
 def _wait(child: subprocess.Popen, deadline: Deadline) -> int | None:
@@ -211,7 +202,7 @@ def _wait(child: subprocess.Popen, deadline: Deadline) -> int | None:
     except subprocess.TimeoutExpired:
         pass
     while child.poll() is None:
-        cpu = _process_cpu_seconds(child.pid)
+        cpu = process_cpu_seconds(child.pid)
         if cpu is None or cpu > deadline.cpu_seconds:
             child.kill()
             child.wait()
