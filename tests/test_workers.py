@@ -105,17 +105,25 @@ def test_run_map_job_runs_every_instance(tmp_path):
     assert all(r.status == "solved" for r in results), [r.reason for r in results]
 
 
-def test_an_interrupted_run_kills_its_solver(tmp_path):
-    import signal
-    import threading
+def test_an_interrupted_run_kills_its_solver(tmp_path, monkeypatch):
+    import workers._process as process
+
+    class Cancelled(Exception):
+        """Stands for the exception a cancelled Ray task raises in its thread."""
+
+    class InterruptingClock:
+        monotonic = staticmethod(time.monotonic)
+
+        @staticmethod
+        def sleep(seconds):
+            raise Cancelled
 
     marker = tmp_path / "still-running"
     script = tmp_path / "slow.py"
-    script.write_text(f"import time\ntime.sleep(3)\nopen({str(marker)!r}, 'w').close()\n")
-    # Interrupt the waiting loop the way a cancelled Ray task is interrupted.
-    timer = threading.Timer(0.5, lambda: signal.raise_signal(signal.SIGINT))
-    timer.start()
-    with pytest.raises(KeyboardInterrupt):
+    script.write_text(f"import time\ntime.sleep(2)\nopen({str(marker)!r}, 'w').close()\n")
+    monkeypatch.setattr(process, "time", InterruptingClock)
+    with pytest.raises(Cancelled):
         run_process([sys.executable, str(script)], 60.0, 60.0)
-    time.sleep(3.5)
+    monkeypatch.undo()
+    time.sleep(2.5)
     assert not marker.exists()
