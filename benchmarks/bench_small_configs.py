@@ -48,6 +48,7 @@ def main() -> None:
                 f"| {row.coverage:.3f} | {row.qd_score:.4g} | {best} |"
             )
             print(lines[-1], flush=True)
+            RESULTS.write_text("\n".join(lines) + "\n")  # after each config, so a cut-short run keeps its rows
     lines.append(f"\nLoad average at the end: {os.getloadavg()[0]:.1f}.")
     RESULTS.write_text("\n".join(lines) + "\n")
 
