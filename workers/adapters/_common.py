@@ -327,6 +327,29 @@ def transpose(configurations: list[list[tuple[int, int]]], agents: int) -> list[
     return [[configuration[agent] for configuration in configurations] for agent in range(agents)]
 
 
+KEI_RESULT_FILE = "result.txt"
+
+
+def read_kei_result(program: str, run: ProgramRun, instance: Instance) -> tuple[dict[str, str], list] | Outcome:
+    """The key=value lines and configurations of a lacam3/pibt2 result file.
+
+    Returns the Outcome to report instead when the program was killed, wrote no result
+    file, or wrote one that does not parse or describes another instance.
+    """
+    if run.killed:
+        return Outcome(SolverStatus.TIMEOUT, f"{program} overran its time limit; killed after {run.wall_seconds:.1f} s")
+    try:
+        text = (run.run_dir / KEI_RESULT_FILE).read_text(errors="replace")
+    except OSError:
+        return error_outcome(f"{program} wrote no result file; {run.describe()}")
+    try:
+        values, configurations = parse_kei_result(text)
+        check_kei_instance(values, instance)
+    except OutputFormatError as error:
+        return error_outcome(f"{program} result unreadable: {error}")
+    return values, configurations
+
+
 def check_kei_instance(values: dict[str, str], instance: Instance) -> None:
     """Check that the program's ``starts=``/``goals=`` lines are the instance's (else it read another)."""
     for key, expected in (("starts", instance.starts), ("goals", instance.goals)):

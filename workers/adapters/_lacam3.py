@@ -17,21 +17,20 @@ from dataclasses import dataclass
 
 from mapf import SolverStatus
 from workers.adapters._common import (
+    KEI_RESULT_FILE,
     ContractArgs,
     Instance,
     Outcome,
     OutputFormatError,
     ProgramRun,
-    check_kei_instance,
     error_outcome,
-    parse_kei_result,
+    read_kei_result,
     require_float,
     require_int,
     split_extra,
     transpose,
 )
 
-_RESULT_FILE = "result.txt"
 _RESERVED = frozenset(
     {"-m", "--map", "-i", "--scen", "-N", "--num", "-s", "--seed", "-t", "--time_limit_sec", "-o", "--output",
      "-v", "--verbose", "-l", "--log_short", "-h", "--help"}
@@ -66,22 +65,18 @@ class Lacam3Program:
             "-N", str(args.agents),
             "-t", str(whole_seconds(args.time_limit)),
             "-s", str(args.seed % _SEED_MODULUS),
-            "-o", _RESULT_FILE,
+            "-o", KEI_RESULT_FILE,
             "-v", "2",
             *split_extra(extra, _RESERVED),
         ]  # fmt: skip
 
     def parse(self, run: ProgramRun, instance: Instance, args: ContractArgs) -> Outcome:
         """Status, times and counters from the result file; the status of a failure from stdout."""
-        if run.killed:
-            return Outcome(SolverStatus.TIMEOUT, f"lacam3 overran its time limit; killed after {run.wall_seconds:.1f} s")
+        loaded = read_kei_result("lacam3", run, instance)
+        if isinstance(loaded, Outcome):
+            return loaded
+        values, configurations = loaded
         try:
-            text = (run.run_dir / _RESULT_FILE).read_text(errors="replace")
-        except OSError:
-            return error_outcome(f"lacam3 wrote no result file; {run.describe()}")
-        try:
-            values, configurations = parse_kei_result(text)
-            check_kei_instance(values, instance)
             solved = require_int(values, "solved")
             seconds = require_float(values, "comp_time") / 1000.0
             counters = {key: require_int(values, name) for key, name in _COUNTERS.items() if name in values}

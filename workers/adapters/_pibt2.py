@@ -20,14 +20,14 @@ from pathlib import Path
 
 from mapf import SolverStatus
 from workers.adapters._common import (
+    KEI_RESULT_FILE,
     ContractArgs,
     Instance,
     Outcome,
     OutputFormatError,
     ProgramRun,
-    check_kei_instance,
     error_outcome,
-    parse_kei_result,
+    read_kei_result,
     require_float,
     require_int,
     split_extra,
@@ -35,7 +35,6 @@ from workers.adapters._common import (
 )
 
 _INSTANCE_FILE = "instance.txt"
-_RESULT_FILE = "result.txt"
 _RESERVED = frozenset(
     {"-i", "--instance", "-o", "--output", "-T", "--time-limit", "-P", "--make-scen", "-L", "--log-short", "-h", "--help"}
 )
@@ -76,19 +75,15 @@ class Pibt2Program:
         instance_file = instance.map_file.parent / _INSTANCE_FILE
         instance_file.write_text(format_instance(instance, args))
         solver = [] if any(word.split("=", 1)[0] in _SOLVER_FLAGS for word in words) else ["-s", "PIBT"]
-        return [binary, "-i", str(instance_file), *solver, "-o", _RESULT_FILE, *words]
+        return [binary, "-i", str(instance_file), *solver, "-o", KEI_RESULT_FILE, *words]
 
     def parse(self, run: ProgramRun, instance: Instance, args: ContractArgs) -> Outcome:
         """Status from ``solved`` and how the run ended (step limit or time), paths from the plan."""
-        if run.killed:
-            return Outcome(SolverStatus.TIMEOUT, f"pibt2 overran its time limit; killed after {run.wall_seconds:.1f} s")
+        loaded = read_kei_result("pibt2", run, instance)
+        if isinstance(loaded, Outcome):
+            return loaded
+        values, configurations = loaded
         try:
-            text = (run.run_dir / _RESULT_FILE).read_text(errors="replace")
-        except OSError:
-            return error_outcome(f"pibt2 wrote no result file; {run.describe()}")
-        try:
-            values, configurations = parse_kei_result(text)
-            check_kei_instance(values, instance)
             solved = require_int(values, "solved")
             seconds = require_float(values, "comp_time") / 1000.0
             lower_bound = require_int(values, "lb_soc") if "lb_soc" in values else None
