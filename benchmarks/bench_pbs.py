@@ -5,7 +5,6 @@ import csv
 import datetime
 import json
 import os
-import platform
 import resource
 import shlex
 import statistics
@@ -20,6 +19,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from mapf import read_map, read_scen, validate_paths  # noqa: E402
+from _machine import cpu_model  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
 
 DEFAULT_BINARY = REPO / "solvers" / "build" / "bin" / "pbs"
 DEFAULT_DATA = REPO.parent / "shared" / "data"
@@ -133,14 +133,6 @@ def released_instances(data_dir: Path, work: Path) -> list[tuple[str, int, Path,
     return found
 
 
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def fmt(run: Run | None) -> str:

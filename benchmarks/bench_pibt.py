@@ -4,7 +4,6 @@ import argparse
 import datetime
 import json
 import os
-import platform
 import resource
 import shlex
 import subprocess
@@ -13,6 +12,7 @@ import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from _machine import cpu_model  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_BINARY = REPO / "solvers" / "build" / "bin" / "pibt"
@@ -114,14 +114,6 @@ def summarise_reference(name: str, agents: int, ours: list[Run], reference: list
             f"| {ours_cpu / ref_cpu:.2f} |")
 
 
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def summarise(name: str, agents: int, runs: list[Run]) -> str:
