@@ -19,8 +19,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from services.instances import generate_even_instances  # noqa: E402
-from services.measures import MEASURE_NAMES, MazeReference, generate_maze, make_measure  # noqa: E402
+from workers.instances import generate_even_instances  # noqa: E402
+from workers.measures import MEASURE_NAMES, MazeReference, generate_maze, make_measure  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = Path(__file__).resolve().parent / "results" / "measures.md"
@@ -80,7 +80,7 @@ def baselines() -> tuple[object, object] | None:
 
 def first_call_s() -> float:
     """Wall time of the first calls in a process: numba compiles, or loads its disk cache."""
-    from services.measures import betweenness_centrality
+    from workers.measures import betweenness_centrality
 
     start = time.perf_counter()
     betweenness_centrality(np.zeros((3, 3), dtype=bool))
@@ -109,7 +109,7 @@ def main() -> None:
     agents = {k: min(150, int((~m).sum()) // 2) for k, m in maps.items()}
     instance_ms = [best_ms(generate_even_instances, m, agents[k], 5, 0) for k, m in maps.items()]
     rows.append(["instances: 150 agents x 5 (even)"] + [f"{t:.1f}" for t in instance_ms])
-    from services.measures import betweenness_centrality
+    from workers.measures import betweenness_centrality
 
     between_ms = [best_ms(betweenness_centrality, m) for m in maps.values()]
     old = baselines()

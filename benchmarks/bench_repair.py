@@ -1,4 +1,4 @@
-"""Benchmark of services.repair: time distribution, proved-optimal fraction, Hamming vs greedy.
+"""Benchmark of workers.repair: time distribution, proved-optimal fraction, Hamming vs greedy.
 
 Map families (all seeded):
   blobby32  smoothed noise thresholded at a random 30-70 % quantile (NCA-like blobs),
@@ -29,9 +29,9 @@ from scipy import ndimage
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from services.repair import repair_map  # noqa: E402
-from services.repair._greedy import greedy_choice  # noqa: E402
-from services.repair._problem import ContractedGraph, count_bounds, realize  # noqa: E402
+from workers.repair import repair_map  # noqa: E402
+from workers.repair._greedy import greedy_choice  # noqa: E402
+from workers.repair._problem import ContractedGraph, count_bounds, realize  # noqa: E402
 
 RELEASED = Path("/work/shared/data/qdmapper-released")
 OUT = Path(__file__).resolve().parent / "results" / "repair.md"

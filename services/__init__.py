@@ -3,8 +3,6 @@
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmInfo, AlgorithmRegistry
 from services._cluster import ensure_ray
 from services._config import ExperimentConfig, load_config
-from services._evaluation import EvaluationOutcome, EvaluationSpec, evaluate_map
-from services._objectives import MetricSpec, ObjectiveRule, Score, rsr_value, runtime_value, work_value
 from services._queue import ExperimentQueue
 from services._runner import ExperimentRunner, build_evaluation_spec
 from services._search import MapSearch
@@ -27,18 +25,13 @@ __all__ = [
     "AlgorithmRegistry",
     "ConfigProblem",
     "Coordinator",
-    "EvaluationOutcome",
-    "EvaluationSpec",
     "ExperimentConfig",
     "ExperimentQueue",
     "ExperimentRunner",
     "ExperimentStatus",
     "MapSearch",
     "MapSource",
-    "MetricSpec",
     "NotFoundError",
-    "ObjectiveRule",
-    "Score",
     "Settings",
     "Store",
     "ValidationRequest",
@@ -46,12 +39,8 @@ __all__ = [
     "Validator",
     "build_evaluation_spec",
     "ensure_ray",
-    "evaluate_map",
     "load_config",
     "read_map_file",
     "report_csv",
     "report_text",
-    "rsr_value",
-    "runtime_value",
-    "work_value",
 ]

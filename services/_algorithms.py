@@ -8,8 +8,8 @@ from typing import Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from services._config import AlgorithmSpec, Metric
-from workers import SolverCommand
+from services._config import AlgorithmSpec
+from workers import Metric, SolverCommand
 from workers.adapters import ADAPTER_KINDS, AdapterSpec
 
 

@@ -1,7 +1,6 @@
 """Connecting to Ray: a local cluster by default, or an existing one by address."""
 
 import logging
-import os
 
 import ray
 
@@ -14,12 +13,13 @@ _OBJECT_STORE_BYTES = 512 * 1024**2
 def ensure_ray(settings: Settings) -> None:
     """Start or join Ray once per process.
 
-    Authentication must be set the same way everywhere (see the Ray notes): local
-    clusters run with ``RAY_AUTH_MODE=disabled`` unless the environment says otherwise.
+    Ray's token authentication stays as Ray sets it: a new local cluster makes a token
+    (``~/.ray/auth_token``) that its own workers share; joining a cluster needs that
+    cluster's token (``RAY_AUTH_TOKEN_PATH`` or ``~/.ray/auth_token``). A user who sets
+    ``RAY_AUTH_MODE`` sets it for Ray itself; nothing here changes it.
     """
     if ray.is_initialized():
         return
-    os.environ.setdefault("RAY_AUTH_MODE", "disabled")
     if settings.ray_address:
         _LOG.info("joining Ray cluster at %s", settings.ray_address)
         ray.init(address=settings.ray_address, include_dashboard=False, log_to_driver=False)
@@ -30,6 +30,4 @@ def ensure_ray(settings: Settings) -> None:
         include_dashboard=False,
         object_store_memory=_OBJECT_STORE_BYTES,
         log_to_driver=False,
-        # Workers must import the project's packages from wherever the coordinator runs.
-        runtime_env={"env_vars": {"RAY_AUTH_MODE": os.environ["RAY_AUTH_MODE"]}},
     )

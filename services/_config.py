@@ -6,9 +6,10 @@ from typing import Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from workers import Direction, Metric, Realization
+
 MapMeasureName = Literal["obstacles", "tile_kl", "tile_entropy", "betweenness_std", "lambda2", "wl_kl"]
 MeasureName = Literal["obstacles", "tile_kl", "tile_entropy", "betweenness_std", "lambda2", "wl_kl", "agents"]
-Metric = Literal["runtime", "rsr", "work"]
 
 
 class _Strict(BaseModel):
@@ -109,9 +110,9 @@ class ObjectiveSpec(_Strict):
     algorithm, or on which the algorithms agree).
     """
 
-    realization: Literal["single", "difference", "rank"] = "single"
+    realization: Realization = "single"
     metric: Metric | None = Field(None, description="default: the algorithms' own (runtime or rsr)")
-    direction: Literal["hard", "easy"] = "hard"
+    direction: Direction = "hard"
     target: str | None = Field(None, description="rank realization: the algorithm whose weak maps are sought")
 
 

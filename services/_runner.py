@@ -14,13 +14,12 @@ from mapf import format_map
 from services._algorithms import AlgorithmRegistry
 from services._cluster import ensure_ray
 from services._config import ExperimentConfig
-from services._evaluation import EvaluationOutcome, EvaluationSpec, evaluate_map
-from services._objectives import MetricSpec, ObjectiveRule
 from services._search import MapSearch
 from services._settings import Settings
 from services._storage import ArchiveCellRow, EvaluationRow, ExperimentStatus, RunRow, Store, dumps, utcnow
 from services.generator import NCAGenerator, seed_map
-from services.measures import MazeReference, MeasureSet
+from workers import EvaluationOutcome, EvaluationSpec, MetricSpec, ObjectiveRule, evaluate_map
+from workers.measures import MazeReference, MeasureSet
 
 _LOG = logging.getLogger("qdmapper.runner")
 _WAIT_SECONDS = 1.0
@@ -65,7 +64,13 @@ def build_evaluation_spec(config: ExperimentConfig, registry: AlgorithmRegistry,
         repair_time_limit=config.repair.time_limit,
         instance_count=config.instances.count,
         commands=commands,
-        rule=ObjectiveRule(config.objective, tuple(a.name for a in config.algorithms), metrics),
+        rule=ObjectiveRule(
+            config.objective.realization,
+            config.objective.direction,
+            config.objective.target,
+            tuple(a.name for a in config.algorithms),
+            metrics,
+        ),
         measure_names=names,
         map_measures=MeasureSet(map_names, reference),
     )

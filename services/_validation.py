@@ -17,7 +17,7 @@ from services._algorithms import AlgorithmRegistry
 from services._cluster import ensure_ray
 from services._config import AlgorithmSpec
 from services._settings import Settings
-from services.instances import generate_even_instances, instance_to_scen_entries
+from workers.instances import generate_even_instances, instance_to_scen_entries
 from workers import MapJob, RunResult, run_map_job
 
 _LOG = logging.getLogger("qdmapper.validation")

@@ -60,7 +60,6 @@ def ray_cluster():
     """One local Ray for the whole test session, shut down at the end (never `ray stop`)."""
     import ray
 
-    os.environ.setdefault("RAY_AUTH_MODE", "disabled")
     if not ray.is_initialized():
         ray.init(num_cpus=2, include_dashboard=False, object_store_memory=256 * 1024**2, log_to_driver=False)
     yield ray

@@ -4,7 +4,8 @@ import numpy as np
 
 from conftest import SOLVER_DIR, solver_binary
 from mapf import is_connected, parse_scen, write_map
-from services import AlgorithmRegistry, ExperimentConfig, Settings, build_evaluation_spec, evaluate_map
+from services import AlgorithmRegistry, ExperimentConfig, Settings, build_evaluation_spec
+from workers import evaluate_map
 from tiny_config import tiny_config
 
 

@@ -1,4 +1,4 @@
-"""Tests of services.instances: even-bucket MAPF instance generation and .scen export."""
+"""Tests of workers.instances: even-bucket MAPF instance generation and .scen export."""
 
 import collections
 import heapq
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import mapf
-from services.instances import Instance, generate_even_instances, instance_to_scen_entries
+from workers.instances import Instance, generate_even_instances, instance_to_scen_entries
 
 BENCHMARK = Path("/work/shared/data/mapf-benchmark")
 
@@ -187,7 +187,7 @@ def test_octile_distance_and_buckets_agree_with_benchmark_even_scens(name, tmp_p
 
 def test_bucket_table_matches_an_independent_dijkstra_on_every_pair():
     # The sampler draws from this table, so every pair's bucket must be exact.
-    from services.instances._graph import build_free_cell_graph, octile_bucket_matrix
+    from workers.instances._graph import build_free_cell_graph, octile_bucket_matrix
 
     obstacles = random_connected_map(12, 0.3, seed=8)
     graph = build_free_cell_graph(obstacles)

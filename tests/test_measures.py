@@ -1,4 +1,4 @@
-"""Tests of services.measures: each map measure, the maze reference, the measure set."""
+"""Tests of workers.measures: each map measure, the maze reference, the measure set."""
 
 import math
 import pickle
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import mapf
-from services.measures import (
+from workers.measures import (
     MEASURE_NAMES,
     WL_ITERATIONS,
     MazeReference,

@@ -2,9 +2,7 @@
 
 import pytest
 
-from services import MetricSpec, ObjectiveRule, rsr_value, runtime_value, work_value
-from services._config import ObjectiveSpec
-from workers import RunResult
+from workers import MetricSpec, ObjectiveRule, RunResult, rsr_value, runtime_value, work_value
 
 
 def run(status="solved", cpu=1.0, at_goal=10, agents=10, soc=50, first=None):
@@ -48,8 +46,7 @@ def test_work_metric_uses_expansion_counters_and_caps_unsolved_runs():
 
 
 def _rule(realization, names, metric="runtime", direction="hard", target=None):
-    spec = ObjectiveSpec(realization=realization, metric=metric, direction=direction, target=target)
-    return ObjectiveRule(spec, tuple(names), tuple(MetricSpec(metric, 20.0, 1000) for _ in names))
+    return ObjectiveRule(realization, direction, target, tuple(names), tuple(MetricSpec(metric, 20.0, 1000) for _ in names))
 
 
 def test_single_objective_hard_and_easy():

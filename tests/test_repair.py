@@ -1,4 +1,4 @@
-"""Tests of services.repair: validity, optimality against independent oracles, edge cases."""
+"""Tests of workers.repair: validity, optimality against independent oracles, edge cases."""
 from __future__ import annotations
 
 import itertools
@@ -10,11 +10,11 @@ import pytest
 from ortools.sat.python import cp_model
 from scipy import ndimage
 
-from services.repair import RepairError, RepairResult, repair_map
-from services.repair._greedy import greedy_choice
-from services.repair._problem import (ContractedGraph, candidates, cost_of, count_bounds,
+from workers.repair import RepairError, RepairResult, repair_map
+from workers.repair._greedy import greedy_choice
+from workers.repair._problem import (ContractedGraph, candidates, cost_of, count_bounds,
                                      realize)
-from services.repair._steiner import solve_steiner
+from workers.repair._steiner import solve_steiner
 
 RELEASED = Path("/work/shared/data/qdmapper-released")
 
@@ -306,7 +306,7 @@ def test_deterministic(monkeypatch: pytest.MonkeyPatch) -> None:
 
     The work budget is shrunk so that machine load cannot make the wall clock decide.
     """
-    import services.repair._repair as repair_module
+    import workers.repair._repair as repair_module
 
     monkeypatch.setattr(repair_module, "_DETERMINISTIC_FRACTION", 0.05)
     rng = np.random.default_rng(9)

@@ -24,7 +24,7 @@ def _free_port() -> int:
 
 
 def _serve(data_dir, port) -> subprocess.Popen:
-    env = dict(os.environ, QDMAPPER_SOLVER_DIR=str(SOLVER_DIR), QDMAPPER_NUM_CPUS="2", RAY_AUTH_MODE="disabled")
+    env = dict(os.environ, QDMAPPER_SOLVER_DIR=str(SOLVER_DIR), QDMAPPER_NUM_CPUS="2")
     return subprocess.Popen(
         [sys.executable, "-m", "api.cli", "serve", "--port", str(port), "--data-dir", str(data_dir)],
         cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=open(data_dir / f"server-{port}.log", "w"),
@@ -66,7 +66,7 @@ def reference_rows(tmp_path_factory):
     data = tmp_path_factory.mktemp("straight")
     config = data / "config.yaml"
     config.write_text(yaml.safe_dump(tiny_config(name="resume", evaluations=EVALUATIONS)))
-    env = dict(os.environ, QDMAPPER_SOLVER_DIR=str(SOLVER_DIR), QDMAPPER_NUM_CPUS="2", RAY_AUTH_MODE="disabled")
+    env = dict(os.environ, QDMAPPER_SOLVER_DIR=str(SOLVER_DIR), QDMAPPER_NUM_CPUS="2")
     done = subprocess.run([sys.executable, "-m", "api.cli", "run", str(config), "--data-dir", str(data)],
                           cwd=REPO, env=env, capture_output=True, text=True, timeout=600)  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]

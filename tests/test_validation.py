@@ -90,7 +90,7 @@ def test_cli_validates_released_maps(tmp_path):
         [sys.executable, "-m", "api.cli", "validate", *map(str, released), "--algorithm", "pibt:5",
          "--agents", "150", "--instances", "2", "--csv", str(csv), "--data-dir", str(tmp_path)],
         cwd=REPO, capture_output=True, text=True, timeout=600,
-        env={**__import__("os").environ, "QDMAPPER_SOLVER_DIR": str(SOLVER_DIR), "RAY_AUTH_MODE": "disabled"},
+        env={**__import__("os").environ, "QDMAPPER_SOLVER_DIR": str(SOLVER_DIR)},
     )  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
     assert "PIBT/" in done.stdout and "agent SR" in done.stdout

@@ -1,15 +1,39 @@
-"""Solver execution on workers: subprocess runs with hard limits, validated results."""
+"""The worker's pipeline: repair, instances, solver runs with hard limits, measures, scoring."""
 
+from workers._evaluation import EvaluationOutcome, EvaluationSpec, evaluate_map
+from workers._objectives import (
+    Direction,
+    Metric,
+    MetricSpec,
+    ObjectiveRule,
+    Realization,
+    Score,
+    rsr_value,
+    runtime_value,
+    work_value,
+)
 from workers._process import ProcessOutcome, process_cpu_seconds, run_process
 from workers._runner import MapJob, RunResult, SolverCommand, run_instance, run_map_job
 
 __all__ = [
+    "Direction",
+    "EvaluationOutcome",
+    "EvaluationSpec",
     "MapJob",
+    "Metric",
+    "MetricSpec",
+    "ObjectiveRule",
     "ProcessOutcome",
+    "Realization",
     "RunResult",
+    "Score",
     "SolverCommand",
+    "evaluate_map",
+    "process_cpu_seconds",
+    "rsr_value",
     "run_instance",
     "run_map_job",
-    "process_cpu_seconds",
     "run_process",
+    "runtime_value",
+    "work_value",
 ]

@@ -28,7 +28,7 @@ measures:
   # obstacle cell index = floor((n - 307.2) / 5.12), as the released map names show
   - {name: obstacles, low: 307.2, high: 716.8, bins: 80}
   # The paper states [0, 1] for its KL; ours (3x3 patterns, KL(map || mazes), eps 1e-4,
-  # see services/measures) spreads generated maps over about [0.5, 6], hence [0, 6].
+  # see workers/measures) spreads generated maps over about [0.5, 6], hence [0, 6].
   - {name: tile_kl, low: 0.0, high: 6.0, bins: 80}
 repair:
   time_limit: 10

@@ -6,11 +6,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mapf import format_map, format_scen
-from services._objectives import ObjectiveRule
-from services.instances import generate_even_instances, instance_to_scen_entries
-from services.measures import MeasureSet
-from services.repair import RepairError, repair_map
-from workers import MapJob, RunResult, SolverCommand, run_map_job
+from workers._objectives import ObjectiveRule
+from workers._runner import MapJob, RunResult, SolverCommand, run_map_job
+from workers.instances import generate_even_instances, instance_to_scen_entries
+from workers.measures import MeasureSet
+from workers.repair import RepairError, repair_map
 
 
 @dataclass(frozen=True)

@@ -1,11 +1,15 @@
 """Objectives of the paper and beyond: capped runtime, RSR, work, and how algorithms combine."""
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
-from services._config import Metric, ObjectiveSpec
-from workers import RunResult
+from workers._runner import RunResult
+
+Metric = Literal["runtime", "rsr", "work"]
+Realization = Literal["single", "difference", "rank"]
+Direction = Literal["hard", "easy"]
 
 
 def rsr_constant(num_agents: int, makespan_limit: int) -> float:
@@ -97,21 +101,27 @@ class ObjectiveRule:
 
     Parameters
     ----------
-    spec : ObjectiveSpec
-        Realization (single, difference, rank), direction (hard, easy), target.
+    realization : Realization
+        single, difference or rank.
+    direction : Direction
+        hard (maximise) or easy (minimise the same quantity).
+    target : str | None
+        The rank realization's algorithm whose weak maps are sought.
     algorithms : tuple[str, ...]
         Algorithm names, in config order.
     metrics : tuple[MetricSpec, ...]
         One per algorithm.
     """
 
-    spec: ObjectiveSpec
+    realization: Realization
+    direction: Direction
+    target: str | None
     algorithms: tuple[str, ...]
     metrics: tuple[MetricSpec, ...]
 
     def score(self, values: list[float], num_agents: int) -> Score:
         """The objective of a map from each algorithm's mean metric."""
-        realization, hard = self.spec.realization, self.spec.direction == "hard"
+        realization, hard = self.realization, self.direction == "hard"
         upper = max(m.upper(num_agents) for m in self.metrics)
         if realization == "difference":
             signed = values[0] - values[1]
@@ -121,10 +131,10 @@ class ObjectiveRule:
         ranking = [self.algorithms[i] for i in np.argsort(hardness, kind="stable")[::-1]]
         if realization == "single":
             return Score(hardness[0] if hard else upper - hardness[0], {"hardness": hardness[0]})
-        if self.spec.target is None:
+        if self.target is None:
             spread = max(hardness) - min(hardness)
             return Score(spread if hard else upper - spread, {"spread": spread, "ranking": ranking})
-        target = self.algorithms.index(self.spec.target)
+        target = self.algorithms.index(self.target)
         margin = hardness[target] - min(h for i, h in enumerate(hardness) if i != target)
         objective = upper + margin if hard else upper - margin
         return Score(objective, {"margin": margin, "ranking": ranking})

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from services.instances._graph import (
+from workers.instances._graph import (
     FreeCellGraph,
     build_free_cell_graph,
     octile_bucket_matrix,

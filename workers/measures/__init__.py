@@ -1,11 +1,11 @@
 """Map measures (archive dimensions): obstacle count, tile-pattern KL and entropy,
 betweenness std, lambda_2, Weisfeiler-Lehman KL, and the maze reference they use."""
 
-from services.measures._graphs import betweenness_centrality, lambda2, normalized_laplacian
-from services.measures._mazes import generate_maze
-from services.measures._reference import MAZE_WIDTHS, MazeReference
-from services.measures._registry import MEASURE_NAMES, Measure, MeasureSet, make_measure
-from services.measures._tiles import (
+from workers.measures._graphs import betweenness_centrality, lambda2, normalized_laplacian
+from workers.measures._mazes import generate_maze
+from workers.measures._reference import MAZE_WIDTHS, MazeReference
+from workers.measures._registry import MEASURE_NAMES, Measure, MeasureSet, make_measure
+from workers.measures._tiles import (
     SMOOTHING,
     entropy,
     kl_divergence,
@@ -13,7 +13,7 @@ from services.measures._tiles import (
     smooth,
     tile_pattern_counts,
 )
-from services.measures._wl import WL_ITERATIONS, wl_label_counts
+from workers.measures._wl import WL_ITERATIONS, wl_label_counts
 
 __all__ = [
     "MAZE_WIDTHS",

@@ -5,10 +5,10 @@ from typing import Callable
 
 import numpy as np
 
-from services.measures._graphs import betweenness_std, lambda2
-from services.measures._reference import MazeReference
-from services.measures._tiles import entropy, kl_divergence, normalise, tile_pattern_counts
-from services.measures._wl import wl_label_counts
+from workers.measures._graphs import betweenness_std, lambda2
+from workers.measures._reference import MazeReference
+from workers.measures._tiles import entropy, kl_divergence, normalise, tile_pattern_counts
+from workers.measures._wl import wl_label_counts
 
 
 class Measure:

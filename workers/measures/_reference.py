@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from mapf import read_map
-from services.measures._mazes import HORIZONTAL_BIAS, NEWEST_BIAS, generate_maze
-from services.measures._tiles import PATTERN_COUNT, tile_pattern_counts
-from services.measures._wl import WL_ITERATIONS, wl_label_counts
+from workers.measures._mazes import HORIZONTAL_BIAS, NEWEST_BIAS, generate_maze
+from workers.measures._tiles import PATTERN_COUNT, tile_pattern_counts
+from workers.measures._wl import WL_ITERATIONS, wl_label_counts
 
 MAZE_WIDTHS = (1, 2, 4, 8, 16, 32)
 _CACHE_VERSION = 1

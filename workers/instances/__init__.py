@@ -1,6 +1,6 @@
 """MAPF instance generation on a map: the benchmark's "even" distance-bucket method."""
 
-from services.instances._even import Instance, generate_even_instances
-from services.instances._scen import instance_to_scen_entries
+from workers.instances._even import Instance, generate_even_instances
+from workers.instances._scen import instance_to_scen_entries
 
 __all__ = ["Instance", "generate_even_instances", "instance_to_scen_entries"]
