@@ -6,7 +6,7 @@ Map families (all seeded):
   noise32   independent per-cell noise at 30-70 % (many tiny regions: the hard case),
             32x32, bounds [307, 717];
   released  the paper's released 32x32 maps with 3 % of cells flipped, bounds [307, 717]
-            (skipped when /work/shared/data is absent);
+            (skipped when ../shared/data is absent);
   blobby64  as blobby32 at 64x64, bounds [1229, 2867] (30-70 %).
 The baseline is the greedy repair alone (same process, same maps).
 
@@ -33,7 +33,7 @@ from workers.repair import repair_map  # noqa: E402
 from workers.repair._greedy import greedy_choice  # noqa: E402
 from workers.repair._problem import ContractedGraph, count_bounds, realize  # noqa: E402
 
-RELEASED = Path("/work/shared/data/qdmapper-released")
+RELEASED = Path(__file__).resolve().parents[2] / "shared" / "data" / "qdmapper-released"
 OUT = Path(__file__).resolve().parent / "results" / "repair.md"
 
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import mapf
+from conftest import shared_data
 from workers.instances import Instance, generate_even_instances, instance_to_scen_entries
 
-BENCHMARK = Path("/work/shared/data/mapf-benchmark")
 
 
 def random_connected_map(size: int, density: float, seed: int) -> np.ndarray:
@@ -150,9 +150,7 @@ def test_scen_entries_round_trip(tmp_path, map32, instances32):
 
 
 def _benchmark(name: str, tmp_path: Path) -> tuple[np.ndarray, list[list]]:
-    archive = BENCHMARK / f"{name}.zip"
-    if not archive.exists():
-        pytest.skip(f"benchmark data {archive} absent (/work/shared not mounted)")
+    archive = shared_data() / "mapf-benchmark" / f"{name}.zip"
     with zipfile.ZipFile(archive) as z:
         z.extractall(tmp_path)
     root = next(p.parent for p in tmp_path.rglob(f"{name}.map"))

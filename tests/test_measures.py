@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import mapf
+from conftest import shared_data
 from workers.measures import (
     MEASURE_NAMES,
     WL_ITERATIONS,
@@ -25,7 +26,6 @@ from workers.measures import (
     wl_label_counts,
 )
 
-MAZES = Path("/work/shared/data/movingai-mazes")
 
 
 def grid_graph(obstacles: np.ndarray) -> tuple[nx.Graph, list]:
@@ -247,11 +247,10 @@ def test_generated_reference_matches_the_movingai_mazes():
     KL 0.0011; two halves of the real set differ by TV 0.0013). A random 30 % map is
     far: TV > 0.5, KL > 1; a generated maze of one width is far from the pooled set.
     """
-    if not MAZES.is_dir():
-        pytest.skip(f"{MAZES} absent: the MovingAI maze maps live in /work/shared only")
+    mazes = shared_data() / "movingai-mazes"
     # Maps 0-2 of each width (18 of 60) keep the test fast; the pooled distribution of
     # any 30 of them differs from the rest by TV 0.0013 only.
-    real = MazeReference.from_folder(MAZES, "maze512-*-[0-2].map")
+    real = MazeReference.from_folder(mazes, "maze512-*-[0-2].map")
     generated = MazeReference.generated()
     tv = total_variation(generated.tile_distribution, real.tile_distribution)
     kl = kl_divergence(generated.tile_distribution, real.tile_distribution)

@@ -10,13 +10,13 @@ import pytest
 from ortools.sat.python import cp_model
 from scipy import ndimage
 
+from conftest import shared_data
 from workers.repair import RepairError, RepairResult, repair_map
 from workers.repair._greedy import greedy_choice
 from workers.repair._problem import (ContractedGraph, candidates, cost_of, count_bounds,
                                      realize)
 from workers.repair._steiner import solve_steiner
 
-RELEASED = Path("/work/shared/data/qdmapper-released")
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -328,14 +328,9 @@ def test_int_map_accepted() -> None:
     assert result.hamming == 1 and result.optimal
 
 
-def _released_maps() -> list[Path]:
-    return sorted(RELEASED.glob("*/*.json")) if RELEASED.is_dir() else []
-
-
 def test_released_maps_unchanged_and_perturbed_repairable() -> None:
-    paths = _released_maps()
-    if not paths:
-        pytest.skip(f"released QD-MAPPER maps not found under {RELEASED}")
+    paths = sorted((shared_data() / "qdmapper-released").glob("*/*.json"))
+    assert paths, "the released QD-MAPPER maps are missing from the reference data"
     rng = np.random.default_rng(12)
     for path in paths[:10]:
         layout = json.loads(path.read_text())["layout"]

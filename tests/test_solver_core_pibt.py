@@ -8,14 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import write_instance
+from conftest import shared_data, write_instance
 from mapf import SolverResult, bfs_distances, format_map, read_map, read_scen, validate_paths
 
 REPO = Path(__file__).resolve().parents[1]
 PIBT = REPO / "solvers" / "build" / "bin" / "pibt"
 CORE_TEST = REPO / "solvers" / "build" / "bin" / "mapf_core_test"
 BUILD_COMMAND = "cmake -S solvers -B solvers/build && cmake --build solvers/build -j2"
-BENCHMARK_DIR = REPO.parent / "shared" / "data" / "mapf-benchmark"
 
 RESULT_KEYS = {
     "solver", "status", "message", "num_agents", "cpu_seconds",
@@ -305,9 +304,7 @@ def test_generated_map_roundtrip_with_format_map(pibt, tmp_path):
 
 def extract_benchmark(tmp_path: Path, name: str, scen: str) -> tuple[Path, Path]:
     """Extract <name>.map and <name>-<scen>.scen from the shared benchmark zip."""
-    archive = BENCHMARK_DIR / f"{name}.zip"
-    if not archive.is_file():
-        pytest.skip(f"benchmark data absent: {archive} (needs /work/shared)")
+    archive = shared_data() / "mapf-benchmark" / f"{name}.zip"
     wanted = {f"{name}.map", f"{name}-{scen}.scen"}
     with zipfile.ZipFile(archive) as zf:
         for member in zf.namelist():
