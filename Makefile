@@ -5,6 +5,10 @@ DATA ?= qdmapper-data
 BUILD := solvers/build
 STAMP := $(BUILD)/.python-installed
 
+# Runs a set-up step with its output in $(BUILD)/$(2).log; on failure shows the log's end.
+logged = echo "$(1) (log: $(BUILD)/$(2).log)"; mkdir -p $(BUILD); { $(3); } > $(BUILD)/$(2).log 2>&1 || \
+	{ tail -n 40 $(BUILD)/$(2).log; echo "failed: $(1) (whole log: $(BUILD)/$(2).log)"; exit 1; }
+
 .PHONY: all install solvers run serve test bench clean
 
 all: install solvers
@@ -12,16 +16,16 @@ all: install solvers
 # torch is pinned to the CPU build that lies on these machines' disk (any other spec
 # downloads a multi-GB CUDA build); the project itself is installed in editable mode.
 $(STAMP): pyproject.toml
-	$(PYTHON) -m pip install --quiet torch==2.13.0
-	$(PYTHON) -m pip install --quiet -e '.[test]'
-	mkdir -p $(BUILD) && touch $(STAMP)
+	@$(call logged,installing the Python package (torch CPU build and the project),pip,\
+		$(PYTHON) -m pip install torch==2.13.0 && $(PYTHON) -m pip install -e '.[test]')
+	@touch $(STAMP)
 
 install: $(STAMP)
 
 solvers:
-	@command -v cmake >/dev/null || $(PYTHON) -m pip install --quiet cmake
-	cmake -S solvers -B $(BUILD) -DCMAKE_BUILD_TYPE=Release > /dev/null
-	cmake --build $(BUILD) -j2
+	@$(call logged,building the C++ solvers,solvers,\
+		{ command -v cmake >/dev/null || $(PYTHON) -m pip install cmake; } && \
+		cmake -S solvers -B $(BUILD) -DCMAKE_BUILD_TYPE=Release && cmake --build $(BUILD) -j2)
 
 # The main job: start the coordinator (local Ray, SQLite under $(DATA)), submit
 # configs/quick.yaml over HTTP, follow it to the end, stop the server.

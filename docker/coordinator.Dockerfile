@@ -14,8 +14,9 @@ ARG PIP_EXTRA_INDEX_URL=""
 RUN pip install --no-cache-dir torch==2.13.0 \
  && pip install --no-cache-dir -e . \
  && make solvers
-ENV RAY_AUTH_MODE=disabled QDMAPPER_DATA_DIR=/data QDMAPPER_RAY_ADDRESS=auto \
+# Ray keeps token authentication on: the token comes from the compose secret (see README).
+ENV RAY_AUTH_TOKEN_PATH=/run/secrets/ray_token QDMAPPER_DATA_DIR=/data QDMAPPER_RAY_ADDRESS=auto \
     QDMAPPER_SOLVER_DIR=/opt/qdmapper/solvers/build/bin
 VOLUME /data
 EXPOSE 8000 6379
-CMD ["sh", "-c", "ray start --head --port=6379 --num-cpus=${NUM_CPUS:-2} && qdmapper serve --host 0.0.0.0 --port 8000"]
+CMD ["sh", "-c", "ray start --head --port=6379 --num-cpus=${NUM_CPUS:-2} --include-dashboard=false --disable-usage-stats && qdmapper serve --host 0.0.0.0 --port 8000"]

@@ -2,7 +2,7 @@
 FROM python:3.11-slim
 RUN apt-get update && apt-get install -y --no-install-recommends g++ make cmake && rm -rf /var/lib/apt/lists/*
 WORKDIR /opt/qdmapper
-COPY pyproject.toml README.md ./
+COPY pyproject.toml README.md Makefile ./
 COPY mapf mapf
 COPY workers workers
 COPY services services
@@ -13,6 +13,6 @@ ARG PIP_EXTRA_INDEX_URL=""
 RUN pip install --no-cache-dir torch==2.13.0 \
  && pip install --no-cache-dir -e . \
  && make solvers
-ENV RAY_AUTH_MODE=disabled QDMAPPER_SOLVER_DIR=/opt/qdmapper/solvers/build/bin
-# Same steps as `make solvers` in the Makefile; keep the two in step.
-CMD ["sh", "-c", "ray start --address=${RAY_HEAD:-head:6379} --num-cpus=${NUM_CPUS:-2} --block"]
+# The head's token (compose secret) lets this node join; without it Ray refuses the node.
+ENV RAY_AUTH_TOKEN_PATH=/run/secrets/ray_token QDMAPPER_SOLVER_DIR=/opt/qdmapper/solvers/build/bin
+CMD ["sh", "-c", "ray start --address=${RAY_HEAD:-head:6379} --num-cpus=${NUM_CPUS:-2} --disable-usage-stats --block"]
