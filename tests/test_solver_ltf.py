@@ -423,3 +423,47 @@ def test_released_ltf_map_stored_instance_gives_valid_paths(tmp_path: Path, lite
     assert report.valid, report.reason
     assert report.agents_at_goal == episode.agents_at_goal > 0
     assert episode.status in ("solved", "makespan_limit") and episode.steps <= 48
+
+
+# ------------------------------------------------------------------------- golden episodes
+
+# Digests of (trajectory, arrival times) of FollowerLite episodes, recorded with the
+# scipy-based planner before the planner was compiled: the faster step must act the same.
+# (kind, map, agents, seed, makespan limit) -> (status, steps, agents at goal, digest)
+GOLDEN_EPISODES = {
+    ("benchmark", "empty-16-16", 30, 0, 512): ("solved", 25, 30, "1cb0ec7bbb585281"),
+    ("benchmark", "empty-32-32", 100, 0, 40): ("makespan_limit", 40, 89, "453a31467b020a80"),
+    ("benchmark", "random-32-32-20", 150, 0, 64): ("makespan_limit", 64, 104, "8a654cc4349d51d3"),
+    ("benchmark", "maze-32-32-2", 80, 2, 64): ("makespan_limit", 64, 22, "c7901f8b07fd70c0"),
+    ("released", "0_52", 150, 1, 48): ("makespan_limit", 48, 7, "f5b71f6c41585f08"),
+}
+
+
+def golden_instance(kind: str, name: str, agents: int, work: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A golden case's map, starts and goals in (row, col): a benchmark random-1 scen or a released map's first instance."""
+    if kind == "benchmark":
+        map_path, scen_path = benchmark_files(name, work, "random-1")
+        entries = read_scen(scen_path)[:agents]
+        return read_map(map_path), np.array([e.start for e in entries]), np.array([e.goal for e in entries])
+    record = json.loads((shared_data() / "qdmapper-released" / "LTF" / f"{name}.json").read_text())
+    obstacles = np.array([[c == "@" for c in row] for row in record["layout"]])
+    width = record["n_col"]
+    starts = np.array([divmod(cell, width) for cell in record["start"][0][:agents]])
+    goals = np.array([divmod(cell, width) for cell in record["goal"][0][:agents]])
+    return obstacles, starts, goals
+
+
+def episode_digest(episode: ltf.EpisodeResult) -> str:
+    import hashlib
+
+    digest = hashlib.sha256(episode.trajectory.astype(np.int64).tobytes())
+    digest.update(episode.arrival_times.astype(np.int64).tobytes())
+    return digest.hexdigest()[:16]
+
+
+@pytest.mark.parametrize("case", list(GOLDEN_EPISODES), ids=lambda case: f"{case[1]}-{case[2]}-seed{case[3]}")
+def test_episodes_equal_recorded_golden_outputs(case, tmp_path: Path, lite_network) -> None:
+    kind, name, agents, seed, makespan = case
+    obstacles, starts, goals = golden_instance(kind, name, agents, tmp_path)
+    episode = ltf.FollowerSolver(lite_network).solve(obstacles, starts, goals, makespan, seed)
+    assert (episode.status, episode.steps, episode.agents_at_goal, episode_digest(episode)) == GOLDEN_EPISODES[case]
