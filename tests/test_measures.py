@@ -1,5 +1,6 @@
-"""Tests of workers.measures: each map measure, the maze reference, the measure set."""
+"""Tests of workers.measures: each map measure, the references, the measure set."""
 
+import json
 import math
 import pickle
 from pathlib import Path
@@ -12,16 +13,22 @@ import mapf
 from conftest import shared_data
 from workers.measures import (
     MEASURE_NAMES,
+    TILE_REFERENCE_NAMES,
     WL_ITERATIONS,
     MazeReference,
     MeasureSet,
+    TileReference,
     betweenness_centrality,
     entropy,
     generate_maze,
+    interior_pattern_counts,
     kl_divergence,
     lambda2,
     make_measure,
+    maze_reference_distribution,
     normalise,
+    paper_kl_divergence,
+    penultimate_count_std,
     tile_pattern_counts,
     wl_label_counts,
 )
@@ -73,7 +80,71 @@ def test_entropy_of_one_pattern_and_of_two_equal_patterns():
     assert entropy(normalise(tile_pattern_counts(np.ones((6, 5), dtype=bool)))) == 0.0
     # A 1x2 free map: two different patterns, one each.
     assert entropy(normalise(tile_pattern_counts(np.zeros((1, 2), dtype=bool)))) == pytest.approx(math.log(2))
-    assert make_measure("tile_entropy")(np.zeros((1, 2), dtype=bool)) == pytest.approx(math.log(2))
+
+
+def test_paper_entropy_is_base_512_of_the_raw_interior_counts():
+    assert make_measure("tile_entropy")(np.ones((6, 5), dtype=bool)) == 0.0
+    # A 3x4 map has two interior windows; make them differ: 2 patterns, 1 each.
+    obstacles = np.zeros((3, 4), dtype=bool)
+    obstacles[0, 0] = True
+    assert make_measure("tile_entropy")(obstacles) == pytest.approx(math.log(2) / math.log(512))
+
+
+# --- the paper's tile patterns and KL ----------------------------------------------------
+
+
+def test_interior_patterns_read_row_by_row_with_the_top_left_most_significant():
+    counts = interior_pattern_counts(np.zeros((32, 32), dtype=bool))
+    assert counts.sum() == 900 and counts[0] == 900  # (H - 2) x (W - 2) windows, no padding
+    assert interior_pattern_counts(np.ones((3, 3), dtype=bool))[511] == 1
+    for (row, col), bit in (((0, 0), 8), ((0, 2), 6), ((1, 1), 4), ((2, 0), 2), ((2, 2), 0)):
+        window = np.zeros((3, 3), dtype=bool)
+        window[row, col] = True
+        assert interior_pattern_counts(window)[1 << bit] == 1
+    with pytest.raises(ValueError, match="no 3x3 window"):
+        interior_pattern_counts(np.zeros((2, 5), dtype=bool))
+
+
+def test_paper_kl_by_hand_and_against_a_reference_of_the_map_itself():
+    # A map with patterns 0 and 256 (top-left only) once each; q puts 0.9 on 0 and the
+    # rest evenly: KL = sum p log(p / q) / ln 512 with p floored at 1e-12 elsewhere.
+    obstacles = np.zeros((3, 4), dtype=bool)
+    obstacles[0, 0] = True
+    q = np.full(512, 0.1 / 511)
+    q[0] = 0.9
+    p = np.full(512, 1e-12)
+    p[[0, 256]] += 0.5
+    p /= p.sum()
+    expected = float(np.sum(p * np.log(p / q)) / math.log(512))
+    counts = interior_pattern_counts(obstacles)
+    assert paper_kl_divergence(counts, q) == pytest.approx(expected, rel=1e-12)
+    own = maze_reference_distribution([obstacles])
+    assert paper_kl_divergence(counts, own) == pytest.approx(0, abs=1e-9)
+    assert make_measure("tile_kl", tile_reference=TileReference("own", own, "test"))(obstacles) == pytest.approx(0, abs=1e-9)
+
+
+def test_shipped_references_are_the_authors_vectors():
+    data = shared_data() / "qdmapper-reference"
+    for name in TILE_REFERENCE_NAMES:
+        authors = np.asarray(json.loads((data / f"tile-reference-{name}.json").read_text())["distribution"])
+        shipped = TileReference.load(name)
+        assert shipped.name == name and shipped.provenance
+        assert np.allclose(shipped.distribution, authors, rtol=1e-12, atol=0)
+    with pytest.raises(ValueError, match="unknown tile reference"):
+        TileReference.load("nope")
+
+
+def test_maze_reference_is_derived_from_the_60_movingai_mazes():
+    """The committed recipe on the 60 maze maps gives the shipped vector (and the authors')."""
+    paths = sorted((shared_data() / "movingai-mazes").glob("maze512-*.map"))
+    assert len(paths) == 60
+    derived = maze_reference_distribution([mapf.read_map(path) for path in paths])
+    assert np.allclose(derived, TileReference.load("maze").distribution, rtol=1e-12, atol=0)
+    # Unseen patterns carry exactly the one 1e-12 floor, as in the authors' vector.
+    assert np.isclose(derived.min(), 1e-12, rtol=1e-9)
+
+
+# --- the padded tile KL -------------------------------------------------------------------
 
 
 def test_kl_is_nonnegative_zero_on_itself_and_finite_on_disjoint_supports():
@@ -92,12 +163,12 @@ def test_kl_is_nonnegative_zero_on_itself_and_finite_on_disjoint_supports():
     assert kl_divergence(p, q, epsilon=0.0) == pytest.approx(expected)
 
 
-def test_tile_kl_against_a_reference_of_the_map_itself_is_zero():
+def test_padded_tile_kl_against_a_reference_of_the_map_itself_is_zero():
     obstacles = random_map(16, 0.3, 1)
     reference = MazeReference.from_maps([obstacles])
-    assert make_measure("tile_kl", reference)(obstacles) == pytest.approx(0, abs=1e-12)
+    assert make_measure("tile_kl_padded", reference)(obstacles) == pytest.approx(0, abs=1e-12)
     assert make_measure("wl_kl", reference)(obstacles) == pytest.approx(0, abs=1e-12)
-    assert make_measure("tile_kl", reference)(random_map(16, 0.3, 2)) > 0
+    assert make_measure("tile_kl_padded", reference)(random_map(16, 0.3, 2)) > 0
 
 
 def test_kl_is_map_against_reference():
@@ -105,10 +176,10 @@ def test_kl_is_map_against_reference():
     obstacles = np.zeros((8, 8), dtype=bool)
     reference = MazeReference.from_maps([random_map(32, 0.4, 3)])
     p = normalise(tile_pattern_counts(obstacles))
-    assert make_measure("tile_kl", reference)(obstacles) == pytest.approx(
+    assert make_measure("tile_kl_padded", reference)(obstacles) == pytest.approx(
         kl_divergence(p, reference.tile_distribution)
     )
-    assert make_measure("tile_kl", reference)(obstacles) != pytest.approx(
+    assert make_measure("tile_kl_padded", reference)(obstacles) != pytest.approx(
         kl_divergence(reference.tile_distribution, p)
     )
 
@@ -169,6 +240,40 @@ def test_lambda2_of_a_corridor_and_of_a_split_map():
     split[:, 5] = True
     assert lambda2(split) == pytest.approx(0.0, abs=1e-9)
     assert make_measure("lambda2")(np.zeros((1, n), dtype=bool)) > 0
+
+
+def released_maps() -> list[tuple[Path, dict, np.ndarray]]:
+    paths = sorted((shared_data() / "qdmapper-released").glob("*/*.json"))
+    assert len(paths) == 48
+    out = []
+    for path in paths:
+        data = json.loads(path.read_text())
+        out.append((path, data, np.array([[tile == "@" for tile in row] for row in data["layout"]])))
+    return out
+
+
+def test_penultimate_count_std_reproduces_the_released_std_bc():
+    """The authors' "std of BC" stored in the released maps that carry one (28 of 48)."""
+    carrying = [(path, data, obstacles) for path, data, obstacles in released_maps() if "std_bc" in data]
+    assert len(carrying) == 28
+    for path, data, obstacles in carrying:
+        assert penultimate_count_std(obstacles) == pytest.approx(data["std_bc"], rel=1e-9), path
+        assert make_measure("betweenness_std")(obstacles) != pytest.approx(data["std_bc"], rel=1e-3)
+
+
+def test_penultimate_count_std_by_hand_on_a_corridor():
+    # Path of 3 cells a-b-c: pairs (a,b),(b,a),(b,c),(c,b) end after their source, (a,c)
+    # and (c,a) after b: counts a 1, b 4, c 1 over 6.
+    expected = np.std(np.array([1, 4, 1]) / 6)
+    assert penultimate_count_std(np.zeros((1, 3), dtype=bool)) == pytest.approx(expected)
+    assert penultimate_count_std(np.ones((2, 2), dtype=bool)) == 0.0
+
+
+def test_lambda2_matches_networkx_spectrum_on_released_maps():
+    for path, _, obstacles in released_maps()[::12]:
+        graph, _ = grid_graph(obstacles)
+        expected = sorted(nx.normalized_laplacian_spectrum(graph))[1]
+        assert lambda2(obstacles) == pytest.approx(expected, rel=1e-6, abs=1e-12), path
 
 
 # --- Weisfeiler-Lehman -----------------------------------------------------------------
@@ -264,8 +369,8 @@ def test_generated_reference_matches_the_movingai_mazes():
     assert kl_divergence(p, q) < 0.005
     # And the measure gives nearly the same value on a map under either reference.
     obstacles = generate_maze(32, 2, np.random.default_rng(1))
-    a = make_measure("tile_kl", real)(obstacles)
-    b = make_measure("tile_kl", generated)(obstacles)
+    a = make_measure("tile_kl_padded", real)(obstacles)
+    b = make_measure("tile_kl_padded", generated)(obstacles)
     assert abs(a - b) < 0.05 * a
 
 
@@ -277,7 +382,7 @@ def test_measure_set_computes_in_order_and_pickles(small_reference):
     measures = MeasureSet(names, small_reference)
     obstacles = random_map(16, 0.25, 9)
     values = measures.compute(obstacles)
-    assert values.shape == (6,) and values.dtype == np.float64
+    assert values.shape == (len(names),) and values.dtype == np.float64
     assert values[names.index("obstacles")] == obstacles.sum()
     for name, value in zip(names, values):
         assert value == pytest.approx(make_measure(name, small_reference)(obstacles))

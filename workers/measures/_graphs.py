@@ -1,9 +1,11 @@
-"""Betweenness centrality and the normalised-Laplacian lambda_2 of a map's free-cell graph."""
+"""Betweenness centrality, the authors' path-end count std and the normalised-Laplacian
+lambda_2 of a map's free-cell graph."""
 
 import numba
 import numpy as np
 import scipy.linalg
 from scipy.sparse import csr_matrix, diags, identity
+from scipy.sparse.csgraph import floyd_warshall
 from scipy.sparse.linalg import eigsh
 
 # Up to this many nodes lambda_2 uses a dense eigensolver; above, sparse shift-invert
@@ -161,3 +163,26 @@ def lambda2(obstacles: np.ndarray) -> float:
         start = np.random.default_rng(0).random(n)
         values = eigsh(shifted, k=2, sigma=0.0, which="LM", v0=start, return_eigenvectors=False) - 1e-3
     return float(max(np.sort(values)[1], 0.0))
+
+
+def penultimate_count_std(obstacles: np.ndarray) -> float:
+    """The paper's "std of betweenness" as its authors computed it (not betweenness).
+
+    For every ordered pair (s, t) of distinct, connected free cells, take one shortest
+    path from s to t and add 1 to the cell just before t on it (s itself when t is a
+    neighbour of s). The counts are divided by their sum, and the measure is their
+    population standard deviation over the cells with a non-zero count.
+
+    The one path is the one Floyd-Warshall's predecessor matrix gives with the free
+    cells numbered row by row (scipy's ``shortest_path(method="FW")``): it reproduces
+    the ``std_bc`` stored in all the released maps, which BFS with any fixed neighbour
+    order does not. Floyd-Warshall is O(n^3) in the free cells: about 0.1 s at 600,
+    tens of seconds at 3,000 (64 x 64); meant for the 32 x 32 appendix experiment.
+    """
+    grid = FreeCellGrid(obstacles)
+    if grid.size < 2:
+        return 0.0
+    _, predecessors = floyd_warshall(grid.adjacency, unweighted=True, return_predecessors=True)
+    counts = np.bincount(predecessors[predecessors >= 0], minlength=grid.size).astype(np.float64)
+    counts = counts[counts > 0]
+    return float((counts / counts.sum()).std()) if counts.size else 0.0
