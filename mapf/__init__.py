@@ -13,11 +13,12 @@ from mapf._movingai import (
     write_map,
     write_scen,
 )
-from mapf._result import SolverResult, SolverStatus
-from mapf._validator import PathReport, sum_of_costs, validate_paths
+from mapf._result import PathMoves, SolverResult, SolverStatus
+from mapf._validator import PathReport, stack_paths, sum_of_costs, validate_paths, validate_positions
 
 __all__ = [
     "MapFormatError",
+    "PathMoves",
     "PathReport",
     "ScenarioEntry",
     "SolverResult",
@@ -31,8 +32,10 @@ __all__ = [
     "parse_scen",
     "read_map",
     "read_scen",
+    "stack_paths",
     "sum_of_costs",
     "validate_paths",
+    "validate_positions",
     "write_map",
     "write_scen",
 ]

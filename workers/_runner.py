@@ -7,8 +7,10 @@ from pathlib import Path
 import numpy as np
 from pydantic import ValidationError
 
-from mapf import SolverResult, SolverStatus, parse_map, parse_scen, validate_paths
-from workers._process import run_process
+from mapf import SolverResult, SolverStatus, parse_map, parse_scen, validate_positions
+from workers._process import ProcessOutcome, run_process
+
+PATH_FORMATS = ("xy", "moves")
 
 
 @dataclass(frozen=True)
@@ -30,6 +32,13 @@ class SolverCommand:
     wall_factor : float
         A run is also killed after ``wall_factor`` x (limit + grace) wall seconds, which
         catches solvers that hang without using CPU even on a loaded machine.
+    path_format : str
+        "xy": the solver is not told how to write paths (the readable default of the
+        contract); "moves": it is passed ``--path-format moves`` and writes the compact
+        form (the built-in solvers accept it). Either form is read whatever was asked.
+    batch : bool
+        True for a batch-capable solver: one process runs all instances of a map (the
+        ``--scen --output --seed`` triples repeated), so start-up is paid once per map.
     """
 
     algorithm: str
@@ -38,15 +47,21 @@ class SolverCommand:
     makespan_limit: int
     grace_seconds: float = 5.0
     wall_factor: float = 4.0
+    path_format: str = "xy"
+    batch: bool = False
+
+    def __post_init__(self) -> None:
+        if self.path_format not in PATH_FORMATS:
+            raise ValueError(f"path_format must be one of {PATH_FORMATS}, not {self.path_format!r}")
 
     @property
     def cpu_deadline(self) -> float:
-        """CPU seconds after which the solver is killed."""
+        """CPU seconds after which a one-instance run is killed."""
         return self.time_limit + self.grace_seconds
 
     @property
     def wall_deadline(self) -> float:
-        """Wall seconds after which the solver is killed."""
+        """Wall seconds after which a one-instance run is killed."""
         return self.wall_factor * self.cpu_deadline
 
 
@@ -66,7 +81,10 @@ class RunResult:
     """One solver run on one instance, as the worker saw it.
 
     ``status`` is the solver's status when its output was well-formed and its paths
-    valid, else "failed" with ``reason``. ``cpu_seconds`` is measured by the OS.
+    valid, else "failed" with ``reason``. ``cpu_seconds`` is measured by the OS (in a
+    batch: the instance's own report, bounded by the OS figure of the whole process);
+    ``startup_cpu_seconds`` is the batch process's CPU outside every instance's report
+    (0 for one-instance runs).
     """
 
     algorithm: str
@@ -82,6 +100,7 @@ class RunResult:
     first_solution_cpu_seconds: float | None
     lower_bound: int | None
     counters: dict[str, int] = field(default_factory=dict)
+    startup_cpu_seconds: float = 0.0
 
     @property
     def solved(self) -> bool:
@@ -98,6 +117,18 @@ class RunResult:
         return asdict(self)
 
 
+@dataclass(frozen=True)
+class _Instance:
+    """One instance of a run: its number, files, seed, and the agents' starts and goals."""
+
+    index: int
+    scen_path: Path
+    output: Path
+    seed: int
+    starts: np.ndarray
+    goals: np.ndarray
+
+
 def run_instance(
     command: SolverCommand,
     obstacles: np.ndarray,
@@ -112,49 +143,130 @@ def run_instance(
     A crash, a hang past the deadline, unreadable output or invalid paths give a
     ``failed`` run with the reason; nothing here raises for a misbehaving solver.
     """
+    task = _prepare(command, scen_path, agents, seed, instance)
+    outcome = _launch(command, map_path, agents, [task])
+    if isinstance(outcome, str):
+        return _failed(command, instance, agents, outcome, 0.0, 0.0)
+    cpu, wall = outcome.cpu_seconds, outcome.wall_seconds
+    problem = _process_problem(command, outcome, 1)
+    if problem:
+        return _failed(command, instance, agents, problem, cpu, wall)
+    result = _read_output(task.output)
+    if isinstance(result, str):
+        return _failed(command, instance, agents, result, cpu, wall)
+    return _checked(command, task, agents, result, obstacles, cpu, wall)
+
+
+def run_batch(
+    command: SolverCommand,
+    obstacles: np.ndarray,
+    map_path: Path,
+    scen_paths: list[Path],
+    agents: int,
+    seeds: list[int],
+) -> list[RunResult]:
+    """Run a batch-capable solver once on every instance of a map (solvers/README.md).
+
+    The process is killed past k x (limit + grace) CPU seconds (and the wall factor of
+    that). Each instance's run is judged from its own output file; one without a
+    readable output is a failed run with the reason. CPU seconds per instance are the
+    solver's reports, scaled down if together they exceed what the OS measured; the OS
+    figure minus their sum is the start-up, recorded in every run of the batch.
+    """
+    tasks = [_prepare(command, path, agents, seed, index) for index, (path, seed) in enumerate(zip(scen_paths, seeds))]
+    outcome = _launch(command, map_path, agents, tasks)
+    if isinstance(outcome, str):
+        return [_failed(command, task.index, agents, outcome, 0.0, 0.0) for task in tasks]
+    problem = _process_problem(command, outcome, len(tasks))
+    results = {task.index: _read_output(task.output) for task in tasks}
+    reports = {index: result.cpu_seconds for index, result in results.items() if not isinstance(result, str)}
+    reported = sum(reports.values())
+    scale = min(1.0, outcome.cpu_seconds / reported) if reported > 0 else 1.0
+    startup = max(0.0, outcome.cpu_seconds - scale * reported)
+    missing = len(tasks) - len(reports)
+    # CPU the outputs do not account for, beyond the solver's own start-up figure, is
+    # what the instances without an output used.
+    told_startup = next((r.startup_cpu_seconds for r in results.values() if not isinstance(r, str)), None) or 0.0
+    missing_cpu = max(0.0, startup - told_startup) / missing if missing else 0.0
+    runs = []
+    for task in tasks:
+        result = results[task.index]
+        cpu = scale * reports[task.index] if task.index in reports else missing_cpu
+        wall = outcome.wall_seconds * cpu / outcome.cpu_seconds if outcome.cpu_seconds > 0 else 0.0
+        if isinstance(result, str):
+            run = _failed(command, task.index, agents, f"{problem}; {result}" if problem else result, cpu, wall)
+        else:
+            run = _checked(command, task, agents, result, obstacles, cpu, wall)
+        runs.append(_with_startup(run, startup))
+    return runs
+
+
+def _prepare(command: SolverCommand, scen_path: Path, agents: int, seed: int, index: int) -> _Instance:
+    """Read the instance's starts and goals and clear its output file."""
     entries = parse_scen(scen_path.read_text())[:agents]
-    starts = [e.start for e in entries]
-    goals = [e.goal for e in entries]
     output = scen_path.with_suffix(f".{command.algorithm}.json")
     output.unlink(missing_ok=True)
+    starts = np.array([entry.start for entry in entries], dtype=np.int64).reshape(-1, 2)
+    goals = np.array([entry.goal for entry in entries], dtype=np.int64).reshape(-1, 2)
+    return _Instance(index, scen_path, output, seed, starts, goals)
+
+
+def _launch(command: SolverCommand, map_path: Path, agents: int, tasks: list[_Instance]) -> ProcessOutcome | str:
+    """Run the command on the tasks (one triple each); the outcome, or why it did not start."""
     argv = [
         *command.argv,
         "--map", str(map_path),
-        "--scen", str(scen_path),
         "--agents", str(agents),
         "--time-limit", repr(float(command.time_limit)),
         "--makespan-limit", str(command.makespan_limit),
-        "--seed", str(seed),
-        "--output", str(output),
     ]  # fmt: skip
+    if command.path_format != "xy":
+        argv += ["--path-format", command.path_format]
+    for task in tasks:
+        argv += ["--scen", str(task.scen_path), "--output", str(task.output), "--seed", str(task.seed)]
+    count = len(tasks)
     try:
-        outcome = run_process(argv, command.cpu_deadline, command.wall_deadline, cwd=str(scen_path.parent))
+        return run_process(argv, count * command.cpu_deadline, count * command.wall_deadline, cwd=str(map_path.parent))
     except OSError as error:
-        return _failed(command, instance, agents, f"could not start solver: {error}", 0.0, 0.0)
+        return f"could not start solver: {error}"
+
+
+def _process_problem(command: SolverCommand, outcome: ProcessOutcome, count: int) -> str:
+    """Why the process's end makes its output untrustworthy, or "" when it exited cleanly."""
     cpu, wall = outcome.cpu_seconds, outcome.wall_seconds
     if outcome.killed:
-        reason = f"killed after {cpu:.1f} s CPU, {wall:.1f} s wall: ran past its {command.time_limit} s limit"
-        return _failed(command, instance, agents, reason, cpu, wall)
+        limit = f"{count} x {command.time_limit} s" if count > 1 else f"{command.time_limit} s"
+        return f"killed after {cpu:.1f} s CPU, {wall:.1f} s wall: ran past its {limit} limit"
     if outcome.returncode != 0:
-        return _failed(command, instance, agents, f"exit code {outcome.returncode}: {outcome.stderr.strip()[-300:]}", cpu, wall)
+        return f"exit code {outcome.returncode}: {outcome.stderr.strip()[-300:]}"
+    return ""
+
+
+def _read_output(output: Path) -> SolverResult | str:
+    """The parsed output file, or why it cannot be read."""
     try:
-        result = SolverResult.model_validate_json(output.read_bytes())
+        return SolverResult.model_validate_json(output.read_bytes())
+    except FileNotFoundError:
+        return "no output file"
     except (OSError, ValidationError) as error:
-        return _failed(command, instance, agents, f"unreadable output: {str(error)[:300]}", cpu, wall)
-    return _checked(command, instance, agents, result, obstacles, starts, goals, cpu, wall)
+        return f"unreadable output: {str(error)[:300]}"
 
 
-def _checked(command, instance, agents, result, obstacles, starts, goals, cpu, wall) -> RunResult:
+def _checked(command, task: _Instance, agents, result: SolverResult, obstacles, cpu, wall) -> RunResult:
     """Turn a parsed solver result into a RunResult after the independent checks."""
+    instance = task.index
     if result.num_agents != agents:
         return _failed(command, instance, agents, f"solver reports {result.num_agents} agents, not {agents}", cpu, wall)
     status = result.status
     agents_at_goal, soc, makespan = 0, None, None
     if status in (SolverStatus.SOLVED, SolverStatus.MAKESPAN_LIMIT):
-        paths = result.paths_row_col()
-        if paths is None:
+        if not result.has_paths():
             return _failed(command, instance, agents, f"status {status.value} without paths", cpu, wall)
-        report = validate_paths(obstacles, starts, goals, paths)
+        try:
+            positions = result.positions_row_col()
+        except ValueError as error:
+            return _failed(command, instance, agents, f"malformed paths: {error}", cpu, wall)
+        report = validate_positions(obstacles, task.starts, task.goals, positions)
         if not report.valid:
             return _failed(command, instance, agents, f"invalid paths: {report.reason}", cpu, wall)
         if status is SolverStatus.SOLVED:
@@ -188,17 +300,31 @@ def _failed(command: SolverCommand, instance: int, agents: int, reason: str, cpu
     return RunResult(command.algorithm, instance, "failed", reason, cpu, wall, agents, 0, None, None, None, None, {})
 
 
+def _with_startup(run: RunResult, startup: float) -> RunResult:
+    return RunResult(**{**asdict(run), "startup_cpu_seconds": startup})
+
+
 def run_map_job(job: MapJob) -> list[RunResult]:
-    """Run every solver of ``job`` on every instance of its map, in a private temp dir."""
+    """Run every solver of ``job`` on every instance of its map, in a private temp dir.
+
+    Runs come in instance order, and within an instance in command order; a batch
+    command runs once for all instances.
+    """
     obstacles = parse_map(job.map_text)
-    results = []
+    runs: dict[tuple[int, int], RunResult] = {}
     with tempfile.TemporaryDirectory(prefix="qdm-") as workdir:
         map_path = Path(workdir) / "map.map"
         map_path.write_text(job.map_text)
+        scen_paths = []
         for index, scen_text in enumerate(job.scen_texts):
-            scen_path = Path(workdir) / f"instance-{index}.scen"
-            scen_path.write_text(scen_text)
-            for command in job.commands:
-                seed = job.seed + index
-                results.append(run_instance(command, obstacles, map_path, scen_path, job.agents, seed, index))
-    return results
+            scen_paths.append(Path(workdir) / f"instance-{index}.scen")
+            scen_paths[-1].write_text(scen_text)
+        seeds = [job.seed + index for index in range(len(scen_paths))]
+        for number, command in enumerate(job.commands):
+            if command.batch and scen_paths:
+                for run in run_batch(command, obstacles, map_path, scen_paths, job.agents, seeds):
+                    runs[run.instance, number] = run
+                continue
+            for index, (scen_path, seed) in enumerate(zip(scen_paths, seeds)):
+                runs[index, number] = run_instance(command, obstacles, map_path, scen_path, job.agents, seed, index)
+    return [runs[key] for key in sorted(runs)]

@@ -58,10 +58,14 @@ void self_validate(const Instance& instance, SolverResult& result) {
 int run_solver(int argc, char** argv, const std::string& name,
                const FlagDeclarer& declare_flags, const SolveFunction& solve) {
   ArgParser parser(name);
+  parser.add_string("path-format", "xy",
+                    "paths in the output: xy (readable [x, y] lists) or moves (compact)");
   CommonOptions options;
+  PathFormat path_format = PathFormat::Xy;
   try {
     if (declare_flags) declare_flags(parser);
     options = parser.parse(argc, argv);
+    if (!parser.help_requested()) path_format = parse_path_format(parser.get_string("path-format"));
   } catch (const std::exception& e) {
     std::cerr << name << ": " << e.what() << "\n" << parser.usage();
     return kExitUsage;
@@ -82,7 +86,7 @@ int run_solver(int argc, char** argv, const std::string& name,
   SolverResult result = solve_guarded(solve, instance, options, parser);
   self_validate(instance, result);
   try {
-    write_result(options.output, name, instance, result);
+    write_result(options.output, name, instance, result, path_format);
   } catch (const std::exception& e) {
     std::cerr << name << ": " << e.what() << "\n";
     return kExitUsage;

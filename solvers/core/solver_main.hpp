@@ -18,7 +18,8 @@ using SolveFunction =
 // failure, including too many agents: stderr + return 2), runs `solve` (an escaping
 // std::exception becomes status error), validates returned paths (a solved result must
 // reach all goals; invalid paths become status error with the reason), fills cpu_seconds
-// if the solver left it unset, and writes the output JSON (return 0; 2 if unwritable).
+// if the solver left it unset, and writes the output JSON with paths in the form
+// --path-format asks for (xy or moves; return 0; 2 if unwritable).
 // Use as: int main(int argc, char** argv) { return mapf::run_solver(argc, argv, ...); }
 int run_solver(int argc, char** argv, const std::string& name,
                const FlagDeclarer& declare_flags, const SolveFunction& solve);
