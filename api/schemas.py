@@ -1,6 +1,6 @@
 """HTTP response schemas (requests are services.ExperimentConfig)."""
 
-from pydantic import BaseModel
+from pydantic import BaseModel, Field
 
 from services import ValidationRow
 
@@ -42,6 +42,7 @@ class CellOut(BaseModel):
     objective: float
     per_algorithm: dict[str, dict[str, float]]
     evaluation_id: int
+    node: str = Field(description="the Ray node that evaluated the map")
     map_url: str
 
 

@@ -27,14 +27,11 @@ def main() -> None:
     cores = os.cpu_count() or 1
     with tempfile.TemporaryDirectory() as data:
         coordinator = Coordinator(Settings(data_dir=Path(data), num_cpus=cores))
-        experiment_id = coordinator.submit(config)
-        coordinator.store.claim_next_queued(experiment_id)
         start = time.perf_counter()
-        status = coordinator.runner.run(experiment_id)
+        row = coordinator.run_in_process(config, export=False)
         elapsed = time.perf_counter() - start
         with sqlite3.connect(Path(data) / "qdmapper.db") as connection:
             rows = connection.execute("select success, repair_json, timings_json from evaluations").fetchall()
-        row = coordinator.experiment(experiment_id)
     repairs = [json.loads(r[1]) for r in rows if r[1] != "{}"]
     seconds = np.array([r["seconds"] for r in repairs])
     timings = [json.loads(r[2]) for r in rows]
@@ -45,7 +42,7 @@ def main() -> None:
         "",
         f"Command: `python benchmarks/bench_quick.py --config {args.config}`; machine: {platform.machine()}, "
         f"{cores} cores, load average {os.getloadavg()[0]:.1f} at the end; date: {datetime.date.today()}; "
-        f"status {status.value}, coverage {row.coverage:.3f}.",
+        f"status {row.status.value}, coverage {row.coverage:.3f}.",
         "",
         f"- maps evaluated: {len(rows)} ({sum(r[0] for r in rows)} succeeded) in {elapsed:.1f} s wall (Ray start-up included)",
         f"- maps per second: {rate:.2f}; per core: {rate / cores:.2f}",

@@ -36,15 +36,12 @@ def main() -> None:
         coordinator = Coordinator(settings)
         for path in args.configs:
             config = load_config(path)
-            experiment_id = coordinator.submit(config)
-            coordinator.store.claim_next_queued(experiment_id)
             start = time.perf_counter()
-            status = coordinator.runner.run(experiment_id)
+            row = coordinator.run_in_process(config, export=False)
             seconds = time.perf_counter() - start
-            row = coordinator.experiment(experiment_id)
             best = f"{row.best_objective:.4g}" if row.best_objective is not None else "-"
             lines.append(
-                f"| {path.name} | {status.value} | {row.evaluations_done} | {seconds:.0f} | {row.evaluations_done / seconds:.2f} "
+                f"| {path.name} | {row.status.value} | {row.evaluations_done} | {seconds:.0f} | {row.evaluations_done / seconds:.2f} "
                 f"| {row.coverage:.3f} | {row.qd_score:.4g} | {best} |"
             )
             print(lines[-1], flush=True)

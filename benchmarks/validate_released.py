@@ -38,7 +38,7 @@ def main() -> None:
     )
     coordinator = Coordinator(Settings.from_env())
     start = time.perf_counter()
-    rows = coordinator.validations.validator.run(maps, request)
+    rows = coordinator.validate_in_process(request)
     seconds = time.perf_counter() - start
     command = f"python benchmarks/validate_released.py {args.study} --instances {args.instances} --time-limit {args.time_limit:g}"
     header = (

@@ -41,9 +41,9 @@ class ExperimentQueue:
     def cancel(self, experiment_id: int) -> None:
         """Cancel a queued experiment now, or ask a running one to stop."""
         row = self.store.experiment(experiment_id)
-        if row.status == ExperimentStatus.QUEUED.value:
-            self.store.update_experiment(experiment_id, status=ExperimentStatus.CANCELLED.value, cancel_requested=True)
-        elif row.status == ExperimentStatus.RUNNING.value:
+        if row.status == ExperimentStatus.QUEUED:
+            self.store.update_experiment(experiment_id, status=ExperimentStatus.CANCELLED, cancel_requested=True)
+        elif row.status == ExperimentStatus.RUNNING:
             self.store.update_experiment(experiment_id, cancel_requested=True)
 
     def stop(self, timeout: float = 30.0) -> None:

@@ -30,6 +30,9 @@ class Settings(BaseModel):
         maps); None uses the perfect mazes the project generates itself.
     cache_dir : Path
         Derived data shared by all experiments (the generated maze reference).
+    database : str | None
+        SQLAlchemy URL of the database; None is the SQLite file ``qdmapper.db`` in
+        ``data_dir``.
     """
 
     data_dir: Path = Field(default_factory=lambda: Path("qdmapper-data"))
@@ -39,12 +42,13 @@ class Settings(BaseModel):
     solvers_file: Path | None = None
     ltf_weights: Path | None = None
     reference_maps: Path | None = None
+    database: str | None = None
     cache_dir: Path = Field(default_factory=lambda: Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "qdmapper")
 
     @property
     def database_url(self) -> str:
-        """SQLAlchemy URL of the SQLite file."""
-        return f"sqlite:///{(self.data_dir / 'qdmapper.db').resolve()}"
+        """SQLAlchemy URL of the database (by default the SQLite file in the data directory)."""
+        return self.database or f"sqlite:///{(self.data_dir / 'qdmapper.db').resolve()}"
 
     @property
     def checkpoint_dir(self) -> Path:
@@ -64,6 +68,7 @@ class Settings(BaseModel):
             "cache_dir": "QDMAPPER_CACHE_DIR",
             "ltf_weights": "QDMAPPER_LTF_WEIGHTS",
             "reference_maps": "QDMAPPER_REFERENCE_MAPS",
+            "database": "QDMAPPER_DATABASE_URL",
         }
         for field, variable in names.items():
             if os.environ.get(variable):

@@ -1,12 +1,21 @@
-"""SQLite storage (SQLAlchemy 2): experiments, evaluations, solver runs, archive cells."""
+"""Storage (SQLAlchemy 2; SQLite by default): experiments, evaluations, solver runs, archive cells.
 
-import json
+JSON-valued columns are SQLAlchemy ``JSON`` columns, so rows come back decoded; the
+column names keep their ``_json`` suffix, which is what older databases hold. The
+schema is versioned with alembic (``services/_migrations``): opening a store upgrades
+its database to the current schema.
+"""
+
 from collections.abc import Iterator
 from contextlib import contextmanager
 from datetime import UTC, datetime
 from enum import Enum
+from pathlib import Path
 
+from alembic import command
+from alembic.config import Config
 from sqlalchemy import (
+    JSON,
     Boolean,
     DateTime,
     Float,
@@ -18,11 +27,16 @@ from sqlalchemy import (
     UniqueConstraint,
     create_engine,
     event,
-    func,
+    inspect,
     select,
     update,
 )
+from sqlalchemy import Enum as EnumType
+from sqlalchemy.engine import Engine
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
+
+_MIGRATIONS = Path(__file__).resolve().parent / "_migrations"
+_BASELINE_REVISION = "0001"
 
 
 def utcnow() -> datetime:
@@ -30,14 +44,23 @@ def utcnow() -> datetime:
     return datetime.now(UTC)
 
 
-class ExperimentStatus(str, Enum):
-    """Life cycle of an experiment in the queue."""
+class JobStatus(str, Enum):
+    """Life cycle of a job (an experiment or a validation) in the queue."""
 
     QUEUED = "queued"
     RUNNING = "running"
     DONE = "done"
     FAILED = "failed"
     CANCELLED = "cancelled"
+
+
+ExperimentStatus = JobStatus  # the name the experiment code uses
+
+
+def _status_column(**options):
+    """A JobStatus column stored as its value ("queued", ...), as older databases hold it."""
+    kind = EnumType(JobStatus, native_enum=False, length=20, values_callable=lambda e: [m.value for m in e])
+    return mapped_column(kind, default=JobStatus.QUEUED, **options)
 
 
 class Base(DeclarativeBase):
@@ -50,14 +73,13 @@ class ExperimentRow(Base):
     __tablename__ = "experiments"
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     name: Mapped[str] = mapped_column(String(200))
-    config_json: Mapped[str] = mapped_column(Text)
-    status: Mapped[str] = mapped_column(String(20), default=ExperimentStatus.QUEUED.value, index=True)
+    config: Mapped[dict] = mapped_column("config_json", JSON)
+    status: Mapped[JobStatus] = _status_column(index=True)
     error: Mapped[str] = mapped_column(Text, default="")
     cancel_requested: Mapped[bool] = mapped_column(Boolean, default=False)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     started_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
     finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
-    heartbeat_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
     evaluations_total: Mapped[int] = mapped_column(Integer, default=0)
     evaluations_done: Mapped[int] = mapped_column(Integer, default=0)
     iterations_done: Mapped[int] = mapped_column(Integer, default=0)
@@ -66,7 +88,6 @@ class ExperimentRow(Base):
     qd_score: Mapped[float] = mapped_column(Float, default=0.0)
     coverage: Mapped[float] = mapped_column(Float, default=0.0)
     best_objective: Mapped[float | None] = mapped_column(Float, nullable=True)
-    best_metric: Mapped[float | None] = mapped_column(Float, nullable=True)
 
 
 class EvaluationRow(Base):
@@ -83,16 +104,17 @@ class EvaluationRow(Base):
     failure_reason: Mapped[str] = mapped_column(Text, default="")
     raw_map: Mapped[str] = mapped_column(Text)
     repaired_map: Mapped[str | None] = mapped_column(Text, nullable=True)
-    repair_json: Mapped[str] = mapped_column(Text, default="{}")
+    repair: Mapped[dict] = mapped_column("repair_json", JSON, default=dict)
     instance_seed: Mapped[int] = mapped_column(Integer)
-    scen_json: Mapped[str] = mapped_column(Text, default="[]")
+    scens: Mapped[list] = mapped_column("scen_json", JSON, default=list)
     objective: Mapped[float | None] = mapped_column(Float, nullable=True)
     metric: Mapped[float | None] = mapped_column(Float, nullable=True)
-    measures_json: Mapped[str] = mapped_column(Text, default="[]")
-    per_algorithm_json: Mapped[str] = mapped_column(Text, default="{}")
-    details_json: Mapped[str] = mapped_column(Text, default="{}")
+    measures: Mapped[list] = mapped_column("measures_json", JSON, default=list)
+    per_algorithm: Mapped[dict] = mapped_column("per_algorithm_json", JSON, default=dict)
+    details: Mapped[dict] = mapped_column("details_json", JSON, default=dict)
     agents: Mapped[int] = mapped_column(Integer, default=0)
-    timings_json: Mapped[str] = mapped_column(Text, default="{}")
+    timings: Mapped[dict] = mapped_column("timings_json", JSON, default=dict)
+    node: Mapped[str] = mapped_column(String(200), default="")
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
 
@@ -114,7 +136,7 @@ class RunRow(Base):
     makespan: Mapped[int | None] = mapped_column(Integer, nullable=True)
     first_solution_cpu_seconds: Mapped[float | None] = mapped_column(Float, nullable=True)
     lower_bound: Mapped[int | None] = mapped_column(Integer, nullable=True)
-    counters_json: Mapped[str] = mapped_column(Text, default="{}")
+    counters: Mapped[dict] = mapped_column("counters_json", JSON, default=dict)
 
 
 class ArchiveCellRow(Base):
@@ -123,8 +145,8 @@ class ArchiveCellRow(Base):
     __tablename__ = "archive_cells"
     experiment_id: Mapped[int] = mapped_column(ForeignKey("experiments.id", ondelete="CASCADE"), primary_key=True)
     cell_index: Mapped[int] = mapped_column(Integer, primary_key=True)
-    grid_index_json: Mapped[str] = mapped_column(Text)
-    measures_json: Mapped[str] = mapped_column(Text)
+    grid_index: Mapped[list] = mapped_column("grid_index_json", JSON)
+    measures: Mapped[list] = mapped_column("measures_json", JSON)
     objective: Mapped[float] = mapped_column(Float)
     evaluation_id: Mapped[int] = mapped_column(ForeignKey("evaluations.id"))
 
@@ -134,54 +156,50 @@ class ValidationJobRow(Base):
 
     __tablename__ = "validations"
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
-    request_json: Mapped[str] = mapped_column(Text)
-    status: Mapped[str] = mapped_column(String(20), default="queued")
+    request: Mapped[dict] = mapped_column("request_json", JSON)
+    status: Mapped[JobStatus] = _status_column()
     error: Mapped[str] = mapped_column(Text, default="")
     runs_total: Mapped[int] = mapped_column(Integer)
     runs_done: Mapped[int] = mapped_column(Integer, default=0)
-    report_json: Mapped[str] = mapped_column(Text, default="[]")
+    report: Mapped[list] = mapped_column("report_json", JSON, default=list)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
 
 class Store:
-    """Access to one SQLite database, with the pragmas and locking it needs.
+    """Access to one database: short transactions, write locks only for writers.
 
     Parameters
     ----------
     url : str
-        SQLAlchemy URL, e.g. ``sqlite:///qdmapper-data/qdmapper.db``.
+        SQLAlchemy URL, e.g. ``sqlite:///qdmapper-data/qdmapper.db``. The database is
+        created or upgraded to the current schema when the store opens.
     """
 
     def __init__(self, url: str) -> None:
-        self.engine = create_engine(url, connect_args={"timeout": 30, "check_same_thread": False})
-
-        @event.listens_for(self.engine, "connect")
-        def _on_connect(connection, _record) -> None:
-            # Let SQLAlchemy's begin event (below) open transactions, as BEGIN IMMEDIATE.
-            connection.isolation_level = None
-            cursor = connection.cursor()
-            for pragma in ("journal_mode=WAL", "synchronous=NORMAL", "busy_timeout=30000", "foreign_keys=ON"):
-                cursor.execute(f"PRAGMA {pragma}")
-            cursor.close()
-
-        @event.listens_for(self.engine, "begin")
-        def _on_begin(connection) -> None:
-            # Writers take the lock up front: no "database is locked" from read-then-write.
-            connection.exec_driver_sql("BEGIN IMMEDIATE")
-
-        Base.metadata.create_all(self.engine)
-        self._sessions = sessionmaker(self.engine, expire_on_commit=False)
+        options = {"connect_args": {"timeout": 30, "check_same_thread": False}} if url.startswith("sqlite") else {}
+        self.engine = create_engine(url, **options)
+        if url.startswith("sqlite"):
+            _configure_sqlite(self.engine)
+        upgrade_schema(self.engine)
+        self._readers = sessionmaker(self.engine, expire_on_commit=False)
+        self._writers = sessionmaker(self.engine.execution_options(qdmapper_write=True), expire_on_commit=False)
 
     @contextmanager
     def session(self) -> Iterator[Session]:
-        """A short transaction, committed on success and rolled back on error."""
-        with self._sessions() as session, session.begin():
+        """A read transaction (no write lock): readers never wait for the writer."""
+        with self._readers() as session, session.begin():
             yield session
 
-    def add_experiment(self, name: str, config_json: str, evaluations_total: int) -> int:
+    @contextmanager
+    def writing(self) -> Iterator[Session]:
+        """A short write transaction, committed on success and rolled back on error."""
+        with self._writers() as session, session.begin():
+            yield session
+
+    def add_experiment(self, name: str, config: dict, evaluations_total: int) -> int:
         """Queue a new experiment and return its id."""
-        with self.session() as session:
-            row = ExperimentRow(name=name, config_json=config_json, evaluations_total=evaluations_total)
+        with self.writing() as session:
+            row = ExperimentRow(name=name, config=config, evaluations_total=evaluations_total)
             session.add(row)
             session.flush()
             return row.id
@@ -198,37 +216,36 @@ class Store:
 
     def update_experiment(self, experiment_id: int, **values) -> None:
         """Set columns of one experiment."""
-        with self.session() as session:
+        with self.writing() as session:
             session.execute(update(ExperimentRow).where(ExperimentRow.id == experiment_id).values(**values))
 
     def claim_next_queued(self, experiment_id: int | None = None) -> ExperimentRow | None:
         """Mark the oldest queued experiment (or the given one, if queued) running; return it."""
-        with self.session() as session:
-            query = select(ExperimentRow).where(ExperimentRow.status == ExperimentStatus.QUEUED.value)
+        with self.writing() as session:
+            query = select(ExperimentRow).where(ExperimentRow.status == JobStatus.QUEUED)
             if experiment_id is not None:
                 query = query.where(ExperimentRow.id == experiment_id)
             row = session.scalars(query.order_by(ExperimentRow.id)).first()
             if row is None:
                 return None
             now = utcnow()
-            row.status = ExperimentStatus.RUNNING.value
+            row.status = JobStatus.RUNNING
             row.started_at = row.started_at or now
-            row.heartbeat_at = now
             row.session_started_at = now
             row.session_start_evaluations = row.evaluations_done
             return row
 
     def requeue_interrupted(self) -> list[int]:
         """At start-up: experiments left 'running' by a dead coordinator go back to 'queued'."""
-        with self.session() as session:
-            rows = list(session.scalars(select(ExperimentRow).where(ExperimentRow.status == ExperimentStatus.RUNNING.value)))
+        with self.writing() as session:
+            rows = list(session.scalars(select(ExperimentRow).where(ExperimentRow.status == JobStatus.RUNNING)))
             for row in rows:
-                row.status = ExperimentStatus.QUEUED.value
+                row.status = JobStatus.QUEUED
             return [row.id for row in rows]
 
     def add_evaluation(self, evaluation: EvaluationRow, runs: list[RunRow]) -> int:
         """Store a finished evaluation and its runs in one transaction; return its id."""
-        with self.session() as session:
+        with self.writing() as session:
             session.add(evaluation)
             session.flush()
             for run in runs:
@@ -237,7 +254,7 @@ class Store:
             session.execute(
                 update(ExperimentRow)
                 .where(ExperimentRow.id == evaluation.experiment_id)
-                .values(evaluations_done=ExperimentRow.evaluations_done + 1, heartbeat_at=utcnow())
+                .values(evaluations_done=ExperimentRow.evaluations_done + 1)
             )
             return evaluation.id
 
@@ -249,6 +266,16 @@ class Store:
             )
             return {row.batch_index: row for row in rows}
 
+    def evaluations(self, experiment_id: int) -> list[EvaluationRow]:
+        """Every evaluation of an experiment, in the order CMA-MAE was told them."""
+        query = (
+            select(EvaluationRow)
+            .where(EvaluationRow.experiment_id == experiment_id)
+            .order_by(EvaluationRow.iteration, EvaluationRow.batch_index)
+        )
+        with self.session() as session:
+            return list(session.scalars(query))
+
     def evaluation(self, evaluation_id: int) -> EvaluationRow | None:
         """One evaluation row, or None."""
         with self.session() as session:
@@ -259,37 +286,31 @@ class Store:
         with self.session() as session:
             return list(session.scalars(select(RunRow).where(RunRow.evaluation_id == evaluation_id).order_by(RunRow.id)))
 
-    def count_evaluations(self, experiment_id: int) -> int:
-        """Number of evaluations stored for an experiment."""
-        with self.session() as session:
-            return session.scalar(select(func.count()).where(EvaluationRow.experiment_id == experiment_id))
-
     def replace_archive(self, experiment_id: int, cells: list[ArchiveCellRow], **experiment_values) -> None:
         """Replace an experiment's archive cells and progress fields in one transaction."""
-        with self.session() as session:
+        with self.writing() as session:
             session.query(ArchiveCellRow).filter(ArchiveCellRow.experiment_id == experiment_id).delete()
             session.add_all(cells)
             session.execute(update(ExperimentRow).where(ExperimentRow.id == experiment_id).values(**experiment_values))
 
-    def archive_cells(self, experiment_id: int) -> list[ArchiveCellRow]:
-        """An experiment's archive cells, by cell index."""
+    def archive(self, experiment_id: int, cell_index: int | None = None) -> list[tuple[ArchiveCellRow, EvaluationRow]]:
+        """An experiment's archive cells (or one cell) with their elites' evaluations, in one query."""
+        query = (
+            select(ArchiveCellRow, EvaluationRow)
+            .join(EvaluationRow, ArchiveCellRow.evaluation_id == EvaluationRow.id)
+            .where(ArchiveCellRow.experiment_id == experiment_id)
+            .order_by(ArchiveCellRow.cell_index)
+        )
+        if cell_index is not None:
+            query = query.where(ArchiveCellRow.cell_index == cell_index)
         with self.session() as session:
-            return list(
-                session.scalars(
-                    select(ArchiveCellRow).where(ArchiveCellRow.experiment_id == experiment_id).order_by(ArchiveCellRow.cell_index)
-                )
-            )
-
-    def archive_cell(self, experiment_id: int, cell_index: int) -> ArchiveCellRow | None:
-        """One archive cell, or None."""
-        with self.session() as session:
-            return session.get(ArchiveCellRow, (experiment_id, cell_index))
+            return [(cell, evaluation) for cell, evaluation in session.execute(query)]
 
 
-    def add_validation(self, request_json: str, runs_total: int) -> int:
+    def add_validation(self, request: dict, runs_total: int) -> int:
         """Store a new validation job; return its id."""
-        with self.session() as session:
-            row = ValidationJobRow(request_json=request_json, runs_total=runs_total)
+        with self.writing() as session:
+            row = ValidationJobRow(request=request, runs_total=runs_total)
             session.add(row)
             session.flush()
             return row.id
@@ -301,16 +322,52 @@ class Store:
 
     def update_validation(self, job_id: int, **values) -> None:
         """Set columns of one validation job."""
-        with self.session() as session:
+        with self.writing() as session:
             session.execute(update(ValidationJobRow).where(ValidationJobRow.id == job_id).values(**values))
+
+    def validations(self) -> list[ValidationJobRow]:
+        """All validation jobs, newest first."""
+        with self.session() as session:
+            return list(session.scalars(select(ValidationJobRow).order_by(ValidationJobRow.id.desc())))
 
     def unfinished_validations(self) -> list[int]:
         """Validation jobs that are queued or were running when a coordinator stopped."""
         with self.session() as session:
-            query = select(ValidationJobRow.id).where(ValidationJobRow.status.in_(("queued", "running")))
+            query = select(ValidationJobRow.id).where(ValidationJobRow.status.in_((JobStatus.QUEUED, JobStatus.RUNNING)))
             return list(session.scalars(query))
 
 
-def dumps(value) -> str:
-    """Compact JSON for storage columns."""
-    return json.dumps(value, separators=(",", ":"))
+def _configure_sqlite(engine: Engine) -> None:
+    """WAL, busy timeout and foreign keys on every connection; BEGIN IMMEDIATE for writers only."""
+
+    @event.listens_for(engine, "connect")
+    def _on_connect(connection, _record) -> None:
+        # SQLAlchemy's begin event (below) opens the transactions itself.
+        connection.isolation_level = None
+        cursor = connection.cursor()
+        for pragma in ("journal_mode=WAL", "synchronous=NORMAL", "busy_timeout=30000", "foreign_keys=ON"):
+            cursor.execute(f"PRAGMA {pragma}")
+        cursor.close()
+
+    @event.listens_for(engine, "begin")
+    def _on_begin(connection) -> None:
+        # Writers take the lock up front (no "database is locked" from read-then-write);
+        # readers take none, so in WAL mode they never wait for a writer.
+        write = connection.get_execution_options().get("qdmapper_write", False)
+        connection.exec_driver_sql("BEGIN IMMEDIATE" if write else "BEGIN")
+
+
+def upgrade_schema(engine: Engine) -> None:
+    """Create the database or bring it to the current schema with the alembic migrations.
+
+    A database made before the schema was versioned (tables, no ``alembic_version``) is
+    first stamped with the baseline revision, which is the schema it has.
+    """
+    config = Config()
+    config.set_main_option("script_location", str(_MIGRATIONS))
+    with engine.begin() as connection:
+        config.attributes["connection"] = connection
+        tables = set(inspect(connection).get_table_names())
+        if "experiments" in tables and "alembic_version" not in tables:
+            command.stamp(config, _BASELINE_REVISION)
+        command.upgrade(config, "head")

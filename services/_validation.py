@@ -5,7 +5,7 @@ import io
 import json
 import logging
 import threading
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -17,8 +17,9 @@ from services._algorithms import AlgorithmRegistry
 from services._cluster import ensure_ray
 from services._config import AlgorithmSpec
 from services._settings import Settings
-from workers.instances import generate_even_instances, instance_to_scen_entries
+from services._storage import JobStatus
 from workers import MapJob, RunResult, run_map_job
+from workers.instances import generate_even_instances, instance_to_scen_entries
 
 _LOG = logging.getLogger("qdmapper.validation")
 _run_remote = ray.remote(num_cpus=1, max_retries=1)(run_map_job)
@@ -168,12 +169,11 @@ class ValidationJobs:
         self.store = store
         self.validator = validator
         self._resolve_map = resolve_map
-        self._threads: list[threading.Thread] = []
 
     def submit(self, request: ValidationRequest) -> int:
         """Store and start a validation; return its id."""
         total = len(request.maps) * request.instances * len(request.algorithms)
-        job_id = self.store.add_validation(request.model_dump_json(), total)
+        job_id = self.store.add_validation(request.model_dump(mode="json"), total)
         self._start(job_id)
         return job_id
 
@@ -184,18 +184,17 @@ class ValidationJobs:
 
     def _start(self, job_id: int) -> None:
         thread = threading.Thread(target=self._run, args=(job_id,), name=f"validation-{job_id}", daemon=True)
-        self._threads.append(thread)
         thread.start()
 
     def _run(self, job_id: int) -> None:
         row = self.store.validation(job_id)
-        request = ValidationRequest.model_validate_json(row.request_json)
-        self.store.update_validation(job_id, status="running")
+        request = ValidationRequest.model_validate(row.request)
+        self.store.update_validation(job_id, status=JobStatus.RUNNING)
         try:
             maps = [self._resolve_map(source, index) for index, source in enumerate(request.maps)]
             rows = self.validator.run(maps, request, lambda done, total: self.store.update_validation(job_id, runs_done=done))
         except Exception as error:  # noqa: BLE001 - recorded on the job, the service lives on
             _LOG.exception("validation %d failed", job_id)
-            self.store.update_validation(job_id, status="failed", error=f"{type(error).__name__}: {error}")
+            self.store.update_validation(job_id, status=JobStatus.FAILED, error=f"{type(error).__name__}: {error}")
             return
-        self.store.update_validation(job_id, status="done", report_json=json.dumps([r.__dict__ for r in rows]))
+        self.store.update_validation(job_id, status=JobStatus.DONE, report=[asdict(r) for r in rows])

@@ -21,11 +21,10 @@ def test_a_contract_binary_registered_server_side_runs_an_experiment(tmp_path, r
     coordinator = Coordinator(Settings(data_dir=tmp_path / "data", solver_dir=SOLVER_DIR, solvers_file=solvers))
     assert coordinator.registry.problem("my-pibt") is None
     config = ExperimentConfig.model_validate(tiny_config(evaluations=8, algorithms=[{"name": "my-pibt", "time_limit": 5}]))
-    experiment_id = coordinator.submit(config)
-    coordinator.store.claim_next_queued(experiment_id)
-    assert coordinator.runner.run(experiment_id).value == "done"
-    (cell, evaluation), *_ = coordinator.archive(experiment_id)
-    runs = coordinator.store.runs(evaluation.id)
+    row = coordinator.run_in_process(config, export=False)
+    assert row.status.value == "done", row.error
+    (cell, evaluation), *_ = coordinator.archive(row.id)
+    runs = coordinator.runs(evaluation)
     assert {run.algorithm for run in runs} == {"my-pibt"} and all(run.status != "failed" for run in runs)
 
 

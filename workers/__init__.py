@@ -1,6 +1,6 @@
 """The worker's pipeline: repair, instances, solver runs with hard limits, measures, scoring."""
 
-from workers._evaluation import EvaluationOutcome, EvaluationSpec, evaluate_map
+from workers._evaluation import EvaluationOutcome, EvaluationSpec, evaluate_map, evaluate_map_on_node
 from workers._objectives import (
     Direction,
     Metric,
@@ -29,6 +29,7 @@ __all__ = [
     "Score",
     "SolverCommand",
     "evaluate_map",
+    "evaluate_map_on_node",
     "process_cpu_seconds",
     "rsr_value",
     "run_instance",

@@ -47,6 +47,7 @@ class EvaluationOutcome:
     details: dict = field(default_factory=dict)
     measures: list[float] | None = None
     timings: dict[str, float] = field(default_factory=dict)
+    node: str = ""
 
 
 def _summary(runs: list[RunResult], metric_value: float, time_limit: float) -> dict[str, float]:
@@ -112,4 +113,13 @@ def evaluate_map(raw_map: np.ndarray, spec: EvaluationSpec, seed: int, agents: i
     score = spec.rule.score(values, agents)
     outcome.objective, outcome.details = score.objective, score.details
     outcome.success = True
+    return outcome
+
+
+def evaluate_map_on_node(raw_map: np.ndarray, spec: EvaluationSpec, seed: int, agents: int) -> EvaluationOutcome:
+    """:func:`evaluate_map` as a Ray task runs it: the outcome names the Ray node that did the work."""
+    import ray  # only a Ray worker calls this; evaluate_map itself runs anywhere
+
+    outcome = evaluate_map(raw_map, spec, seed, agents)
+    outcome.node = ray.get_runtime_context().get_node_id()
     return outcome

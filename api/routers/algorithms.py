@@ -1,19 +1,14 @@
 """GET /algorithms: what this coordinator can run."""
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter
 
+from api._dependencies import CoordinatorDep
 from api.schemas import AlgorithmOut
 
 router = APIRouter(tags=["algorithms"])
 
 
 @router.get("/algorithms", response_model=list[AlgorithmOut])
-def list_algorithms(request: Request) -> list[AlgorithmOut]:
+def list_algorithms(coordinator: CoordinatorDep) -> list[AlgorithmOut]:
     """Registered algorithms, with the reason any of them cannot run here."""
-    registry = request.app.state.coordinator.registry
-    out = []
-    for name in registry.names():
-        info, problem = registry.info(name), registry.problem(name)
-        out.append(AlgorithmOut(name=name, metric=info.metric, makespan_limit=info.makespan_limit,
-                                description=info.description, available=problem is None, problem=problem))
-    return out
+    return [AlgorithmOut(**entry) for entry in coordinator.algorithms()]

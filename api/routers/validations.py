@@ -1,15 +1,12 @@
 """Validation runs: algorithms on K fresh even instances of archive cells or given maps."""
 
-from fastapi import APIRouter, Request, Response, status
+from fastapi import APIRouter, Response, status
 
+from api._dependencies import CoordinatorDep
 from api.schemas import SubmitResponse, ValidationOut
 from services import Coordinator, ValidationRequest, report_csv, report_text
 
 router = APIRouter(prefix="/validations", tags=["validations"])
-
-
-def _coordinator(request: Request) -> Coordinator:
-    return request.app.state.coordinator
 
 
 def _view(coordinator: Coordinator, job_id: int) -> ValidationOut:
@@ -23,27 +20,25 @@ def _view(coordinator: Coordinator, job_id: int) -> ValidationOut:
 
 
 @router.post("", response_model=SubmitResponse, status_code=status.HTTP_201_CREATED)
-def submit(body: ValidationRequest, request: Request) -> SubmitResponse:
+def submit(body: ValidationRequest, coordinator: CoordinatorDep) -> SubmitResponse:
     """Start a validation job (422 names the field and the reason on bad input)."""
-    job_id = _coordinator(request).submit_validation(body)
+    job_id = coordinator.submit_validation(body)
     return SubmitResponse(id=job_id, status="queued", url=f"/validations/{job_id}")
 
 
 @router.get("/{job_id}", response_model=ValidationOut)
-def get_validation(job_id: int, request: Request) -> ValidationOut:
+def get_validation(job_id: int, coordinator: CoordinatorDep) -> ValidationOut:
     """Status, progress and the report (success rate and mean runtime per map and algorithm)."""
-    return _view(_coordinator(request), job_id)
+    return _view(coordinator, job_id)
 
 
 @router.get("/{job_id}/report.csv", response_class=Response, responses={200: {"content": {"text/csv": {}}}})
-def report_as_csv(job_id: int, request: Request) -> Response:
+def report_as_csv(job_id: int, coordinator: CoordinatorDep) -> Response:
     """The report as CSV."""
-    coordinator = _coordinator(request)
     return Response(report_csv(coordinator.validation_rows(coordinator.validation(job_id))), media_type="text/csv")
 
 
 @router.get("/{job_id}/report.txt", response_class=Response, responses={200: {"content": {"text/plain": {}}}})
-def report_as_text(job_id: int, request: Request) -> Response:
+def report_as_text(job_id: int, coordinator: CoordinatorDep) -> Response:
     """The report as an aligned text table."""
-    coordinator = _coordinator(request)
     return Response(report_text(coordinator.validation_rows(coordinator.validation(job_id))), media_type="text/plain")

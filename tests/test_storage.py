@@ -1,0 +1,106 @@
+"""Tests of the store: decoded rows, one-query archives, lock-free reads, and upgrading yesterday's database."""
+
+import sqlite3
+import threading
+from pathlib import Path
+
+from alembic import command
+from sqlalchemy import create_engine, event
+
+from services import Settings
+from services._storage import ArchiveCellRow, EvaluationRow, JobStatus, RunRow, Store, _MIGRATIONS, upgrade_schema
+
+
+def _store(tmp_path: Path) -> Store:
+    return Store(f"sqlite:///{tmp_path / 'q.db'}")
+
+
+def _evaluation(experiment_id: int, index: int) -> EvaluationRow:
+    return EvaluationRow(
+        experiment_id=experiment_id, iteration=0, batch_index=index, params=b"\0" * 4, success=True, raw_map="m",
+        repaired_map="m", repair={"hamming": index}, instance_seed=7, scens=["version 1\n"], objective=float(index),
+        measures=[1.0, 2.0 * index], per_algorithm={"pibt": {"metric": 0.5}}, details={"hardness": 1.0}, agents=3,
+        timings={"repair": 0.01}, node="node-a",
+    )  # fmt: skip
+
+
+def _filled_store(tmp_path: Path, cells: int = 3) -> tuple[Store, int]:
+    store = _store(tmp_path)
+    experiment_id = store.add_experiment("x", {"name": "x", "seed": 1}, 10)
+    archive = []
+    for index in range(cells):
+        run = RunRow(algorithm="pibt", instance=0, status="solved", reason="", cpu_seconds=0.1, wall_seconds=0.1,
+                     num_agents=3, agents_at_goal=3, soc=9, makespan=4, counters={"steps": 4})  # fmt: skip
+        evaluation_id = store.add_evaluation(_evaluation(experiment_id, index), [run])
+        archive.append(ArchiveCellRow(experiment_id=experiment_id, cell_index=10 + index, grid_index=[1, index],
+                                      measures=[1.0, 2.0 * index], objective=float(index), evaluation_id=evaluation_id))
+    store.replace_archive(experiment_id, archive, iterations_done=1, qd_score=3.0, coverage=0.1)
+    return store, experiment_id
+
+
+def test_rows_come_back_decoded_with_enum_statuses(tmp_path):
+    store, experiment_id = _filled_store(tmp_path)
+    experiment = store.experiment(experiment_id)
+    assert experiment.config == {"name": "x", "seed": 1} and experiment.status is JobStatus.QUEUED
+    assert store.claim_next_queued().status is JobStatus.RUNNING
+    (cell, evaluation), *_ = store.archive(experiment_id)
+    assert cell.grid_index == [1, 0] and evaluation.repair == {"hamming": 0} and evaluation.node == "node-a"
+    assert store.runs(evaluation.id)[0].counters == {"steps": 4}
+    assert [row.batch_index for row in store.evaluations(experiment_id)] == [0, 1, 2]
+
+
+def test_an_archive_is_read_in_one_query(tmp_path):
+    store, experiment_id = _filled_store(tmp_path, cells=20)
+    selects = []
+    event.listen(store.engine, "before_cursor_execute", lambda *args: selects.append(args[2]) if args[2].startswith("SELECT") else None)
+    pairs = store.archive(experiment_id)
+    assert len(pairs) == 20 and len(selects) == 1
+    assert [cell.cell_index for cell, _ in store.archive(experiment_id, 15)] == [15]
+
+
+def test_reads_do_not_wait_for_a_writer(tmp_path):
+    store, experiment_id = _filled_store(tmp_path)
+    reader = Store(store.engine.url.render_as_string(hide_password=False))
+    seen = []
+    with store.writing() as session:  # holds SQLite's write lock until the block ends
+        session.get(EvaluationRow, 1).failure_reason = "being written"
+        thread = threading.Thread(target=lambda: seen.append(len(reader.archive(experiment_id))))
+        thread.start()
+        thread.join(timeout=20)  # a read that took the write lock would block here for the 30 s busy timeout
+        assert seen == [3], "the read waited for the writer's lock"
+
+
+def test_yesterdays_database_is_upgraded_and_its_data_kept(tmp_path):
+    path = tmp_path / "old.db"
+    engine = create_engine(f"sqlite:///{path}")
+    from alembic.config import Config
+
+    config = Config()
+    config.set_main_option("script_location", str(_MIGRATIONS))
+    with engine.begin() as connection:
+        config.attributes["connection"] = connection
+        command.upgrade(config, "0001")
+        connection.exec_driver_sql("DROP TABLE alembic_version")  # as create_all left it: no version table
+    with sqlite3.connect(path) as db:
+        db.execute(
+            "INSERT INTO experiments (id, name, config_json, status, error, cancel_requested, created_at, heartbeat_at,"
+            " evaluations_total, evaluations_done, iterations_done, session_start_evaluations, qd_score, coverage,"
+            " best_metric) VALUES (1, 'old', '{\"name\": \"old\"}', 'done', '', 0, '2026-12-01 10:00:00', NULL,"
+            " 8, 8, 2, 0, 1.5, 0.25, NULL)"
+        )
+    store = Store(f"sqlite:///{path}")
+    row = store.experiment(1)
+    assert row.status is JobStatus.DONE and row.config == {"name": "old"} and row.coverage == 0.25
+    with sqlite3.connect(path) as db:
+        assert db.execute("select version_num from alembic_version").fetchall() == [("0002",)]
+        columns = {line[1] for line in db.execute("pragma table_info(experiments)")}
+    assert "heartbeat_at" not in columns and "best_metric" not in columns
+    upgrade_schema(store.engine)  # idempotent at head
+
+
+def test_the_database_url_comes_from_the_environment(tmp_path, monkeypatch):
+    monkeypatch.setenv("QDMAPPER_DATABASE_URL", f"sqlite:///{tmp_path / 'elsewhere.db'}")
+    settings = Settings.from_env(data_dir=tmp_path / "data")
+    assert settings.database_url.endswith("elsewhere.db")
+    Store(settings.database_url)
+    assert (tmp_path / "elsewhere.db").is_file()
