@@ -15,6 +15,7 @@ import ltf.cli
 from conftest import REPO, benchmark_files, shared_data
 from ltf import (
     FollowerConfig,
+    GuidePaths,
     GuidePlanner,
     ObservationBuilder,
     SoftCollisionRule,
@@ -231,7 +232,7 @@ def test_observation_ring_outside_cells_path_and_agents() -> None:
     builder = ObservationBuilder(obstacles, obs_radius=5, input_radius=2)
     positions = np.array([(0, 0), (1, 2)])
     path = np.array([(0, 0), (1, 0), (1, 1), (1, 2)])
-    obs = builder.build(positions, np.array([0]), [path])
+    obs = builder.build(positions, np.array([0]), GuidePaths.from_list([path]))
     assert obs.shape == (1, 2, 5, 5) and obs.dtype == np.float32
     expected = np.array([
         [0, 0, 0, 0, 0],
@@ -245,7 +246,7 @@ def test_observation_ring_outside_cells_path_and_agents() -> None:
     agents[2, 2] = agents[3, 4] = 1
     np.testing.assert_array_equal(obs[0, 1], agents)
     # No path: nothing is drawn, not even the agent's own cell.
-    assert builder.build(positions, np.array([0]), [None])[0, 0, 2, 2] == 0
+    assert builder.build(positions, np.array([0]), GuidePaths.from_list([None]))[0, 0, 2, 2] == 0
 
 
 def test_path_drawn_in_the_large_window_reappears_after_cropping() -> None:
@@ -253,7 +254,7 @@ def test_path_drawn_in_the_large_window_reappears_after_cropping() -> None:
     builder = ObservationBuilder(obstacles, obs_radius=5, input_radius=1)
     # The path leaves the 3x3 input window and comes back into it inside the 11x11 one.
     path = np.array([(5, 5), (5, 6), (5, 7), (4, 7), (3, 7), (3, 6), (3, 5), (4, 5)])
-    obs = builder.build(np.array([(5, 5)]), np.array([0]), [path])[0, 0]
+    obs = builder.build(np.array([(5, 5)]), np.array([0]), GuidePaths.from_list([path]))[0, 0]
     np.testing.assert_array_equal(obs, [[0, 1, 0], [0, 1, 1], [0, 0, 0]])  # (4, 5) came back
 
 
@@ -279,7 +280,8 @@ def test_guide_paths_are_shortest_under_static_plus_dynamic_costs() -> None:
     assert planner.dynamic.sum() > 0
     paths = planner.plan(positions, np.arange(8))
     index = planner.graph.index
-    for agent, path in enumerate(paths):
+    for agent in range(8):
+        path = paths.path(agent)
         cost = planner.static.astype(float) + planner.dynamic[agent]
         graph = nx.DiGraph()
         graph.add_nodes_from(free)
@@ -297,6 +299,34 @@ def test_guide_paths_are_shortest_under_static_plus_dynamic_costs() -> None:
         assert ours == pytest.approx(nx.dijkstra_path_length(graph, start, goal), abs=1e-6)
 
 
+def test_compiled_paths_equal_the_scipy_reference_step_after_step() -> None:
+    """The compiled planner (cache, tie hand-off) against the one-call scipy Dijkstra of all agents."""
+    rng = np.random.default_rng(11)
+    ties = cached = 0
+    for trial in range(6):
+        side = 10 if trial < 3 else 20  # small open maps are full of equal-cost detours
+        obstacles = rng.random((side, side)) < (0.0 if trial % 3 == 0 else 0.2)
+        free = np.argwhere(~obstacles)
+        count = min(40, len(free) // 3)
+        picks = rng.choice(len(free), 2 * count, replace=False)
+        positions, goals = free[picks[:count]], free[picks[count:]]
+        planner, rule = GuidePlanner(obstacles, goals), SoftCollisionRule(obstacles)
+        for _ in range(25):
+            moving = np.flatnonzero((positions != goals).any(axis=1))
+            planner.observe(positions, moving)
+            reference = planner.reference_plan(positions, moving)
+            ours = planner.plan(positions, moving)
+            for slot, expected in enumerate(reference):
+                got = ours.path(slot)
+                assert (got is None) == (expected is None)
+                if expected is not None:
+                    np.testing.assert_array_equal(got, expected)
+            positions = rule.step(positions, np.where((positions != goals).any(axis=1), rng.integers(0, 5, count), 0))
+        ties += planner.tie_steps
+        cached += planner.cached
+    assert ties > 0 and cached > 0  # both hand-off paths were exercised
+
+
 def test_dynamic_costs_count_other_agents_in_window_only() -> None:
     obstacles = np.zeros((12, 12), dtype=bool)
     positions = np.array([(0, 0), (5, 5), (11, 11), (0, 6)])
@@ -310,10 +340,10 @@ def test_dynamic_costs_count_other_agents_in_window_only() -> None:
 def test_guide_path_is_cut_where_it_leaves_the_window_and_absent_when_unreachable() -> None:
     corridor = np.zeros((1, 10), dtype=bool)
     planner = GuidePlanner(corridor, np.array([(0, 9)]), obs_radius=3)
-    (path,) = planner.plan(np.array([(0, 0)]), np.array([0]))
+    path = planner.plan(np.array([(0, 0)]), np.array([0])).path(0)
     np.testing.assert_array_equal(path, [(0, 0), (0, 1), (0, 2), (0, 3)])
     walled = np.array([[False, True, False]])
-    assert GuidePlanner(walled, np.array([(0, 2)])).plan(np.array([(0, 0)]), np.array([0])) == [None]
+    assert GuidePlanner(walled, np.array([(0, 2)])).plan(np.array([(0, 0)]), np.array([0])).path(0) is None
 
 
 # --------------------------------------------------------------------------- episodes, CLI

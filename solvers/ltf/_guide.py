@@ -5,9 +5,17 @@ The cost of entering a free cell c is static(c) + dynamic_a(c):
   the other cells it reaches, computed in float32 like the official planner;
 - dynamic_a(c) counts how often agent a has seen another agent on c within its
   observation window (the window is updated before every replanning).
-Every agent replans from its cell to its goal at every step. All agents are planned in
-one call: one Dijkstra run from the goals over a block-diagonal graph holding one copy of
-the map per agent (scipy, compiled), then each path is read from its start.
+Every agent replans from its cell to its goal at every step, in compiled code
+(`_search.py`): A* per agent, only for agents whose costs changed on their path since
+their last plan (the others walk on along their cached path).
+
+Ties: the reference of this package's behaviour is one scipy Dijkstra run from all the
+goals over a block-diagonal graph holding one copy of the map per agent; among equally
+cheap next hops it keeps the one its heap scanned first. The compiled search detects
+every such tie on a window path and asks that reference for exactly those agents, so
+the paths are the reference's ones in all cases. (A block's result does not depend on
+the other blocks in the call: checked on 1,198 tied plans of five benchmark runs, and
+by a test.)
 
 Difference from the official planner (documented, by design): the official code runs A*
 with float32 costs, a heuristic from a Dijkstra over static costs, and the tie-breaking
@@ -16,9 +24,13 @@ scipy's Dijkstra. Paths agree in cost up to float rounding and the A*'s heuristi
 among equally cheap paths the chosen one may differ.
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra, shortest_path
+
+from ltf._search import count_sightings, plan_paths, static_from
 
 _NEIGHBOUR_STEPS = ((0, 1), (1, 0), (-1, 0), (0, -1))
 _BFS_CHUNK = 128
@@ -104,6 +116,44 @@ def static_costs(graph: FreeCellGraph) -> np.ndarray:
     return costs
 
 
+@dataclass(frozen=True)
+class GuidePaths:
+    """The window paths of a batch of agents, flat.
+
+    Attributes
+    ----------
+    cells : np.ndarray
+        (m, 2) int (row, col) of all path cells, agent after agent, each path from the
+        agent's own cell on, up to (not including) the first cell outside its window.
+    slots : np.ndarray
+        (m,) int, the batch position of the agent each cell belongs to.
+    reachable : np.ndarray
+        (k,) bool, False where an agent's goal cannot be reached (it has no path).
+    """
+
+    cells: np.ndarray
+    slots: np.ndarray
+    reachable: np.ndarray
+
+    @classmethod
+    def from_list(cls, paths: list[np.ndarray | None]) -> "GuidePaths":
+        """Paths given one array (or None) per agent."""
+        drawn = [np.asarray(p, dtype=np.int64).reshape(-1, 2) for p in paths if p is not None]
+        slots = [np.full(len(p), slot, dtype=np.int64) for slot, p in enumerate(paths) if p is not None]
+        return cls(
+            np.concatenate(drawn) if drawn else np.zeros((0, 2), dtype=np.int64),
+            np.concatenate(slots) if slots else np.zeros(0, dtype=np.int64),
+            np.array([p is not None for p in paths], dtype=bool),
+        )
+
+    def __len__(self) -> int:
+        return len(self.reachable)
+
+    def path(self, slot: int) -> np.ndarray | None:
+        """The (k, 2) path of the agent at batch position ``slot``, None if it has none."""
+        return self.cells[self.slots == slot] if self.reachable[slot] else None
+
+
 class GuidePlanner:
     """Per-agent guide paths for a fixed map and fixed goals, replanned on demand.
 
@@ -117,6 +167,14 @@ class GuidePlanner:
         Half-width of the square window in which an agent sees others (5).
     use_static_cost, use_dynamic_cost : bool
         Which cost terms to use (both, for the released models).
+
+    Attributes
+    ----------
+    searches, cached, tie_steps : int
+        Paths searched, paths read from the cache, and plans that asked the scipy
+        reference because of a tie.
+    settled : int
+        Cells settled by all searches (property).
     """
 
     def __init__(
@@ -134,11 +192,38 @@ class GuidePlanner:
         self._goal_ids = self.graph.index[goals[:, 0], goals[:, 1]]
         if (self._goal_ids < 0).any():
             raise ValueError("a goal lies on an obstacle")
-        n = self.graph.size
+        n, count = self.graph.size, len(goals)
         self.static = static_costs(self.graph) if use_static_cost else np.ones(n, dtype=np.float32)
+        self._static64 = self.static.astype(np.float64)
         # Goals never change in classical MAPF, so the official reset of the dynamic costs
         # on a goal change never fires: counts start at zero and only grow.
-        self.dynamic = np.zeros((len(goals), n), dtype=np.float64)
+        self.dynamic = np.zeros((count, n), dtype=np.float64)
+        # The A* heuristic: static costs from each start cell met so far to every cell.
+        self._row_of = np.full(n, -1, dtype=np.int64)
+        self._static_rows = np.empty((0, n))
+        # Per agent: its last full path (cells to the goal), each cell's place on it, a
+        # tie flag per place, the first place from which it is still the cheapest (a
+        # fresh agent has none: n), and "goal unreachable".
+        self._cache = (
+            np.zeros((count, max(n, 1)), dtype=np.int64),
+            np.zeros(count, dtype=np.int64),
+            np.full((count, n), -1, dtype=np.int64),
+            np.zeros((count, max(n, 1)), dtype=np.bool_),
+            np.full(count, n, dtype=np.int64),
+            np.zeros(count, dtype=np.bool_),
+        )
+        self._buffers = (
+            np.zeros(n), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64),
+            np.zeros(4 * n + 4), np.zeros(4 * n + 4, dtype=np.int64), np.zeros(1, dtype=np.int64),
+            np.zeros(1, dtype=np.int64),
+        )
+        self._window_cells = (2 * obs_radius + 1) ** 2
+        self.searches = self.cached = self.tie_steps = 0
+
+    @property
+    def settled(self) -> int:
+        """Cells settled by all searches so far."""
+        return int(self._buffers[-2][0])
 
     def observe(self, positions: np.ndarray, observers: np.ndarray) -> None:
         """Add one sighting per other agent within each observer's window (Chebyshev <= r).
@@ -152,24 +237,60 @@ class GuidePlanner:
         """
         if not self.use_dynamic_cost or len(observers) == 0:
             return
-        positions = np.asarray(positions, dtype=np.int64)
-        offsets = np.abs(positions[observers, None, :] - positions[None, :, :]).max(axis=2)
-        seen = offsets <= self.obs_radius
-        seen[np.arange(len(observers)), observers] = False
-        observer_rows, seen_agents = np.nonzero(seen)
-        seen_cells = self.graph.index[positions[seen_agents, 0], positions[seen_agents, 1]]
-        np.add.at(self.dynamic, (np.asarray(observers)[observer_rows], seen_cells), 1.0)
+        count_sightings(np.ascontiguousarray(positions, dtype=np.int64), np.asarray(observers, dtype=np.int64),
+                        self.graph.index, self.obs_radius, self.dynamic, self._cache[2], self._cache[4])
 
-    def plan(self, positions: np.ndarray, agents: np.ndarray) -> list[np.ndarray | None]:
+    def plan(self, positions: np.ndarray, agents: np.ndarray) -> GuidePaths:
         """Guide paths of ``agents``, each cropped to the agent's observation window.
 
         Returns
         -------
-        list
-            Per agent in ``agents``: (k, 2) int cells of its shortest path from its own
-            cell towards its goal, up to (not including) the first cell outside its
-            window; None when the goal is unreachable.
+        GuidePaths
+            Per agent in ``agents``: the cells of its shortest path from its own cell
+            towards its goal, up to (not including) the first cell outside its window;
+            no path when the goal is unreachable.
         """
+        agents = np.asarray(agents, dtype=np.int64)
+        positions = np.asarray(positions, dtype=np.int64)
+        count = len(agents)
+        starts = self.graph.index[positions[agents, 0], positions[agents, 1]] if count else agents
+        out_cells = np.empty((count, self._window_cells, 2), dtype=np.int64)
+        out_counts = np.empty(count, dtype=np.int64)
+        flags = np.empty(count, dtype=np.int64)
+        if count:
+            plan_paths(self.graph.indptr, self.graph.indices, self.graph.cells, self._static64, self.dynamic,
+                       self._heuristic_rows(starts), self._row_of, self._goal_ids, agents, starts, self.obs_radius,
+                       self._cache,
+                       self._buffers, out_cells, out_counts, flags)
+        self.cached += int((flags == 3).sum())
+        self.searches += int(((flags == 0) | (flags == 2)).sum())
+        tied = np.flatnonzero(flags == 2)
+        if len(tied):
+            self.tie_steps += 1
+            reference = self.reference_plan(positions, agents[tied])
+            for slot, path in zip(tied.tolist(), reference):
+                out_counts[slot] = len(path)
+                out_cells[slot, : len(path)] = path
+        keep = np.arange(self._window_cells)[None, :] < out_counts[:, None]
+        return GuidePaths(out_cells[keep], np.nonzero(keep)[0], flags != 1)
+
+    def _heuristic_rows(self, starts: np.ndarray) -> np.ndarray:
+        """The static cost rows of ``starts``, computing those of cells not met before."""
+        missing = np.unique(starts[self._row_of[starts] < 0])
+        if len(missing):
+            used = len(self._row_of) - int((self._row_of < 0).sum())
+            if used + len(missing) > len(self._static_rows):
+                grown = np.empty((min(max(2 * len(self._static_rows), used + len(missing), 64), self.graph.size),
+                                  self.graph.size))
+                grown[:used] = self._static_rows[:used]
+                self._static_rows = grown
+            static_from(self.graph.indptr, self.graph.indices, self._static64, missing,
+                        self._static_rows[used:used + len(missing)])
+            self._row_of[missing] = np.arange(used, used + len(missing))
+        return self._static_rows
+
+    def reference_plan(self, positions: np.ndarray, agents: np.ndarray) -> list[np.ndarray | None]:
+        """The reference paths (scipy, one Dijkstra from all goals), as ``plan`` cut to windows."""
         agents = np.asarray(agents, dtype=np.int64)
         if len(agents) == 0:
             return []

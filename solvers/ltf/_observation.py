@@ -13,6 +13,8 @@ the small window and comes back inside the large one shows its return).
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from ltf._guide import GuidePaths
+
 
 class ObservationBuilder:
     """Builds (k, 2, 2r+1, 2r+1) float32 observations for a batch of agents.
@@ -36,11 +38,10 @@ class ObservationBuilder:
         height, width = obstacles.shape
         ring = np.pad(obstacles, 1, constant_values=True)
         self._padded_shape = (height + 2 * obs_radius, width + 2 * obs_radius)
-        self._obstacles = np.pad(ring, obs_radius - 1, constant_values=False).astype(np.float32)
+        # Channel 0's background: -1 on obstacles and the ring, 0.0 (not -0.0) elsewhere.
+        self._obstacles = 0.0 - np.pad(ring, obs_radius - 1, constant_values=False).astype(np.float32)
 
-    def build(
-        self, positions: np.ndarray, observers: np.ndarray, paths: list[np.ndarray | None]
-    ) -> np.ndarray:
+    def build(self, positions: np.ndarray, observers: np.ndarray, paths: GuidePaths) -> np.ndarray:
         """Observations of ``observers``.
 
         Parameters
@@ -49,9 +50,9 @@ class ObservationBuilder:
             (N, 2) int (row, col) of every agent on the map.
         observers : np.ndarray
             (k,) indices of the agents to observe for.
-        paths : list
+        paths : GuidePaths
             Per observer, its guide path cells inside its window (first cell = its own),
-            or None when it has no path.
+            if it has one.
 
         Returns
         -------
@@ -61,16 +62,20 @@ class ObservationBuilder:
         big, small = self.obs_radius, self.input_radius
         positions = np.asarray(positions, dtype=np.int64)
         observers = np.asarray(observers, dtype=np.int64)
-        side = 2 * big + 1
+        side = 2 * small + 1
         agents = np.zeros(self._padded_shape, dtype=np.float32)
         agents[positions[:, 0] + big, positions[:, 1] + big] = 1.0
-        # Window top-left in padded coordinates equals the agent's map coordinates.
+        # The window of radius r around an agent starts, in padded coordinates, at its map
+        # coordinates plus (R - r). Path cells outside the crop are simply not drawn,
+        # which equals drawing the whole window path and cropping afterwards.
         rows, cols = positions[observers, 0], positions[observers, 1]
-        obstacle_windows = 0.0 - sliding_window_view(self._obstacles, (side, side))[rows, cols]
-        agent_windows = sliding_window_view(agents, (side, side))[rows, cols]
-        for slot, path in enumerate(paths):
-            if path is not None and len(path):
-                obstacle_windows[slot, path[:, 0] - rows[slot] + big, path[:, 1] - cols[slot] + big] = 1.0
-        crop = slice(big - small, big + small + 1)
-        observations = np.stack([obstacle_windows[:, crop, crop], agent_windows[:, crop, crop]], axis=1)
-        return np.ascontiguousarray(observations, dtype=np.float32)
+        observations = np.empty((len(observers), 2, side, side), dtype=np.float32)
+        shift = big - small
+        observations[:, 0] = sliding_window_view(self._obstacles, (side, side))[rows + shift, cols + shift]
+        observations[:, 1] = sliding_window_view(agents, (side, side))[rows + shift, cols + shift]
+        slots = paths.slots
+        path_rows = paths.cells[:, 0] - rows[slots] + small
+        path_cols = paths.cells[:, 1] - cols[slots] + small
+        inside = (path_rows >= 0) & (path_rows < side) & (path_cols >= 0) & (path_cols < side)
+        observations[slots[inside], 0, path_rows[inside], path_cols[inside]] = 1.0
+        return observations
