@@ -439,6 +439,44 @@ def test_cli_usage_and_weight_errors_exit_2_without_output(tmp_path: Path, monke
     assert checked(out, map_path, scen_path).status == "solved"
 
 
+def test_cli_batch_runs_each_instance_as_a_single_run_would(tmp_path: Path) -> None:
+    map_path, scen_path = benchmark_files("random-32-32-20", tmp_path, "random-1")
+    _, other_scen = benchmark_files("random-32-32-20", tmp_path, "random-2")
+    bad_scen = tmp_path / "bad.scen"
+    bad_scen.write_text("version 1\nnot a scen row\n")
+    triples = [(scen_path, 3), (bad_scen, 0), (other_scen, 5), (scen_path, 4)]
+    common = ["--map", str(map_path), "--agents", "60", "--time-limit", "60", "--makespan-limit", "48"]
+    batch = list(common)
+    for index, (scen, seed) in enumerate(triples):
+        batch += ["--scen", str(scen), "--output", str(tmp_path / f"batch{index}.json"), "--seed", str(seed)]
+    proc = run_cli(*batch, weights=lite_dir())
+    assert proc.returncode == 0, proc.stderr
+    results = [SolverResult.model_validate_json((tmp_path / f"batch{i}.json").read_text()) for i in range(4)]
+    assert results[1].status == "error" and "cannot read input" in results[1].message
+    startups = {result.startup_cpu_seconds for result in results}
+    assert len(startups) == 1 and startups.pop() > 0.5  # torch import and weights, counted once
+    for index in (0, 2, 3):
+        scen, seed = triples[index]
+        single = tmp_path / f"single{index}.json"
+        assert run_cli(*common, "--scen", str(scen), "--output", str(single), "--seed", str(seed),
+                       weights=lite_dir()).returncode == 0
+        alone, in_batch = checked(single, map_path, scen), results[index]
+        assert in_batch.paths == alone.paths and in_batch.status == alone.status
+        assert 0 < in_batch.cpu_seconds < 30
+    assert results[0].paths != results[3].paths  # same scen, other seed
+
+
+def test_cli_batch_usage_errors_exit_2_without_output(tmp_path: Path) -> None:
+    obstacles = np.zeros((3, 3), dtype=bool)
+    map_path, scen_path = write_instance(tmp_path, obstacles, [(0, 0)], [(2, 2)])
+    first, second = tmp_path / "a.json", tmp_path / "b.json"
+    base = contract_args(map_path, scen_path, 1, first) + ["--weights", str(lite_dir())]
+    for extra in (["--scen", str(scen_path), "--output", str(second)],  # a triple without its seed
+                  ["--scen", str(scen_path), "--output", str(first), "--seed", "1"]):  # one output twice
+        assert ltf.cli.main(base + extra) == 2
+        assert not first.exists() and not second.exists()
+
+
 def test_released_ltf_map_stored_instance_gives_valid_paths(tmp_path: Path, lite_network) -> None:
     released = sorted((shared_data() / "qdmapper-released" / "LTF").glob("*.json"))
     if not released:

@@ -1,4 +1,12 @@
-"""Command line of the Learn-to-Follow solver (qdmapper-ltf), following solvers/README.md."""
+"""Command line of the Learn-to-Follow solver (qdmapper-ltf), following solvers/README.md.
+
+Batch-capable: ``--scen S --output O --seed K`` may be given k times (k triples, in that
+order; the other flags once). One process then loads the network once and runs the k
+instances on the same map one after the other; each gets the full --time-limit of CPU
+from its own start, reports the CPU it took alone as cpu_seconds, and every output
+carries startup_cpu_seconds, the process CPU spent before the first instance (imports,
+weights, the compiled kernels' load). A single triple is the one-instance contract.
+"""
 
 import argparse
 import json
@@ -29,12 +37,12 @@ def _parser() -> argparse.ArgumentParser:
         description="Learn-to-Follow (Follower / FollowerLite) as a classical MAPF solver.",
     )
     parser.add_argument("--map", required=True, type=Path, help="MovingAI .map file")
-    parser.add_argument("--scen", required=True, type=Path, help="MovingAI .scen file")
+    parser.add_argument("--scen", required=True, type=Path, action="append", help="MovingAI .scen file (repeatable)")
     parser.add_argument("--agents", required=True, type=int, help="number of agents (first rows)")
     parser.add_argument("--time-limit", required=True, type=float, help="CPU seconds")
     parser.add_argument("--makespan-limit", required=True, type=int, help="steps (paper: 512)")
-    parser.add_argument("--seed", required=True, type=int, help="seed of the action sampling")
-    parser.add_argument("--output", required=True, type=Path, help="result JSON")
+    parser.add_argument("--seed", required=True, type=int, action="append", help="seed of the action sampling (repeatable)")
+    parser.add_argument("--output", required=True, type=Path, action="append", help="result JSON (repeatable)")
     parser.add_argument(
         "--weights",
         default=None,
@@ -53,20 +61,33 @@ def _check_values(args: argparse.Namespace) -> None:
         raise UsageError(f"--makespan-limit must be >= 0, got {args.makespan_limit}")
     if args.threads < 1:
         raise UsageError(f"--threads must be >= 1, got {args.threads}")
-    if not args.output.parent.is_dir():
-        raise UsageError(f"output directory {args.output.parent} does not exist")
+    if not len(args.scen) == len(args.output) == len(args.seed):
+        raise UsageError(
+            f"--scen, --output and --seed come in triples; got {len(args.scen)}, {len(args.output)}, {len(args.seed)}"
+        )
+    if len(set(args.output)) < len(args.output):
+        raise UsageError("two instances name the same --output")
+    for output in args.output:
+        if not output.parent.is_dir():
+            raise UsageError(f"output directory {output.parent} does not exist")
 
 
-def _read_instance(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Map and the first N start/goal pairs, checked: on the map, free, starts distinct."""
+def _read_obstacles(path: Path) -> np.ndarray:
     try:
-        obstacles = read_map(args.map)
-        entries = read_scen(args.scen)
+        return read_map(path)
     except (OSError, MapFormatError, ValueError) as error:
         raise UsageError(f"cannot read input: {error}") from error
-    if args.agents > len(entries):
-        raise UsageError(f"--agents {args.agents} but {args.scen} has {len(entries)} rows")
-    entries = entries[: args.agents]
+
+
+def _read_agents(scen: Path, agents: int, obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The first N start/goal pairs of a scen, checked: on the map, free, starts distinct."""
+    try:
+        entries = read_scen(scen)
+    except (OSError, MapFormatError, ValueError) as error:
+        raise UsageError(f"cannot read input: {error}") from error
+    if agents > len(entries):
+        raise UsageError(f"--agents {agents} but {scen} has {len(entries)} rows")
+    entries = entries[:agents]
     starts = np.array([entry.start for entry in entries], dtype=np.int64)
     goals = np.array([entry.goal for entry in entries], dtype=np.int64)
     height, width = obstacles.shape
@@ -79,7 +100,7 @@ def _read_instance(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray, np
             raise UsageError(f"agent {int(np.argmax(blocked))}: {name} on an obstacle")
     if len({tuple(cell) for cell in starts.tolist()}) < len(starts):
         raise UsageError("two agents share a start cell")
-    return obstacles, starts, goals
+    return starts, goals
 
 
 def _message(episode: EpisodeResult, time_limit: float) -> str:
@@ -91,7 +112,7 @@ def _message(episode: EpisodeResult, time_limit: float) -> str:
     return f"makespan limit of {episode.steps} steps reached; {at_goal}"
 
 
-def _result(episode: EpisodeResult, cpu_seconds: float, time_limit: float) -> SolverResult:
+def _result(episode: EpisodeResult, cpu_seconds: float, time_limit: float, startup: float) -> SolverResult:
     status = SolverStatus(episode.status)
     paths = None
     if status in (SolverStatus.SOLVED, SolverStatus.MAKESPAN_LIMIT):
@@ -109,10 +130,11 @@ def _result(episode: EpisodeResult, cpu_seconds: float, time_limit: float) -> So
         lower_bound=None,
         counters={"steps": episode.steps, "guide_paths": episode.planned_paths},
         paths=paths,
+        startup_cpu_seconds=startup,
     )
 
 
-def _error_result(num_agents: int, message: str, cpu_seconds: float) -> SolverResult:
+def _error_result(num_agents: int, message: str, cpu_seconds: float, startup: float) -> SolverResult:
     return SolverResult(
         solver=SOLVER_NAME,
         status=SolverStatus.ERROR,
@@ -120,6 +142,7 @@ def _error_result(num_agents: int, message: str, cpu_seconds: float) -> SolverRe
         num_agents=num_agents,
         cpu_seconds=cpu_seconds,
         agents_at_goal=0,
+        startup_cpu_seconds=startup,
     )
 
 
@@ -143,31 +166,50 @@ def _set_threads(threads: int) -> None:
         pass
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the solver; exit code 2 on bad usage or weights, else 0 with the output written.
+def _warm_up(solver: FollowerSolver) -> None:
+    """One tiny episode, so that start-up (not the first instance) pays the kernels' load."""
+    solver.solve(np.zeros((2, 2), dtype=bool), np.array([(0, 0)]), np.array([(1, 1)]), makespan_limit=2, seed=0)
 
-    CPU time counts from here, so that an in-process call is timed like a fresh process
-    (the worker measures the whole process, imports included, from the OS anyway).
-    """
+
+def _run_instance(solver: FollowerSolver, args: argparse.Namespace, obstacles: np.ndarray, scen: Path, seed: int,
+                  startup: float) -> SolverResult:
+    """One instance; its CPU time and deadline count from its own start."""
     started = time.process_time()
+    try:
+        starts, goals = _read_agents(scen, args.agents, obstacles)
+        episode = solver.solve(
+            obstacles, starts, goals, args.makespan_limit, seed, cpu_deadline=started + args.time_limit
+        )
+        return _result(episode, time.process_time() - started, args.time_limit, startup)
+    except UsageError as error:
+        return _error_result(args.agents, str(error), time.process_time() - started, startup)
+    except Exception as error:  # the contract's "error" status: report, do not crash
+        return _error_result(args.agents, f"{type(error).__name__}: {error}", time.process_time() - started, startup)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the solver; exit code 2 on bad usage or weights, else 0 with every output written.
+
+    With one instance its scen is checked before anything runs (a bad one is exit 2, as
+    for any usage error); in a batch a bad scen makes that instance's output an "error".
+    """
     args = _parser().parse_args(argv)
     try:
         _check_values(args)
-        obstacles, starts, goals = _read_instance(args)
+        obstacles = _read_obstacles(args.map)
+        if len(args.scen) == 1:
+            _read_agents(args.scen[0], args.agents, obstacles)
         weights = load_weights(resolve_weights_dir(args.weights))
         network = load_network(weights)
     except (UsageError, WeightsError) as error:
         print(f"qdmapper-ltf: error: {error}", file=sys.stderr)
         return 2
     _set_threads(args.threads)
-    try:
-        episode = FollowerSolver(network).solve(
-            obstacles, starts, goals, args.makespan_limit, args.seed, cpu_deadline=started + args.time_limit
-        )
-        result = _result(episode, time.process_time() - started, args.time_limit)
-    except Exception as error:  # the contract's "error" status: report, do not crash
-        result = _error_result(args.agents, f"{type(error).__name__}: {error}", time.process_time() - started)
-    write_result(args.output, result)
+    solver = FollowerSolver(network)
+    _warm_up(solver)
+    startup = time.process_time()
+    for scen, output, seed in zip(args.scen, args.output, args.seed):
+        write_result(output, _run_instance(solver, args, obstacles, scen, seed, startup))
     return 0
 
 
