@@ -10,8 +10,8 @@ from mapf._validator import stack_paths
 # Move letters of the compact path form, in the code order used below: wait, up (y - 1),
 # down (y + 1), left (x - 1), right (x + 1).
 _MOVE_LETTERS = b"wudlr"
-_MOVE_ROW = np.array([0, -1, 1, 0, 0], dtype=np.int64)
-_MOVE_COL = np.array([0, 0, 0, -1, 1], dtype=np.int64)
+_MOVE_ROW = np.array([0, -1, 1, 0, 0], dtype=np.int32)
+_MOVE_COL = np.array([0, 0, 0, -1, 1], dtype=np.int32)
 
 
 def _move_codes() -> np.ndarray:

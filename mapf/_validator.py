@@ -31,10 +31,6 @@ class PathReport:
     makespan: int | None
 
 
-# Entries of the (timestep, cell) occupancy table of the conflict check (4 MB of int32).
-_OCCUPANCY_ENTRIES = 1 << 20
-
-
 def _invalid(reason: str) -> PathReport:
     return PathReport(False, reason, 0, None, None)
 
@@ -138,7 +134,10 @@ def validate_positions(
         return _invalid(f"{agents} paths for {len(start_array)} agents")
     if not agents:
         return PathReport(True, "", 0, 0, 0)
-    rows, cols = positions[:, :, 0], positions[:, :, 1]
+    rows = np.ascontiguousarray(positions[:, :, 0], dtype=np.int32)
+    cols = np.ascontiguousarray(positions[:, :, 1], dtype=np.int32)
+    if (np.abs(positions) > np.iinfo(np.int32).max).any():
+        return _invalid("a path leaves the map")
 
     mismatched = np.flatnonzero((rows[0] != start_array[:, 0]) | (cols[0] != start_array[:, 1]))
     if mismatched.size:
@@ -147,17 +146,17 @@ def validate_positions(
     if outside.any():
         t, agent = np.argwhere(outside)[0]
         return _invalid(f"agent {agent} leaves the map at timestep {t}")
-    blocked = obstacles[rows, cols]
+    cells = rows * np.int32(width) + cols
+    blocked = obstacles.ravel()[cells]
     if blocked.any():
         t, agent = np.argwhere(blocked)[0]
         return _invalid(f"agent {agent} is on an obstacle at timestep {t}")
-    step = np.abs(np.diff(rows, axis=0)) + np.abs(np.diff(cols, axis=0))
+    step = np.abs(rows[1:] - rows[:-1]) + np.abs(cols[1:] - cols[:-1])
     if (step > 1).any():
         t, agent = np.argwhere(step > 1)[0]
         return _invalid(f"agent {agent} jumps between timesteps {t} and {t + 1}")
 
-    cells = rows * width + cols
-    conflict = _first_conflict(cells, height * width)
+    conflict = _first_conflict(cells, rows, height * width)
     if conflict:
         return _invalid(conflict)
 
@@ -173,35 +172,30 @@ def validate_positions(
     return PathReport(True, "", agents_at_goal, int(arrivals.sum()), int(arrivals.max()))
 
 
-def _first_conflict(cells: np.ndarray, size: int) -> str:
-    """The earliest vertex or swap conflict of a (horizon, agents) cell-id plan, or "".
+def _first_conflict(cells: np.ndarray, rows: np.ndarray, size: int) -> str:
+    """The first vertex or swap conflict of a (horizon, agents) plan of cell ids, or "".
 
-    A table of which agent occupies each (timestep, cell) is filled for a block of
-    timesteps at a time (so memory stays bounded on long plans): two agents on one cell
-    show as an agent the table does not name, and a swap as an agent whose next cell was
-    held, the timestep before, by an agent moving onto this agent's cell.
+    Each timestep's cells are sorted, so two agents on one cell sit side by side. For
+    swaps, every step from t to t + 1 gets the key of the undirected edge it crosses
+    (a waiting agent a key of its own): two agents crossing one edge in one step is,
+    vertex conflicts aside, a swap, and shows as equal neighbours after the same sort.
     """
-    horizon, agents = cells.shape
-    block = max(1, min(horizon, _OCCUPANCY_ENTRIES // size))
-    occupant = np.full((block + 1) * size, -1, dtype=np.int32)
-    agent_ids = np.arange(agents, dtype=np.int32)
-    for begin in range(0, horizon, block):
-        window = cells[begin : min(horizon, begin + block + 1)]
-        keys = np.arange(len(window))[:, None] * size + window
-        occupant[keys] = agent_ids
-        owner = occupant[keys]
-        clash = owner != agent_ids
-        if clash.any():
-            t, agent = np.argwhere(clash)[0]
-            first, second = sorted((int(owner[t, agent]), int(agent)))
-            return f"agents {first} and {second} collide at timestep {begin + t}"
-        # Who was, at timestep t, on the cell each agent enters at t + 1.
-        ahead = occupant[keys[:-1] + (window[1:] - window[:-1])]
-        held = (ahead >= 0) & (ahead != agent_ids)
-        comes_back = np.take_along_axis(window[1:], np.where(held, ahead, 0), axis=1) == window[:-1]
-        swapped = held & comes_back
-        occupant[keys] = -1
-        if swapped.any():
-            t, agent = np.argwhere(swapped)[0]
-            return f"agent {agent} swaps with agent {ahead[t, agent]} at timestep {begin + t}"
+    ordered = np.sort(cells, axis=1)
+    same = ordered[:, 1:] == ordered[:, :-1]
+    if same.any():
+        t, column = np.argwhere(same)[0]
+        first, second = np.flatnonzero(cells[t] == ordered[t, column])[:2]
+        return f"agents {first} and {second} collide at timestep {t}"
+    before, after = cells[:-1], cells[1:]
+    agents = cells.shape[1]
+    vertical = rows[:-1] != rows[1:]
+    edges = 2 * np.minimum(before, after) + vertical
+    waits = 2 * size + np.arange(agents, dtype=cells.dtype)
+    keys = np.where(before != after, edges, waits)
+    ordered = np.sort(keys, axis=1)
+    same = ordered[:, 1:] == ordered[:, :-1]
+    if same.any():
+        t, column = np.argwhere(same)[0]
+        first, second = np.flatnonzero(keys[t] == ordered[t, column])[:2]
+        return f"agent {first} swaps with agent {second} at timestep {t}"
     return ""

@@ -8,6 +8,8 @@ import pytest
 from conftest import shared_data
 from mapf import (
     MapFormatError,
+    PathMoves,
+    SolverResult,
     bfs_distances,
     format_map,
     format_scen,
@@ -16,6 +18,7 @@ from mapf import (
     parse_map,
     parse_scen,
     read_map,
+    sum_of_costs,
     validate_paths,
 )
 
@@ -113,3 +116,59 @@ def test_validator_rejects_obstacle_cells_and_counts_partial_plans():
     assert not bad.valid and "obstacle" in bad.reason
     partial = validate_paths(obstacles, [(1, 0), (0, 0)], [(1, 2), (0, 0)], [[(1, 0), (0, 0)], [(0, 0), (0, 1)]])
     assert partial.valid and partial.agents_at_goal == 0 and partial.soc is None
+
+
+def _reference_conflict(paths: list[list[tuple[int, int]]]) -> str:
+    """The first conflict kind by brute force over timesteps and agent pairs ("" if none)."""
+    horizon = max(len(path) for path in paths)
+    at = [[tuple(path[min(t, len(path) - 1)]) for path in paths] for t in range(horizon)]
+    for t in range(horizon):
+        if len(set(at[t])) < len(at[t]):
+            return "collide"
+        if t + 1 < horizon:
+            for a in range(len(paths)):
+                for b in range(a + 1, len(paths)):
+                    if at[t][a] == at[t + 1][b] and at[t][b] == at[t + 1][a] and at[t][a] != at[t][b]:
+                        return "swaps"
+    return ""
+
+
+def test_validator_agrees_with_a_brute_force_check_on_random_plans():
+    rng = np.random.default_rng(5)
+    moves = np.array([(0, 0), (0, 1), (0, -1), (1, 0), (-1, 0)])
+    outcomes = set()
+    for _ in range(300):
+        agents = int(rng.integers(2, 6))
+        cells = rng.choice(16, size=agents, replace=False)
+        paths = []
+        for cell in cells:
+            path = [(int(cell // 4), int(cell % 4))]
+            for _ in range(int(rng.integers(0, 6))):
+                step = moves[rng.integers(len(moves))]
+                row, col = np.clip(np.add(path[-1], step), 0, 3)
+                path.append((int(row), int(col)))
+            paths.append(path)
+        report = validate_paths(np.zeros((4, 4), dtype=bool), [p[0] for p in paths], [p[-1] for p in paths], paths)
+        expected = _reference_conflict(paths)
+        outcomes.add(expected)
+        assert report.valid == (expected == ""), (paths, report.reason)
+        if expected:
+            # Both kinds may occur in one plan; the reported one must be present.
+            assert ("collide" in report.reason) or ("swaps" in report.reason)
+        else:
+            assert report.agents_at_goal == agents and report.soc == sum_of_costs(paths, [p[-1] for p in paths])
+    assert outcomes == {"", "collide", "swaps"}
+
+
+def test_moves_decode_to_the_same_plan_as_readable_paths():
+    xy_paths = [[[0, 0], [1, 0], [1, 1], [1, 1]], [[2, 2], [2, 1]]]
+    readable = SolverResult(solver="s", status="solved", num_agents=2, cpu_seconds=0, agents_at_goal=2, paths=xy_paths)
+    compact = SolverResult(
+        solver="s", status="solved", num_agents=2, cpu_seconds=0, agents_at_goal=2,
+        path_moves=PathMoves(starts=[(0, 0), (2, 2)], moves=["rdw", "u"]),
+    )  # fmt: skip
+    assert np.array_equal(readable.positions_row_col(), compact.positions_row_col())
+    assert [p.tolist() for p in compact.paths_row_col()] == [[[0, 0], [0, 1], [1, 1], [1, 1]], [[2, 2], [1, 2]]]
+    with pytest.raises(ValueError, match="not both"):
+        SolverResult(solver="s", status="solved", num_agents=2, cpu_seconds=0, agents_at_goal=2, paths=xy_paths,
+                     path_moves=compact.path_moves)  # fmt: skip
