@@ -1,4 +1,4 @@
-"""The `qdmapper` command line: serve, submit, run, status."""
+"""The `qdmapper` command line: serve, submit, run, status, validate, measure."""
 
 import argparse
 import json
@@ -209,6 +209,18 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def cmd_measure(args) -> int:
+    """Print the measures and archive cell of map files under a config, as CSV."""
+    from services import Settings, measure_maps
+
+    config = _read_config(args.config)
+    try:
+        print(measure_maps(config, args.maps, Settings.from_env()), end="")
+    except ValueError as error:
+        raise UsageError(str(error)) from error
+    return 0
+
+
 def cmd_status(args) -> int:
     """Print one experiment's status, or all of them."""
     with _client(args.url) as client:
@@ -264,6 +276,28 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_argument("--csv", type=Path, help="also write the report as CSV")
     validate.add_argument("--data-dir", type=Path)
     validate.set_defaults(handler=cmd_validate)
+
+    measure = commands.add_parser("measure", help="the measures and archive cell of map files under a config (CSV)")
+    measure.add_argument("--config", required=True, help="experiment config (YAML) whose measures to use")
+    measure.add_argument("maps", nargs="+", type=Path, help="MovingAI .map files or released QD-MAPPER .json maps")
+    measure.set_defaults(handler=cmd_measure)
+    figure = commands.add_parser("figure", help="write a paper figure of a stored experiment (PNG)")
+    figure.add_argument("id", type=int, help="experiment id")
+    figure.add_argument("kind", choices=_FIGURES,
+                        help="archive heatmap, archive with four maps, NCA growth of a map, QD score and coverage")
+    figure.add_argument("--cell", type=int, action="append", help="cell(s) to show (maps: up to 4; growth: one)")
+    figure.add_argument("-o", "--output", type=Path, help="PNG file (default experiment-ID-KIND.png)")
+    figure.add_argument("--data-dir", type=Path)
+    figure.set_defaults(handler=cmd_figure)
+
+    export = commands.add_parser("export", help="write an experiment's archive as a MAPF benchmark suite")
+    export.add_argument("id", type=int, help="experiment id")
+    export.add_argument("directory", type=Path)
+    export.add_argument("--scens", type=int, default=25, help="even scenarios per map (default 25, as the benchmark)")
+    export.add_argument("--per-bucket", type=int, default=10, help="start/goal pairs per distance bucket (default 10)")
+    export.add_argument("--seed", type=int, default=0)
+    export.add_argument("--data-dir", type=Path)
+    export.set_defaults(handler=cmd_export)
     return parser
 
 

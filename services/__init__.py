@@ -3,9 +3,10 @@
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmInfo, AlgorithmRegistry
 from services._cluster import ensure_ray
 from services._config import ExperimentConfig, load_config
+from services._map_measures import MapMeasurement, MapMeasurer, measure_maps
 from services._queue import ExperimentQueue
 from services._runner import ExperimentRunner, build_evaluation_spec
-from services._search import MapSearch
+from services._search import ArchiveStats, ClippingSummary, MapSearch, archive_cells, clipping_summary
 from services._service import ConfigProblem, Coordinator, NotFoundError
 from services._settings import Settings
 from services._storage import ExperimentStatus, Store
@@ -23,12 +24,16 @@ __all__ = [
     "BUILTIN_ALGORITHMS",
     "AlgorithmInfo",
     "AlgorithmRegistry",
+    "ArchiveStats",
+    "ClippingSummary",
     "ConfigProblem",
     "Coordinator",
     "ExperimentConfig",
     "ExperimentQueue",
     "ExperimentRunner",
     "ExperimentStatus",
+    "MapMeasurement",
+    "MapMeasurer",
     "MapSearch",
     "MapSource",
     "NotFoundError",
@@ -37,9 +42,12 @@ __all__ = [
     "ValidationRequest",
     "ValidationRow",
     "Validator",
+    "archive_cells",
     "build_evaluation_spec",
+    "clipping_summary",
     "ensure_ray",
     "load_config",
+    "measure_maps",
     "read_map_file",
     "report_csv",
     "report_text",

@@ -7,9 +7,13 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from workers import Direction, Metric, Realization
+from workers.measures import TileReferenceName
 
-MapMeasureName = Literal["obstacles", "tile_kl", "tile_entropy", "betweenness_std", "lambda2", "wl_kl"]
-MeasureName = Literal["obstacles", "tile_kl", "tile_entropy", "betweenness_std", "lambda2", "wl_kl", "agents"]
+MapMeasureName = Literal[
+    "obstacles", "tile_kl", "tile_entropy", "tile_kl_padded", "betweenness_std", "penultimate_count_std",
+    "lambda2", "wl_kl",
+]  # fmt: skip
+MeasureName = Literal[MapMeasureName, "agents"]
 
 
 class _Strict(BaseModel):
@@ -43,15 +47,34 @@ class GeneratorSpec(_Strict):
 
 
 class SearchSpec(_Strict):
-    """CMA-MAE hyperparameters (pyribs)."""
+    """The quality-diversity search (pyribs).
 
+    ``cma-mae`` is what the paper's text describes: a soft archive (``learning_rate``,
+    ``threshold_min``) drives improvement-ranked emitters, with mu selection and
+    restarts only on CMA-ES's own convergence rules. ``cma-me`` is what the authors ran
+    (pyribs 0.4's ImprovementEmitter): a plain elitist archive, two-stage improvement
+    ranking (new cells first), parents = the solutions that entered the archive
+    ("filter"), and a restart from a random elite whenever no solution of a batch
+    entered it ("no_improvement"); ``learning_rate`` and ``threshold_min`` do not apply.
+    Both use truncation weights log(mu + 1/2) - log(i) and start every emitter at x0 = 0.
+    """
+
+    algorithm: Literal["cma-mae", "cma-me"] = "cma-mae"
     evaluations: int = Field(10_000, ge=1, description="total maps to evaluate")
     emitters: int = Field(5, ge=1, le=100)
     batch_size: int = Field(10, ge=2, le=1000)
     sigma0: float = Field(0.2, gt=0)
     es: Literal["sep_cma_es", "lm_ma_es", "cma_es"] = "sep_cma_es"
-    learning_rate: float = Field(0.01, gt=0, le=1)
-    threshold_min: float = 0.0
+    learning_rate: float = Field(0.01, gt=0, le=1, description="cma-mae only")
+    threshold_min: float = Field(0.0, description="cma-mae only")
+
+    @model_validator(mode="after")
+    def _settings_of_the_algorithm(self) -> "SearchSpec":
+        if self.algorithm == "cma-me":
+            given = sorted({"learning_rate", "threshold_min"} & self.model_fields_set)
+            if given:
+                raise ValueError(f"{', '.join(given)} apply to cma-mae only (cma-me keeps a plain elitist archive)")
+        return self
 
     @property
     def maps_per_iteration(self) -> int:
@@ -117,17 +140,27 @@ class ObjectiveSpec(_Strict):
 
 
 class MeasureSpec(_Strict):
-    """One archive dimension."""
+    """One archive dimension.
+
+    Values beyond ``low`` or ``high`` go to the edge cell (as in the paper's archives)
+    and keep their true value in the archive; see ``services.clipping_summary``.
+    ``reference`` chooses the paper's ``tile_kl`` reference: ``maze`` (the default; the
+    60 MovingAI maze maps, as the authors' CBS, EECBS, PBS and EECBS-vs-PBS archives) or
+    ``all-mapf`` (the authors' vector of their PIBT, LTF and PIBT-vs-LTF archives).
+    """
 
     name: MeasureName
     low: float
     high: float
     bins: int = Field(ge=1, le=1000)
+    reference: TileReferenceName | None = Field(None, description="tile_kl only: maze (default) or all-mapf")
 
     @model_validator(mode="after")
     def _range(self) -> "MeasureSpec":
         if not self.low < self.high:
             raise ValueError("low must be below high")
+        if self.reference is not None and self.name != "tile_kl":
+            raise ValueError(f"reference applies to tile_kl only, not {self.name}")
         return self
 
 

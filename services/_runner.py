@@ -19,7 +19,7 @@ from services._settings import Settings
 from services._storage import ArchiveCellRow, EvaluationRow, ExperimentStatus, RunRow, Store, dumps, utcnow
 from services.generator import NCAGenerator, seed_map
 from workers import EvaluationOutcome, EvaluationSpec, MetricSpec, ObjectiveRule, evaluate_map
-from workers.measures import MazeReference, MeasureSet
+from workers.measures import MazeReference, MeasureSet, TileReference
 
 _LOG = logging.getLogger("qdmapper.runner")
 _WAIT_SECONDS = 1.0
@@ -30,6 +30,26 @@ def evaluation_seed(experiment_seed: int, iteration: int, batch_index: int) -> i
     """A stable per-map seed for instances and solvers (independent of scheduling order)."""
     digest = hashlib.blake2b(f"{experiment_seed}:{iteration}:{batch_index}".encode(), digest_size=4).digest()
     return int.from_bytes(digest, "little") & 0x7FFFFFFF
+
+
+def build_measure_set(config: ExperimentConfig, settings: Settings) -> MeasureSet:
+    """The map measures of an experiment (all but ``agents``), with their references.
+
+    The paper's ``tile_kl`` compares against the shipped reference its measure names
+    (``maze`` by default). The padded tile KL and the WL KL compare against the maps of
+    ``settings.reference_maps`` when set, else the generated perfect mazes (cached in
+    ``settings.cache_dir``).
+    """
+    map_names = [m.name for m in config.measures if m.name != "agents"]
+    reference = None
+    if {"tile_kl_padded", "wl_kl"} & set(map_names):
+        if settings.reference_maps is not None:
+            reference = MazeReference.from_folder(settings.reference_maps)
+        else:
+            reference = MazeReference.generated(cache_dir=settings.cache_dir)
+    # Only tile_kl may name a reference (MeasureSpec checks it).
+    tile_reference = TileReference.load(next((m.reference for m in config.measures if m.reference), "maze"))
+    return MeasureSet(map_names, reference, tile_reference)
 
 
 def build_evaluation_spec(config: ExperimentConfig, registry: AlgorithmRegistry, settings: Settings) -> EvaluationSpec:
@@ -52,13 +72,6 @@ def build_evaluation_spec(config: ExperimentConfig, registry: AlgorithmRegistry,
         for spec, command in zip(config.algorithms, commands)
     )
     names = tuple(m.name for m in config.measures)
-    map_names = [name for name in names if name != "agents"]
-    reference = None
-    if {"tile_kl", "wl_kl"} & set(map_names):
-        if settings.reference_maps is not None:
-            reference = MazeReference.from_folder(settings.reference_maps)
-        else:
-            reference = MazeReference.generated(cache_dir=settings.cache_dir)
     return EvaluationSpec(
         obstacle_bounds=config.map.obstacle_bounds,
         repair_time_limit=config.repair.time_limit,
@@ -72,7 +85,7 @@ def build_evaluation_spec(config: ExperimentConfig, registry: AlgorithmRegistry,
             metrics,
         ),
         measure_names=names,
-        map_measures=MeasureSet(map_names, reference),
+        map_measures=build_measure_set(config, settings),
     )
 
 

@@ -1,4 +1,4 @@
-"""CMA-MAE with pyribs: the scheduler, its result archive, and atomic checkpoints."""
+"""The quality-diversity search with pyribs (CMA-MAE or CMA-ME), its archives, and atomic checkpoints."""
 
 import os
 import pickle
@@ -9,28 +9,113 @@ import numpy as np
 import ribs
 from ribs.archives import GridArchive
 from ribs.emitters import EvolutionStrategyEmitter
-from ribs.schedulers import Scheduler
 
-from services._config import ExperimentConfig
+from services._config import ExperimentConfig, MeasureSpec
+
+# The emitter settings of each search algorithm (see SearchSpec): ranker, selection
+# rule, restart rule. "2imp" is pyribs 0.4's ImprovementEmitter ranking (new cells
+# first, then by improvement); "imp" is CMA-MAE's improvement ranking.
+_EMITTER_RULES = {
+    "cma-mae": {"ranker": "imp", "selection_rule": "mu", "restart_rule": "basic"},
+    "cma-me": {"ranker": "2imp", "selection_rule": "filter", "restart_rule": "no_improvement"},
+}
+# Ranking value of a failed evaluation: below every real improvement, so it is never
+# chosen as a parent while any real solution is.
+_FAILED_VALUE = -np.finfo(np.float64).max
+
+
+@dataclass(frozen=True)
+class ClippingSummary:
+    """How many maps lay beyond an edge of the archive's measure ranges.
+
+    Such maps are stored in the edge cell (as in the paper's archives) with their true
+    measures.
+
+    Attributes
+    ----------
+    maps : int
+        Maps counted.
+    clipped : int
+        Maps with at least one measure outside its [low, high].
+    share : float
+        clipped / maps (0 with no maps).
+    per_measure : dict[str, float]
+        For each measure, the share of maps outside its range.
+    """
+
+    maps: int
+    clipped: int
+    share: float
+    per_measure: dict[str, float]
+
+
+def clipping_summary(measures: list[MeasureSpec], values: np.ndarray) -> ClippingSummary:
+    """The share of maps whose measures fall outside the archive ranges.
+
+    Parameters
+    ----------
+    measures : list[MeasureSpec]
+        The config's ``measures`` (names and ranges).
+    values : np.ndarray
+        (maps, len(measures)) true measure values, e.g. the stored measures of the
+        archive's elites or of every successful evaluation.
+    """
+    values = np.asarray(values, dtype=np.float64).reshape(-1, len(measures))
+    low = np.array([m.low for m in measures])
+    high = np.array([m.high for m in measures])
+    outside = (values < low) | (values > high)
+    maps = int(values.shape[0])
+    clipped = int(outside.any(axis=1).sum())
+    per_measure = {m.name: float(outside[:, i].mean()) if maps else 0.0 for i, m in enumerate(measures)}
+    return ClippingSummary(maps, clipped, clipped / maps if maps else 0.0, per_measure)
+
+
+def grid_archive(config: ExperimentConfig, solution_dim: int, **options) -> GridArchive:
+    """A GridArchive over the config's measures (``options`` go to GridArchive).
+
+    pyribs indexes a value beyond an edge into the edge cell and stores it unchanged.
+    """
+    return GridArchive(
+        solution_dim=solution_dim,
+        dims=[m.bins for m in config.measures],
+        ranges=[(m.low, m.high) for m in config.measures],
+        seed=config.seed,
+        solution_dtype=np.float32,
+        **options,
+    )
+
+
+def archive_cells(config: ExperimentConfig, values: np.ndarray) -> np.ndarray:
+    """Grid indices (maps, len(measures)) of the archive cells the measure rows fall in."""
+    archive = grid_archive(config, 1)
+    return archive.int_to_grid_index(archive.index_of(np.atleast_2d(values)))
 
 
 @dataclass(frozen=True)
 class ArchiveStats:
-    """Summary of the result archive, as plain floats."""
+    """Summary of the result archive, as plain floats.
+
+    ``clipped`` counts the elites stored in an edge cell from beyond the edge;
+    ``evaluated_clipped`` all successful maps told so far.
+    """
 
     cells: int
     filled: int
     coverage: float
     qd_score: float
     best_objective: float | None
+    clipped: ClippingSummary
+    evaluated_clipped: ClippingSummary
 
 
 class MapSearch:
-    """CMA-MAE over NCA parameter vectors.
+    """CMA-MAE or CMA-ME over NCA parameter vectors (``config.search.algorithm``).
 
-    The main archive (learning rate < 1, threshold_min) drives the emitters; a separate
-    result archive (learning rate 1) keeps the true elites. Failed evaluations are told
-    to the scheduler as below threshold (never added) and never enter the result archive.
+    The emitters' archive drives the search: a soft archive (learning rate < 1,
+    threshold_min) for CMA-MAE, a plain elitist one for CMA-ME. A separate result
+    archive (elitist) keeps the true elites with their evaluation ids. Failed
+    evaluations never enter either archive: the emitters see them as not added, ranked
+    below every real solution.
 
     Parameters
     ----------
@@ -42,86 +127,124 @@ class MapSearch:
 
     def __init__(self, config: ExperimentConfig, solution_dim: int) -> None:
         search = config.search
-        dims = [m.bins for m in config.measures]
-        ranges = [(m.low, m.high) for m in config.measures]
-        self._threshold_min = search.threshold_min
-        self._ranges = np.asarray(ranges, dtype=np.float64)
-        self.archive = GridArchive(
-            solution_dim=solution_dim,
-            dims=dims,
-            ranges=ranges,
-            learning_rate=search.learning_rate,
-            threshold_min=search.threshold_min,
-            qd_score_offset=search.threshold_min,
-            seed=config.seed,
-            solution_dtype=np.float32,
+        self._measures = list(config.measures)
+        self._ranges = np.array([(m.low, m.high) for m in config.measures], dtype=np.float64)
+        offset = search.threshold_min if search.algorithm == "cma-mae" else 0.0
+        if search.algorithm == "cma-mae":
+            soft = {"learning_rate": search.learning_rate, "threshold_min": search.threshold_min}
+            self.archive = grid_archive(config, solution_dim, qd_score_offset=offset, **soft)
+        else:
+            self.archive = grid_archive(config, solution_dim)
+        self.result_archive = grid_archive(
+            config, solution_dim, qd_score_offset=offset, extra_fields={"evaluation_id": ((), np.int64)}
         )
-        self.result_archive = GridArchive(
-            solution_dim=solution_dim,
-            dims=dims,
-            ranges=ranges,
-            qd_score_offset=search.threshold_min,
-            seed=config.seed,
-            solution_dtype=np.float32,
-            extra_fields={"evaluation_id": ((), np.int64)},
-        )
-        emitters = [
+        rules = _EMITTER_RULES[search.algorithm]
+        self.emitters = [
             EvolutionStrategyEmitter(
                 self.archive,
                 x0=np.zeros(solution_dim),
                 sigma0=search.sigma0,
-                ranker="imp",
-                selection_rule="mu",
-                restart_rule="basic",
                 es=search.es,
                 batch_size=search.batch_size,
                 seed=config.seed * 1000 + index,
+                **rules,
             )
             for index in range(search.emitters)
         ]
-        self.scheduler = Scheduler(self.archive, emitters)
         self.iteration = 0
+        self._asked: np.ndarray | None = None
+        self._evaluated_outside = np.zeros(len(self._measures), dtype=np.int64)
+        self._evaluated_any_outside = 0
+        self._evaluated = 0
 
     def ask(self) -> np.ndarray:
-        """Parameter vectors for the next batch, shape (emitters * batch, dim)."""
-        return self.scheduler.ask()
+        """Parameter vectors for the next batch, shape (emitters * batch, dim).
+
+        Asking again before :meth:`tell` is an error (the emitters' state would move on).
+        """
+        if self._asked is not None:
+            raise RuntimeError("ask() called twice without tell()")
+        self._asked = np.concatenate([emitter.ask() for emitter in self.emitters])
+        return self._asked
 
     def tell(self, solutions: np.ndarray, objectives: np.ndarray, measures: np.ndarray,
              succeeded: np.ndarray, evaluation_ids: np.ndarray) -> None:
-        """Report a batch's results; failed entries may hold NaN objective and measures."""
+        """Report a batch's results; failed entries may hold NaN objective and measures.
+
+        Measures beyond a range go to the edge cell and are stored as they are.
+        """
+        if self._asked is None:
+            raise RuntimeError("tell() called without ask()")
+        solutions = np.asarray(solutions)
+        if solutions.shape != self._asked.shape:
+            raise ValueError(f"told {solutions.shape[0]} solutions, asked {self._asked.shape[0]}")
         succeeded = np.asarray(succeeded, dtype=bool)
-        objectives = np.where(succeeded, objectives, self._threshold_min - 1.0)
-        fallback = np.broadcast_to(self._ranges[:, 0], measures.shape)
-        measures = np.where(succeeded[:, None], measures, fallback)
-        measures = np.clip(measures, self._ranges[:, 0], self._ranges[:, 1])
-        self.scheduler.tell(objectives, measures)
+        objectives = np.asarray(objectives, dtype=np.float64)
+        measures = np.asarray(measures, dtype=np.float64)
+        # Emitters check every value is finite; a failed entry's values never matter.
+        objectives = np.where(succeeded, objectives, 0.0)
+        measures = np.where(succeeded[:, None], measures, self._ranges[:, 0])
+        status = np.zeros(len(solutions), dtype=np.int32)
+        value = np.full(len(solutions), _FAILED_VALUE)
         if succeeded.any():
+            added = self.archive.add(solutions[succeeded], objectives[succeeded], measures[succeeded])
+            status[succeeded] = added["status"]
+            value[succeeded] = added["value"]
             self.result_archive.add(
                 solutions[succeeded],
                 objectives[succeeded],
                 measures[succeeded],
                 evaluation_id=np.asarray(evaluation_ids)[succeeded],
             )
+            self._count_clipped(measures[succeeded])
+        # While nothing has ever entered the archive there is nothing to learn from and
+        # no elite to restart from (pyribs would raise): the emitters draw afresh.
+        if len(self.archive):
+            start = 0
+            for emitter in self.emitters:
+                end = start + emitter.batch_size
+                part = slice(start, end)
+                emitter.tell(solutions[part], objectives[part], measures[part],
+                             {"status": status[part], "value": value[part]})
+                start = end
+        self._asked = None
         self.iteration += 1
 
+    def _count_clipped(self, measures: np.ndarray) -> None:
+        outside = (measures < self._ranges[:, 0]) | (measures > self._ranges[:, 1])
+        self._evaluated += len(measures)
+        self._evaluated_any_outside += int(outside.any(axis=1).sum())
+        self._evaluated_outside += outside.sum(axis=0)
+
     def stats(self) -> ArchiveStats:
-        """Coverage, QD score and best objective of the result archive."""
+        """Coverage, QD score, best objective and clipped shares of the result archive."""
         stats = self.result_archive.stats
         best = None if stats.obj_max is None else float(stats.obj_max)
+        n = self._evaluated
+        evaluated = ClippingSummary(
+            n,
+            self._evaluated_any_outside,
+            self._evaluated_any_outside / n if n else 0.0,
+            {m.name: float(self._evaluated_outside[i] / n) if n else 0.0 for i, m in enumerate(self._measures)},
+        )
         return ArchiveStats(
             cells=int(self.result_archive.cells),
             filled=int(stats.num_elites),
             coverage=float(stats.coverage),
             qd_score=float(stats.qd_score),
             best_objective=best,
+            clipped=clipping_summary(self._measures, self.elites()["measures"]),
+            evaluated_clipped=evaluated,
         )
 
     def elites(self) -> dict[str, np.ndarray]:
-        """The result archive's elites: index, objective, measures, evaluation_id."""
+        """The result archive's elites: index, objective, measures (true values), evaluation_id."""
         return self.result_archive.data(["index", "objective", "measures", "evaluation_id"])
 
     def save(self, path: Path) -> None:
-        """Pickle the whole search atomically (temp file, fsync, rename)."""
+        """Pickle the whole search atomically (temp file, fsync, rename); only between iterations."""
+        if self._asked is not None:
+            raise RuntimeError("checkpoint after tell() only: a batch is under way")
         path = Path(path)
         temp = path.with_suffix(path.suffix + ".tmp")
         with open(temp, "wb") as stream:
@@ -137,4 +260,7 @@ class MapSearch:
             payload = pickle.load(stream)
         if payload["ribs_version"] != ribs.__version__:
             raise RuntimeError(f"checkpoint from ribs {payload['ribs_version']}, running {ribs.__version__}")
-        return payload["search"]
+        search = payload["search"]
+        if not hasattr(search, "emitters"):
+            raise RuntimeError("checkpoint from an older QD-MAPPER search (a pyribs Scheduler); start the experiment anew")
+        return search

@@ -16,8 +16,45 @@ def test_every_paper_experiment_has_a_config():
     assert {"cbs", "eecbs", "pbs", "lacam3", "pibt", "ltf", "eecbs-vs-pbs", "pibt-vs-ltf", "pbs-64", "pibt-64"} <= names
     for path in PAPER:
         config = load_config(path)
-        assert config.search.evaluations == 10_000 and config.search.emitters == 5 and config.search.batch_size == 10
+        search = config.search
+        assert (search.algorithm, search.es, search.evaluations, search.emitters, search.batch_size, search.sigma0) == (
+            "cma-me", "cma_es", 10_000, 5, 20, 0.2), path.name  # the authors' runs
         assert config.instances.count == 5 and config.generator.iterations == 50
+        for measure in config.measures:
+            assert measure.bins == 80
+            if measure.name == "obstacles":
+                assert (measure.low, measure.high) == tuple(config.map.obstacle_bounds)
+
+
+def test_paper_tile_kl_references_and_ranges():
+    expected = {"cbs": "maze", "eecbs": "maze", "pbs": "maze", "eecbs-vs-pbs": "maze",
+                "pibt": "all-mapf", "ltf": "all-mapf", "pibt-vs-ltf": "all-mapf"}
+    for stem, reference in expected.items():
+        kl = next(m for m in load_config(REPO / "configs" / "paper" / f"{stem}.yaml").measures if m.name == "tile_kl")
+        assert (kl.low, kl.high, kl.reference) == (0.0, 1.0, reference), stem
+
+
+def test_pibt_vs_ltf_uses_makespan_512_for_both():
+    config = load_config(REPO / "configs" / "paper" / "pibt-vs-ltf.yaml")
+    assert [a.makespan_limit for a in config.algorithms] == [512, 512]
+
+
+def test_appendix_configs_have_the_authors_ranges():
+    ranges = {
+        "appendix-obstacles-bc": {"obstacles": (307, 717), "penultimate_count_std": (3e-4, 8e-4)},
+        "appendix-obstacles-lambda2": {"obstacles": (307, 717), "lambda2": (0.0, 1e-4)},
+        "appendix-kl-entropy": {"tile_kl": (0.0, 1.5), "tile_entropy": (0.0, 1.0)},
+    }
+    for stem, wanted in ranges.items():
+        config = load_config(REPO / "configs" / "paper" / f"{stem}.yaml")
+        assert {m.name: (m.low, m.high) for m in config.measures} == wanted, stem
+    assert load_config(REPO / "configs" / "paper" / "appendix-obstacles-lambda2.yaml").instances.agents == 50
+
+
+def test_reference_is_refused_on_other_measures():
+    with pytest.raises(ValueError, match="reference applies to tile_kl only"):
+        ExperimentConfig(name="x", algorithms=[{"name": "pibt"}],
+                         measures=[{"name": "obstacles", "low": 0, "high": 1, "bins": 2, "reference": "maze"}])
 
 
 def _shrunk(path: Path) -> ExperimentConfig:

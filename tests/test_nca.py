@@ -13,10 +13,10 @@ def test_parameter_count_matches_the_parent_architecture():
     assert sum(p.numel() for p in module.parameters()) == 1730
 
 
-def test_seed_map_is_empty_with_a_centre_block():
-    seed = seed_map(32, 32)
-    assert seed.sum() == 4 and seed[15:17, 15:17].all()
-    assert seed_map(7, 9).sum() == 4
+def test_seed_map_is_the_authors_two_obstacles_in_the_middle_row():
+    assert np.argwhere(seed_map(32, 32)).tolist() == [[16, 15], [16, 16]]
+    assert np.argwhere(seed_map(64, 64)).tolist() == [[32, 31], [32, 32]]
+    assert np.argwhere(seed_map(7, 9)).tolist() == [[3, 3], [3, 4]]
 
 
 def test_batched_generation_equals_each_network_run_alone():

@@ -1,4 +1,6 @@
 # The paper's 64x64 PBS experiment (agent count not stated in the paper: kept at 50).
+# Reproduces the authors' runs (the code that made the released maps) where they differ
+# from the paper's text: CMA-ME, 5 x 20 maps per iteration, full CMA-ES, the tile KL.
 name: paper-pbs-64
 seed: 0
 map:
@@ -8,13 +10,12 @@ map:
 generator:
   iterations: 50
 search:
-  evaluations: 10000              # 200 iterations of 5 emitters x 10 maps
+  algorithm: cma-me               # what the authors ran (the paper's text says CMA-MAE)
+  evaluations: 10000              # 100 iterations of 5 emitters x 20 maps
   emitters: 5
-  batch_size: 10
+  batch_size: 20
   sigma0: 0.2
-  es: sep_cma_es
-  learning_rate: 0.01
-  threshold_min: 0.0
+  es: cma_es                      # full covariance at 1,730 dimensions (benchmarks/results/es.md)
 instances:
   count: 5                        # N_e
   agents: 50
@@ -24,7 +25,11 @@ objective:
   realization: single
   metric: runtime
 measures:
-  - {name: obstacles, low: 1228.8, high: 2867.2, bins: 80}
-  - {name: tile_kl, low: 0.0, high: 6.0, bins: 80}
+  # As the authors' archives: 80 x 80 cells, values beyond an edge in the edge cell.
+  - {name: obstacles, low: 1229, high: 2867, bins: 80}
+  # The paper's tile KL (interior 3x3 patterns, base 512) against the maze reference,
+  # as the authors' CBS, EECBS, PBS and EECBS-vs-PBS archives.
+  # No 64x64 map was released; the reference follows the algorithm's 32x32 run.
+  - {name: tile_kl, low: 0.0, high: 1.0, bins: 80, reference: maze}
 repair:
   time_limit: 10

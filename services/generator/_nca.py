@@ -6,10 +6,15 @@ from torch.nn import functional
 
 
 def seed_map(height: int, width: int) -> np.ndarray:
-    """The fixed seed map: all free except a 2x2 obstacle block in the centre."""
+    """The authors' seed map: all free except two side-by-side obstacles in the middle row.
+
+    On 32 x 32 they sit at (row 16, col 15) and (row 16, col 16), where the authors put
+    them. Other sizes keep the same place relative to the centre: row height // 2,
+    columns width // 2 - 1 and width // 2 (e.g. (32, 31) and (32, 32) on 64 x 64; a map
+    one column wide gets one obstacle).
+    """
     obstacles = np.zeros((height, width), dtype=bool)
-    row, col = max(height // 2 - 1, 0), max(width // 2 - 1, 0)
-    obstacles[row : row + 2, col : col + 2] = True
+    obstacles[height // 2, max(width // 2 - 1, 0) : width // 2 + 1] = True
     return obstacles
 
 

@@ -1,0 +1,32 @@
+# The appendix's PBS archive over the tile KL (maze reference) x the tile-pattern
+# entropy (raw interior 3x3 pattern counts, base 512).
+# Reproduces the authors' runs: CMA-ME, 5 x 20 maps per iteration, full CMA-ES; ranges
+# as theirs; values beyond an edge in the edge cell.
+name: paper-appendix-kl-entropy
+seed: 0
+map:
+  height: 32
+  width: 32
+  obstacle_bounds: [307, 717]            # 30% to 70% of the cells
+generator:
+  iterations: 50
+search:
+  algorithm: cma-me               # what the authors ran (the paper's text says CMA-MAE)
+  evaluations: 10000              # 100 iterations of 5 emitters x 20 maps
+  emitters: 5
+  batch_size: 20
+  sigma0: 0.2
+  es: cma_es                      # full covariance at 1,730 dimensions (benchmarks/results/es.md)
+instances:
+  count: 5                        # N_e
+  agents: 50
+algorithms:
+  - {name: pbs, time_limit: 20}
+objective:
+  realization: single
+  metric: runtime
+measures:
+  - {name: tile_kl, low: 0.0, high: 1.5, bins: 80, reference: maze}
+  - {name: tile_entropy, low: 0.0, high: 1.0, bins: 80}
+repair:
+  time_limit: 10

@@ -1,0 +1,31 @@
+# The appendix's PBS archive over obstacles x lambda_2 (normalised Laplacian), 50 agents.
+# Reproduces the authors' runs: CMA-ME, 5 x 20 maps per iteration, full CMA-ES; ranges
+# as theirs; values beyond an edge in the edge cell.
+name: paper-appendix-obstacles-lambda2
+seed: 0
+map:
+  height: 32
+  width: 32
+  obstacle_bounds: [307, 717]            # 30% to 70% of the cells
+generator:
+  iterations: 50
+search:
+  algorithm: cma-me               # what the authors ran (the paper's text says CMA-MAE)
+  evaluations: 10000              # 100 iterations of 5 emitters x 20 maps
+  emitters: 5
+  batch_size: 20
+  sigma0: 0.2
+  es: cma_es                      # full covariance at 1,730 dimensions (benchmarks/results/es.md)
+instances:
+  count: 5                        # N_e
+  agents: 50
+algorithms:
+  - {name: pbs, time_limit: 20}
+objective:
+  realization: single
+  metric: runtime
+measures:
+  - {name: obstacles, low: 307, high: 717, bins: 80}
+  - {name: lambda2, low: 0.0, high: 0.0001, bins: 80}
+repair:
+  time_limit: 10
