@@ -189,8 +189,10 @@ def draw_archive(axes, data: ArchiveFigureData, colourbar: bool = True):
     x_edges = np.linspace(specs[0].low, specs[0].high, specs[0].bins + 1)
     y_edges = np.linspace(specs[1].low, specs[1].high, specs[1].bins + 1) if len(specs) > 1 else np.array([0.0, 1.0])
     axes.set_facecolor("#f2f2f2")  # empty cells: light grey, distinct from every colour of the scales
+    # Thin outlines (on grids small enough) keep near-white cells of diverging scales apart from empty ones.
+    edges = {"edgecolors": (0, 0, 0, 0.25), "linewidth": 0.3} if max(values.shape) <= 40 else {}
     mesh = axes.pcolormesh(x_edges, y_edges, np.ma.masked_invalid(values), cmap=scale.cmap, vmin=scale.vmin,
-                           vmax=scale.vmax, shading="flat")  # fmt: skip
+                           vmax=scale.vmax, shading="flat", **edges)  # fmt: skip
     if marked.any():
         overlay = np.ma.masked_where(~marked, np.ones_like(values))
         axes.pcolormesh(x_edges, y_edges, overlay, cmap=matplotlib.colors.ListedColormap([NO_SOLUTION_COLOUR]), shading="flat")
@@ -382,14 +384,14 @@ class ExperimentFigures:
             per = evaluation.per_algorithm
             first, second = (a.name for a in config.algorithms)
             return per[first]["success_rate"] - per[second]["success_rate"]
-        return self.coordinator.display_value(config, evaluation)[0]
+        return self.coordinator.display_value(config, evaluation).value
 
     def archive_data(self, experiment_id: int) -> ArchiveFigureData:
         """Config, colour scale and every filled cell with its shown value."""
         config = self.coordinator.config(self.coordinator.experiment(experiment_id))
         cells = []
         for cell, evaluation in self.coordinator.archive(experiment_id):
-            runs = self.coordinator.store.runs(evaluation.id)
+            runs = self.coordinator.runs(evaluation)
             cells.append(CellValue(
                 index=cell.cell_index,
                 grid_index=tuple(cell.grid_index),

@@ -27,7 +27,7 @@ function drawHeatmap(canvas, data, selected) {
   const cols = measures[0].bins;
   const rows = measures.length > 1 ? measures[1].bins : 1;
   const margin = { left: 58, right: 96, top: 12, bottom: 46 };
-  const plotWidth = Math.min(560, Math.max(240, cols * 7));
+  const plotWidth = Math.min(560, Math.max(380, cols * 7));
   const plotHeight = rows > 1 ? Math.round(plotWidth * 0.85) : 50;
   const width = margin.left + plotWidth + margin.right;
   const height = margin.top + plotHeight + margin.bottom;
@@ -50,6 +50,11 @@ function drawHeatmap(canvas, data, selected) {
     const [x, y] = position(row, col);
     context.fillStyle = cell.no_solution.length ? NO_SOLUTION_COLOUR : colour(cell.value);
     context.fillRect(x, y, Math.ceil(cellWidth), Math.ceil(cellHeight));
+    if (cellWidth >= 6) {   // outlines keep near-white cells of diverging scales apart from empty ones
+      context.strokeStyle = "rgba(0,0,0,0.25)";
+      context.lineWidth = 0.5;
+      context.strokeRect(x, y, cellWidth, cellHeight);
+    }
     where.set(cell.index, [x + cellWidth / 2, y + cellHeight / 2]);
   }
   if (selected !== undefined && where.has(selected)) {
@@ -137,7 +142,7 @@ const AGENT_COLOURS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",
                        "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f"];
 
 // A map: obstacles dark, free white; agent i's start a disc and its goal a ring, same colour.
-function drawMap(canvas, mapText, agents, size = 420) {
+function drawMap(canvas, mapText, agents, size = 380) {
   const grid = parseMap(mapText);
   const tile = Math.max(2, Math.floor(size / Math.max(grid.height, grid.width)));
   const context = preparedContext(canvas, tile * grid.width, tile * grid.height);
