@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import benchmark_files, solver_binary
+from conftest import benchmark_files, shared_data, solver_binary
 from mapf import format_map, format_scen, read_map, ScenarioEntry
 from workers import MapJob, SolverCommand, run_instance, run_map_job, run_process
 
@@ -259,3 +259,24 @@ def test_a_batch_command_beside_a_single_one_keeps_the_run_order(tmp_path):
     assert [(run.instance, run.algorithm) for run in runs] == [(0, "fb"), (0, "pibt"), (1, "fb"), (1, "pibt")]
     assert all(run.status == "solved" for run in runs), [run.reason for run in runs]
     assert [run.startup_cpu_seconds > 0 for run in runs] == [True, False, True, False]
+
+
+def test_the_real_ltf_cli_in_one_batch_matches_its_single_runs():
+    weights = shared_data() / "ltf" / "follower-lite"
+    if not (weights / "config.json").is_file():
+        pytest.skip(f"FollowerLite checkpoint not found in {weights}")
+    rows = ["........", "..@@....", "........", "....@...", "........", ".@......", "........", "........"]
+    obstacles = np.array([[c == "@" for c in row] for row in rows])
+    pairs = [((0, 0), (7, 7)), ((7, 0), (0, 7)), ((0, 7), (7, 1)), ((4, 4), (1, 1))]
+    scen = format_scen([ScenarioEntry(0, "map.map", 8, 8, s, g, 0.0) for s, g in pairs])
+    argv = (sys.executable, "-m", "ltf.cli", "--weights", str(weights))
+    runs = {}
+    for batch in (True, False):
+        command = SolverCommand("ltf", argv, 30.0, 64, batch=batch)
+        runs[batch] = run_map_job(MapJob(format_map(obstacles), (scen, scen, scen), 4, 3, (command,)))
+    assert all(run.status in ("solved", "makespan_limit") for run in runs[True]), [run.reason for run in runs[True]]
+    pick = lambda run: (run.instance, run.status, run.soc, run.agents_at_goal)  # noqa: E731
+    assert [pick(run) for run in runs[True]] == [pick(run) for run in runs[False]]
+    assert all(run.startup_cpu_seconds > 0 for run in runs[True]) and all(run.startup_cpu_seconds == 0 for run in runs[False])
+    # Start-up (torch, weights) is paid once instead of three times.
+    assert sum(run.cpu_seconds for run in runs[True]) < sum(run.cpu_seconds for run in runs[False])
