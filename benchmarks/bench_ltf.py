@@ -4,11 +4,15 @@ Parts:
 1. time per step for 150 agents on random-32-32-20 (random-1 scenario), split into the
    phases of a step, for FollowerLite (official weights) and Follower (official weights
    when given, else random weights with the official shapes), in the same process and
-   with the same thread count; the network cost of Follower as a ratio of FollowerLite's;
-2. the solver's start-up as a subprocess (torch import, checkpoint loading);
+   with the same thread count, before (the planner, observation and network modules of
+   BASELINE_COMMIT, read from git) and after; the network's FLOPs against this
+   machine's FP32 matmul peak, measured in the same process;
+2. start-up: one CLI process per instance against one batch process for a map's 5
+   instances (the batch contract), CPU per instance and start-up as the outputs say;
 3. FollowerLite success rates and CPU seconds per run, 150 agents, makespan limit 512:
    on the MAPF benchmark's 32x32 maps (random-1 scenario) and on the paper's released
-   LTF maps (their 5 stored instances each); every run's paths pass mapf.validate_paths.
+   LTF maps (their 5 stored instances each); every run's paths pass mapf.validate_paths;
+   runs per core-hour and the projected time of the paper's LTF experiment on 2 cores.
 """
 
 import argparse
@@ -33,8 +37,9 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(REPO), str(REPO / "solvers")]
 
 import ltf  # noqa: E402
+from benchmarks._machine import cpu_model  # noqa: E402
 from ltf import FollowerConfig, FollowerSolver, GuidePlanner, ObservationBuilder, SoftCollisionRule  # noqa: E402
-from mapf import read_map, read_scen, validate_paths  # noqa: E402
+from mapf import SolverResult, read_map, read_scen, validate_paths  # noqa: E402
 
 DEFAULT_DATA = REPO.parent / "shared" / "data"
 DEFAULT_OUTPUT = REPO / "benchmarks" / "results" / "ltf.md"
@@ -43,6 +48,65 @@ MAKESPAN = 512
 BENCHMARK_MAPS = ["empty-32-32", "random-32-32-10", "random-32-32-20", "room-32-32-4", "maze-32-32-4", "maze-32-32-2"]
 TIMING_MAP = "random-32-32-20"
 PHASES = ("dynamic costs + guide paths", "observations", "network", "sampling", "collisions")
+BASELINE_COMMIT = "c32f1bc"  # the last commit with the scipy planner and the contiguous-only network
+PAPER_MAPS, PAPER_INSTANCES, CORES = 10_000, 5, 2
+
+
+def baseline_module(name: str):
+    """solvers/ltf/<name>.py as of BASELINE_COMMIT, imported under a private name (None without git)."""
+    import types
+
+    try:
+        source = subprocess.run(["git", "show", f"{BASELINE_COMMIT}:solvers/ltf/{name}.py"], cwd=REPO,
+                                capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    module = types.ModuleType(f"ltf_baseline{name}")
+    exec(compile(source, f"{BASELINE_COMMIT}:{name}", "exec"), module.__dict__)
+    return module
+
+
+class BaselinePipeline:
+    """The planner, observation builder and network class of BASELINE_COMMIT (None parts without git)."""
+
+    def __init__(self) -> None:
+        guide, observation, network = (baseline_module(n) for n in ("_guide", "_observation", "_network"))
+        self.available = None not in (guide, observation, network)
+        self.planner = guide.GuidePlanner if self.available else None
+        self.builder = observation.ObservationBuilder if self.available else None
+        self._network = network
+
+    def network(self, current: "ltf.FollowerNetwork") -> "ltf.FollowerNetwork":
+        """The same weights in the baseline's network class."""
+        return self._network.build_network(current.config, current.state_dict())
+
+
+def follower_flops(config: FollowerConfig) -> int:
+    """Multiply-adds x 2 of one agent's forward pass (convolutions, linear layer, GRU, head)."""
+    side = 2 * config.network_input_radius + 1
+    channels, cells = config.num_filters, side * side
+    flops = 2 * 2 * channels * 9 * cells + config.num_res_blocks * 2 * (2 * channels * channels * 9 * cells)
+    features = channels * cells
+    if config.extra_fc:
+        flops += 2 * features * config.hidden_size
+        features = config.hidden_size
+    if config.use_rnn:
+        flops += 2 * 3 * config.rnn_size * (features + config.rnn_size)
+        features = config.rnn_size
+    return flops + 2 * features * ltf.NUM_ACTIONS
+
+
+def matmul_peak_gflops(size: int = 1024, repeats: int = 12) -> float:
+    """FP32 GFLOP/s of torch's square matmul at the current thread count, best of 3 rounds (CPU time)."""
+    a, b = torch.randn(size, size), torch.randn(size, size)
+    a @ b
+    best = 0.0
+    for _ in range(3):
+        begin = time.process_time()
+        for _ in range(repeats):
+            a @ b
+        best = max(best, 2 * size**3 * repeats / (time.process_time() - begin) / 1e9)
+    return best
 
 
 def benchmark_instance(data: Path, name: str, scen: str, work: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, Path, Path]:
@@ -89,6 +153,7 @@ class StepTiming:
     phases: dict[str, float] = field(default_factory=lambda: dict.fromkeys(PHASES, 0.0))
     steps: int = 0
     agent_steps: int = 0
+    trajectory: list = field(default_factory=list)
 
     def per_step_ms(self, phase: str | None = None) -> float:
         total = self.phases[phase] if phase else sum(self.phases.values())
@@ -96,14 +161,15 @@ class StepTiming:
 
 
 def timed_steps(network: ltf.FollowerNetwork, obstacles: np.ndarray, starts: np.ndarray, goals: np.ndarray,
-                steps: int, seed: int) -> StepTiming:
+                steps: int, seed: int, planner_class=GuidePlanner, builder_class=ObservationBuilder) -> StepTiming:
     """The loop of FollowerSolver.solve with a CPU timer around each phase."""
+    FollowerSolver(network).warm_up()  # compiled kernels: start-up, not steps
     timing = StepTiming()
     clock = time.process_time
     begin = clock()
     config = network.config
-    planner = GuidePlanner(obstacles, goals, config.obs_radius, config.use_static_cost, config.use_dynamic_cost)
-    builder = ObservationBuilder(obstacles, config.obs_radius, config.network_input_radius)
+    planner = planner_class(obstacles, goals, config.obs_radius, config.use_static_cost, config.use_dynamic_cost)
+    builder = builder_class(obstacles, config.obs_radius, config.network_input_radius)
     rule = SoftCollisionRule(obstacles)
     sampler = ltf.ActionSampler(seed)
     hidden = network.initial_hidden(len(starts))
@@ -134,6 +200,7 @@ def timed_steps(network: ltf.FollowerNetwork, obstacles: np.ndarray, starts: np.
             timing.phases[phase] += end - start
         timing.steps += 1
         timing.agent_steps += len(moving)
+        timing.trajectory.append(positions.copy())
     return timing
 
 
@@ -158,29 +225,25 @@ def solve_and_check(solver: FollowerSolver, label: str, obstacles: np.ndarray, s
     return Run(label, episode.success_rate, episode.status == "solved", episode.soc, episode.steps, cpu, ok)
 
 
-def startup_cost(map_path: Path, scen_path: Path, weights: Path, threads: int) -> tuple[float, float]:
-    """OS-measured CPU and wall seconds of one CLI run with 1 agent and makespan 0."""
+def cli_batch(map_path: Path, scens: list[Path], weights: Path, threads: int, agents: int, makespan: int,
+              seed: int) -> tuple[float, list[SolverResult]]:
+    """One CLI process for ``scens`` (the batch contract): its OS CPU seconds and its outputs."""
     with tempfile.TemporaryDirectory() as work:
-        args = [sys.executable, "-m", "ltf.cli", "--map", str(map_path), "--scen", str(scen_path), "--agents", "1",
-                "--time-limit", "60", "--makespan-limit", "0", "--seed", "0", "--output", f"{work}/out.json",
-                "--weights", str(weights), "--threads", str(threads)]
+        args = [sys.executable, "-m", "ltf.cli", "--map", str(map_path), "--agents", str(agents), "--time-limit", "600",
+                "--makespan-limit", str(makespan), "--weights", str(weights), "--threads", str(threads)]
+        for index, scen in enumerate(scens):
+            args += ["--scen", str(scen), "--output", f"{work}/out{index}.json", "--seed", str(seed)]
         env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO / "solvers"), str(REPO)]))
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        wall = time.perf_counter()
         subprocess.run(args, check=True, capture_output=True, env=env)
-        wall = time.perf_counter() - wall
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime), wall
+        results = [SolverResult.model_validate_json(Path(f"{work}/out{i}.json").read_text()) for i in range(len(scens))]
+    return (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime), results
 
 
 def machine() -> str:
-    cpu = platform.processor() or "unknown CPU"
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            cpu = line.split(":", 1)[1].strip()
-            break
     load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
-    return (f"{cpu}, {os.cpu_count()} logical CPUs (shared; load average {load}), "
+    return (f"{cpu_model()}, {os.cpu_count()} logical CPUs (shared; load average {load} at the start), "
             f"Python {platform.python_version()}, torch {torch.__version__}")
 
 
@@ -188,7 +251,7 @@ def run_table(runs: list[Run]) -> list[str]:
     lines = ["| instance | SR | solved | SoC | steps | CPU s | paths valid |", "| --- | --- | --- | --- | --- | --- | --- |"]
     for r in runs:
         lines.append(f"| {r.label} | {r.success_rate:.3f} | {'yes' if r.solved else 'no'} | {r.soc if r.soc is not None else '-'} "
-                     f"| {r.steps} | {r.cpu_seconds:.1f} | {'yes' if r.valid else 'NO'} |")
+                     f"| {r.steps} | {r.cpu_seconds:.2f} | {'yes' if r.valid else 'NO'} |")
     return lines
 
 
@@ -212,39 +275,79 @@ def main() -> None:
     lite_weights = args.data / "ltf" / "follower-lite"
     lite = ltf.load_network(ltf.load_weights(lite_weights))
     full, full_source = follower_network(args.data, args.follower_weights)
+    baseline = BaselinePipeline()
     work = Path(tempfile.mkdtemp(prefix="bench_ltf_"))
     obstacles, starts, goals, map_path, scen_path = benchmark_instance(args.data, TIMING_MAP, "random-1", work)
 
-    out = [f"# Learn-to-Follow (ltf) benchmark", "",
+    out = ["# Learn-to-Follow (ltf) benchmark", "",
            f"- command: `{shlex.join(['python', *sys.argv])}`",
            f"- machine: {machine()}",
            f"- date: {datetime.datetime.now().astimezone().isoformat(timespec='seconds')}",
-           f"- torch threads: {args.threads}; CPU time from `time.process_time()` in this process", ""]
+           f"- torch threads: {args.threads}; CPU time from `time.process_time()` in this process; "
+           f"\"before\" = the modules of commit {BASELINE_COMMIT} (scipy planner), timed in the same process", ""]
 
     print("timing steps ...", flush=True)
-    timings = {}
+    timings, columns = {}, []
     for name, network in (("FollowerLite", lite), ("Follower", full)):
-        timings[name] = timed_steps(network, obstacles, starts, goals, args.timing_steps, args.seed)
+        if baseline.available:
+            timings[f"{name} before"] = timed_steps(baseline.network(network), obstacles, starts, goals,
+                                                    args.timing_steps, args.seed, baseline.planner, baseline.builder)
+            columns.append(f"{name} before")
+        timings[f"{name} after"] = timed_steps(network, obstacles, starts, goals, args.timing_steps, args.seed)
+        columns.append(f"{name} after")
+    same = {name: all(np.array_equal(a, b) for a, b in zip(timings[f"{name} before"].trajectory,
+                                                          timings[f"{name} after"].trajectory))
+            for name in ("FollowerLite", "Follower") if baseline.available}
+    peak = matmul_peak_gflops()
     out += [f"## 1. Time per step, {AGENTS} agents, {TIMING_MAP} (random-1), first {args.timing_steps} steps", "",
-            f"Follower: {full_source}. FollowerLite: official weights. Same instance, same process.", "",
-            "| phase (ms per step) | FollowerLite | Follower |", "| --- | --- | --- |"]
+            f"Follower: {full_source}. FollowerLite: official weights. Same instance, same process, same seed.", "",
+            "| phase (ms per step) | " + " | ".join(columns) + " |", "| --- |" + " --- |" * len(columns)]
     for phase in PHASES:
-        out.append(f"| {phase} | {timings['FollowerLite'].per_step_ms(phase):.1f} | {timings['Follower'].per_step_ms(phase):.1f} |")
-    out.append(f"| **total per step** | **{timings['FollowerLite'].per_step_ms():.1f}** | **{timings['Follower'].per_step_ms():.1f}** |")
-    out.append(f"| agents moving per step (mean) | {timings['FollowerLite'].agent_steps / max(timings['FollowerLite'].steps, 1):.0f} "
-               f"| {timings['Follower'].agent_steps / max(timings['Follower'].steps, 1):.0f} |")
-    out.append(f"| setup per run (static costs, s) | {timings['FollowerLite'].setup:.2f} | {timings['Follower'].setup:.2f} |")
-    ratio = timings["Follower"].per_step_ms("network") / max(timings["FollowerLite"].per_step_ms("network"), 1e-9)
-    worst = timings["Follower"].setup + MAKESPAN * timings["Follower"].per_step_ms() / 1000
-    out += ["", f"Network time per step, Follower / FollowerLite: **{ratio:.0f}x**. A Follower run in which all "
-            f"{AGENTS} agents keep moving for {MAKESPAN} steps (the worst case) would take about "
-            f"**{worst:.0f} CPU s** (extrapolated from the per-step time; FollowerLite's measured runs are in part 3).", ""]
+        out.append(f"| {phase} | " + " | ".join(f"{timings[c].per_step_ms(phase):.2f}" for c in columns) + " |")
+    out.append("| **total per step** | " + " | ".join(f"**{timings[c].per_step_ms():.2f}**" for c in columns) + " |")
+    out.append("| outside the network / network | " + " | ".join(
+        f"{(timings[c].per_step_ms() - timings[c].per_step_ms('network')) / timings[c].per_step_ms('network'):.2f}"
+        for c in columns) + " |")
+    out.append("| agents moving per step (mean) | " + " | ".join(
+        f"{timings[c].agent_steps / max(timings[c].steps, 1):.0f}" for c in columns) + " |")
+    out.append("| setup per run (static costs, s) | " + " | ".join(f"{timings[c].setup:.3f}" for c in columns) + " |")
+    if same:
+        out += ["", "Same trajectories before and after: " + ", ".join(
+            f"{name} {'yes' if ok else 'NO'}" for name, ok in same.items()) + "."]
+    flops = follower_flops(full.config)
+    net_ms = timings["Follower after"].per_step_ms("network")
+    moving = timings["Follower after"].agent_steps / max(timings["Follower after"].steps, 1)
+    achieved = flops * moving / (net_ms / 1000) / 1e9
+    out += ["", f"Follower network: {flops / 1e6:.1f} MFLOP per agent and step, {moving:.0f} agents: "
+            f"{achieved:.1f} GFLOP/s against this process's FP32 matmul peak of {peak:.1f} GFLOP/s "
+            f"(torch 1024x1024 matmul, {args.threads} thread(s), best of 3): **{peak / achieved:.2f}x** the time "
+            f"the FLOPs need at peak (goal: <= 1.5x)."]
+    if baseline.available:
+        before_ms = timings["Follower before"].per_step_ms("network")
+        out.append(f"Before (contiguous layout): {before_ms:.1f} ms, {peak / (flops * moving / (before_ms / 1000) / 1e9):.2f}x.")
+    out.append("")
 
-    cpu, wall = startup_cost(map_path, scen_path, lite_weights, args.threads)
-    out += ["## 2. Start-up of the solver process", "",
-            f"`python -m ltf.cli` (FollowerLite, 1 agent, makespan limit 0): {cpu:.2f} CPU s, {wall:.2f} s wall "
-            "(torch import and checkpoint loading; counted by the worker's OS measurement and by the solver's own "
-            "CPU deadline).", ""]
+    print("start-up ...", flush=True)
+    scens = []
+    for index in range(PAPER_INSTANCES):
+        _, _, _, _, scen = benchmark_instance(args.data, TIMING_MAP, f"random-{index + 1}", work)
+        scens.append(scen)
+    single_cpu, single = cli_batch(map_path, scens[:1], lite_weights, args.threads, AGENTS, 64, args.seed)
+    batch_cpu, batch = cli_batch(map_path, scens, lite_weights, args.threads, AGENTS, 64, args.seed)
+    instance_cpu = [r.cpu_seconds for r in batch]
+    out += ["## 2. Start-up: one process per instance against one per map", "",
+            f"FollowerLite, {AGENTS} agents, {TIMING_MAP} random-1..{PAPER_INSTANCES}, makespan limit 64, through "
+            "`python -m ltf.cli` (OS CPU of the child process; the outputs' own figures):", "",
+            "| run | process CPU s | startup_cpu_seconds | instances' cpu_seconds | unaccounted |",
+            "| --- | --- | --- | --- | --- |",
+            f"| 1 instance | {single_cpu:.2f} | {single[0].startup_cpu_seconds:.2f} | {single[0].cpu_seconds:.2f} "
+            f"| {single_cpu - single[0].startup_cpu_seconds - single[0].cpu_seconds:.2f} |",
+            f"| {PAPER_INSTANCES} instances, one process | {batch_cpu:.2f} | {batch[0].startup_cpu_seconds:.2f} "
+            f"| {' + '.join(f'{c:.2f}' for c in instance_cpu)} "
+            f"| {batch_cpu - batch[0].startup_cpu_seconds - sum(instance_cpu):.2f} |", "",
+            f"Start-up is paid once per map instead of {PAPER_INSTANCES} times: {PAPER_INSTANCES} single processes "
+            f"would cost about {PAPER_INSTANCES * single[0].startup_cpu_seconds:.1f} CPU s of start-up, the batch "
+            f"{batch[0].startup_cpu_seconds:.1f}. (\"unaccounted\": writing outputs and exiting.)", ""]
 
     if not args.skip_success:
         solver = FollowerSolver(lite)
@@ -260,6 +363,9 @@ def main() -> None:
             released_runs[path.stem] = [solve_and_check(solver, f"{path.stem} #{i}", obs, s, g, args.seed)
                                         for i, (s, g) in enumerate(instances)]
         all_released = [r for runs in released_runs.values() for r in runs]
+        mean_run = float(np.mean([r.cpu_seconds for r in all_released]))
+        per_map = batch[0].startup_cpu_seconds + PAPER_INSTANCES * mean_run
+        hours = PAPER_MAPS * per_map / CORES / 3600
         out += [f"## 3. FollowerLite success, {AGENTS} agents, makespan limit {MAKESPAN}, seed {args.seed}", "",
                 "SR = fraction of agents at their goal at the end; solved = all of them. Agents stop at their first "
                 "goal and stay there (classical MAPF, as in the paper).", "",
@@ -267,19 +373,27 @@ def main() -> None:
                 "| --- | --- | --- | --- | --- | --- | --- | --- |",
                 summary_line("MAPF benchmark 32x32 (random-1)", bench_runs),
                 summary_line("released LTF maps (stored instances)", all_released), "",
+                f"**Runs per core-hour** on the released LTF maps (the hard case: most runs go to {MAKESPAN} steps): "
+                f"{3600 / (mean_run + batch[0].startup_cpu_seconds / PAPER_INSTANCES):.0f} "
+                f"({mean_run:.2f} CPU s per run plus start-up {batch[0].startup_cpu_seconds:.2f} s per map of "
+                f"{PAPER_INSTANCES}).", "",
+                f"**Projected paper-size LTF experiment** ({PAPER_MAPS:,} maps x {PAPER_INSTANCES} instances, "
+                f"FollowerLite, {CORES} cores, LTF runs only): {PAPER_MAPS:,} x {per_map:.1f} CPU s / {CORES} = "
+                f"**{hours:.1f} h** (before: 10,000 x (5 x (10.2 + 2.45)) / 2 = 87.8 h from the previous report's "
+                "means). Follower (the full model) costs its network time per step on top "
+                f"({timings['Follower after'].per_step_ms('network'):.0f} ms per step with {moving:.0f} agents).", "",
                 "### MAPF benchmark maps", "", *run_table(bench_runs), "",
                 "### Released LTF maps (the paper's hard maps for LTF), per map", "",
                 "| map | obstacles | mean SR | solved of 5 | mean CPU s |", "| --- | --- | --- | --- | --- |"]
         for stem, runs in released_runs.items():
             obs, _ = released_instances(args.data / "qdmapper-released" / "LTF" / f"{stem}.json")
             out.append(f"| {stem} | {int(obs.sum())} | {np.mean([r.success_rate for r in runs]):.3f} "
-                       f"| {sum(r.solved for r in runs)} | {np.mean([r.cpu_seconds for r in runs]):.1f} |")
+                       f"| {sum(r.solved for r in runs)} | {np.mean([r.cpu_seconds for r in runs]):.2f} |")
         out += ["", "### Released LTF maps, per instance", "", *run_table(all_released), ""]
 
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text("\n".join(out) + "\n")
     print(f"wrote {args.output}")
-
 
 if __name__ == "__main__":
     main()

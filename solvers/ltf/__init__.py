@@ -13,7 +13,7 @@ from ltf._checkpoint import (
 )
 from ltf._collisions import MOVES, SoftCollisionRule
 from ltf._environment import EpisodeResult, FollowerSolver
-from ltf._guide import FreeCellGraph, GuidePaths, GuidePlanner, static_costs
+from ltf._guide import FreeCellGraph, GuidePaths, GuidePlanner, StaticField, static_costs
 from ltf._network import NUM_ACTIONS, ActionSampler, FollowerNetwork, build_network, load_network
 from ltf._observation import ObservationBuilder
 
@@ -32,6 +32,7 @@ __all__ = [
     "GuidePlanner",
     "ObservationBuilder",
     "SoftCollisionRule",
+    "StaticField",
     "WeightsError",
     "build_network",
     "find_checkpoint",

@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from ltf._collisions import SoftCollisionRule
-from ltf._guide import GuidePlanner
+from ltf._guide import GuidePlanner, StaticField
 from ltf._network import ActionSampler, FollowerNetwork
 from ltf._observation import ObservationBuilder
 
@@ -88,6 +88,15 @@ class FollowerSolver:
     def __init__(self, network: FollowerNetwork) -> None:
         self.network = network.eval()
         self.config = network.config
+        self._field: StaticField | None = None  # the last map's, reused by its next instances
+
+    def warm_up(self) -> None:
+        """One tiny episode: loads the compiled kernels and the network's first-call state.
+
+        Start-up work, so that it is not counted in (or hidden behind) the first real
+        instance.
+        """
+        self.solve(np.zeros((2, 2), dtype=bool), np.array([(0, 0)]), np.array([(1, 1)]), makespan_limit=2, seed=0)
 
     def solve(
         self,
@@ -118,8 +127,9 @@ class FollowerSolver:
         goals = np.asarray(goals, dtype=np.int64).reshape(-1, 2)
         num_agents = len(starts)
         planner = GuidePlanner(
-            obstacles, goals, config.obs_radius, config.use_static_cost, config.use_dynamic_cost
+            obstacles, goals, config.obs_radius, config.use_static_cost, config.use_dynamic_cost, self._field
         )
+        self._field = planner.field
         observations = ObservationBuilder(obstacles, config.obs_radius, config.network_input_radius)
         collisions = SoftCollisionRule(obstacles)
         sampler = ActionSampler(seed)

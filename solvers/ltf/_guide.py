@@ -154,6 +154,50 @@ class GuidePaths:
         return self.cells[self.slots == slot] if self.reachable[slot] else None
 
 
+class StaticField:
+    """What the guide paths of every episode on one map share: free cells, static costs, heuristic rows.
+
+    The rows (static cost from a start cell to every cell, the A* heuristic) are computed
+    the first time an agent plans from that cell, once per map.
+
+    Parameters
+    ----------
+    obstacles : np.ndarray
+        Boolean (height, width) map.
+    use_static_cost : bool
+        False gives every cell the cost 1.
+    """
+
+    def __init__(self, obstacles: np.ndarray, use_static_cost: bool = True) -> None:
+        self.obstacles = np.asarray(obstacles, dtype=bool).copy()
+        self.use_static_cost = use_static_cost
+        self.graph = FreeCellGraph(self.obstacles)
+        n = self.graph.size
+        self.static = static_costs(self.graph) if use_static_cost else np.ones(n, dtype=np.float32)
+        self.static64 = self.static.astype(np.float64)
+        self.row_of = np.full(n, -1, dtype=np.int64)
+        self._rows = np.empty((0, n))
+        self._used = 0
+
+    def fits(self, obstacles: np.ndarray, use_static_cost: bool) -> bool:
+        """Whether this field is the one of ``obstacles``."""
+        return use_static_cost == self.use_static_cost and np.array_equal(obstacles, self.obstacles)
+
+    def heuristic_rows(self, starts: np.ndarray) -> np.ndarray:
+        """All rows so far, those of ``starts`` included (index them with ``row_of``)."""
+        missing = np.unique(starts[self.row_of[starts] < 0])
+        if len(missing):
+            size, used = self.graph.size, self._used
+            if used + len(missing) > len(self._rows):
+                grown = np.empty((min(max(2 * len(self._rows), used + len(missing), 64), size), size))
+                grown[:used] = self._rows[:used]
+                self._rows = grown
+            static_from(self.graph.indptr, self.graph.indices, self.static64, missing, self._rows[used:used + len(missing)])
+            self.row_of[missing] = np.arange(used, used + len(missing))
+            self._used = used + len(missing)
+        return self._rows
+
+
 class GuidePlanner:
     """Per-agent guide paths for a fixed map and fixed goals, replanned on demand.
 
@@ -167,6 +211,8 @@ class GuidePlanner:
         Half-width of the square window in which an agent sees others (5).
     use_static_cost, use_dynamic_cost : bool
         Which cost terms to use (both, for the released models).
+    field : StaticField, optional
+        The map's shared part, when another episode on the same map made it already.
 
     Attributes
     ----------
@@ -184,8 +230,12 @@ class GuidePlanner:
         obs_radius: int = 5,
         use_static_cost: bool = True,
         use_dynamic_cost: bool = True,
+        field: StaticField | None = None,
     ) -> None:
-        self.graph = FreeCellGraph(obstacles)
+        if field is None or not field.fits(obstacles, use_static_cost):
+            field = StaticField(obstacles, use_static_cost)
+        self.field = field
+        self.graph = field.graph
         self.obs_radius = obs_radius
         self.use_dynamic_cost = use_dynamic_cost
         goals = np.asarray(goals, dtype=np.int64).reshape(-1, 2)
@@ -193,14 +243,10 @@ class GuidePlanner:
         if (self._goal_ids < 0).any():
             raise ValueError("a goal lies on an obstacle")
         n, count = self.graph.size, len(goals)
-        self.static = static_costs(self.graph) if use_static_cost else np.ones(n, dtype=np.float32)
-        self._static64 = self.static.astype(np.float64)
+        self.static = field.static
         # Goals never change in classical MAPF, so the official reset of the dynamic costs
         # on a goal change never fires: counts start at zero and only grow.
         self.dynamic = np.zeros((count, n), dtype=np.float64)
-        # The A* heuristic: static costs from each start cell met so far to every cell.
-        self._row_of = np.full(n, -1, dtype=np.int64)
-        self._static_rows = np.empty((0, n))
         # Per agent: its last full path (cells to the goal), each cell's place on it, a
         # tie flag per place, the first place from which it is still the cheapest (a
         # fresh agent has none: n), and "goal unreachable".
@@ -258,8 +304,8 @@ class GuidePlanner:
         out_counts = np.empty(count, dtype=np.int64)
         flags = np.empty(count, dtype=np.int64)
         if count:
-            plan_paths(self.graph.indptr, self.graph.indices, self.graph.cells, self._static64, self.dynamic,
-                       self._heuristic_rows(starts), self._row_of, self._goal_ids, agents, starts, self.obs_radius,
+            plan_paths(self.graph.indptr, self.graph.indices, self.graph.cells, self.field.static64, self.dynamic,
+                       self.field.heuristic_rows(starts), self.field.row_of, self._goal_ids, agents, starts, self.obs_radius,
                        self._cache,
                        self._buffers, out_cells, out_counts, flags)
         self.cached += int((flags == 3).sum())
@@ -273,21 +319,6 @@ class GuidePlanner:
                 out_cells[slot, : len(path)] = path
         keep = np.arange(self._window_cells)[None, :] < out_counts[:, None]
         return GuidePaths(out_cells[keep], np.nonzero(keep)[0], flags != 1)
-
-    def _heuristic_rows(self, starts: np.ndarray) -> np.ndarray:
-        """The static cost rows of ``starts``, computing those of cells not met before."""
-        missing = np.unique(starts[self._row_of[starts] < 0])
-        if len(missing):
-            used = len(self._row_of) - int((self._row_of < 0).sum())
-            if used + len(missing) > len(self._static_rows):
-                grown = np.empty((min(max(2 * len(self._static_rows), used + len(missing), 64), self.graph.size),
-                                  self.graph.size))
-                grown[:used] = self._static_rows[:used]
-                self._static_rows = grown
-            static_from(self.graph.indptr, self.graph.indices, self._static64, missing,
-                        self._static_rows[used:used + len(missing)])
-            self._row_of[missing] = np.arange(used, used + len(missing))
-        return self._static_rows
 
     def reference_plan(self, positions: np.ndarray, agents: np.ndarray) -> list[np.ndarray | None]:
         """The reference paths (scipy, one Dijkstra from all goals), as ``plan`` cut to windows."""

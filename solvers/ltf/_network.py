@@ -109,6 +109,16 @@ class FollowerNetwork(nn.Module):
         self.action_parameterization = ActionHead(features)
 
     @property
+    def memory_format(self) -> torch.memory_format:
+        """Layout of the convolutions' tensors on the CPU.
+
+        Channels-last reaches oneDNN's blocked kernels: Follower's 64-channel convolutions
+        run 1.3x faster, FollowerLite's 8-channel ones 1.35x slower (bench_ltf.py's
+        machine, one thread), so the layout follows the width.
+        """
+        return torch.channels_last if self.config.num_filters >= 32 else torch.contiguous_format
+
+    @property
     def hidden_size(self) -> int:
         """Width of the per-agent recurrent state (0 without a GRU)."""
         return self.config.rnn_size if self.core is not None else 0
@@ -118,7 +128,7 @@ class FollowerNetwork(nn.Module):
         return torch.zeros(num_agents, self.hidden_size)
 
     def forward(self, obs: torch.Tensor, hidden: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-        features = self.encoder(obs)
+        features = self.encoder(obs.contiguous(memory_format=self.memory_format))
         if self.core is not None:
             if hidden is None:
                 hidden = self.initial_hidden(obs.shape[0])
@@ -158,7 +168,7 @@ def build_network(config: FollowerConfig, state_dict: dict[str, torch.Tensor]) -
     if mismatch:
         raise WeightsError(f"checkpoint does not match its config ({config.architecture}): {mismatch}")
     network.load_state_dict(state_dict, strict=True)
-    return network.eval()
+    return network.to(memory_format=network.memory_format).eval()
 
 
 def load_network(weights: FollowerWeights) -> FollowerNetwork:

@@ -166,11 +166,6 @@ def _set_threads(threads: int) -> None:
         pass
 
 
-def _warm_up(solver: FollowerSolver) -> None:
-    """One tiny episode, so that start-up (not the first instance) pays the kernels' load."""
-    solver.solve(np.zeros((2, 2), dtype=bool), np.array([(0, 0)]), np.array([(1, 1)]), makespan_limit=2, seed=0)
-
-
 def _run_instance(solver: FollowerSolver, args: argparse.Namespace, obstacles: np.ndarray, scen: Path, seed: int,
                   startup: float) -> SolverResult:
     """One instance; its CPU time and deadline count from its own start."""
@@ -206,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     _set_threads(args.threads)
     solver = FollowerSolver(network)
-    _warm_up(solver)
+    solver.warm_up()
     startup = time.process_time()
     for scen, output, seed in zip(args.scen, args.output, args.seed):
         write_result(output, _run_instance(solver, args, obstacles, scen, seed, startup))
@@ -214,4 +209,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    # Every output is written and closed: skip the interpreter's teardown of torch and
+    # numba, CPU that no instance and no start-up would account for.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
