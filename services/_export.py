@@ -31,9 +31,14 @@ index.csv                     one row per map: cell, measures, objective, per-al
 
 @dataclass(frozen=True)
 class EvenScenario:
-    """One benchmark-style scenario: ``per_bucket`` pairs in each of the buckets it holds."""
+    """One benchmark-style scenario: ``per_bucket`` pairs in each of the buckets it holds.
+
+    ``per_bucket`` is None for a map too small for that: its pairs are spread evenly over
+    all buckets by the round-robin deal, the far buckets running out first.
+    """
 
     entries: list[ScenarioEntry]
+    per_bucket: int | None
 
     @property
     def buckets(self) -> int:
@@ -47,9 +52,9 @@ def _even_rows(instance: Instance, map_name: str, obstacles: np.ndarray, per_buc
     for entry in instance_to_scen_entries(instance, map_name, obstacles):
         kept.setdefault(entry.bucket, []).append(entry)
     if per_bucket is None:
-        return EvenScenario([entry for bucket in sorted(kept) for entry in kept[bucket]])
+        return EvenScenario([entry for bucket in sorted(kept) for entry in kept[bucket]], None)
     rows = [entry for bucket in sorted(kept) if len(kept[bucket]) >= per_bucket for entry in kept[bucket][:per_bucket]]
-    return EvenScenario(rows)
+    return EvenScenario(rows, per_bucket)
 
 
 def even_scenarios(obstacles: np.ndarray, map_name: str, count: int, per_bucket: int, seed: int) -> list[EvenScenario]:
@@ -117,7 +122,8 @@ class BenchmarkExporter:
         header = [
             "map", "cell", *[f"grid_{i}" for i in range(len(config.measures))], *[m.name for m in config.measures],
             "objective", "shown_value", *[f"{n}_metric" for n in names], *[f"{n}_success_rate" for n in names],
-            "search_agents", "search_scens", "even_scens", "even_buckets", "even_agents", "evaluation_id",
+            "search_agents", "search_scens", "even_scens", "even_per_bucket", "even_buckets", "even_agents",
+            "evaluation_id",
         ]  # fmt: skip
         pairs = sorted(self.coordinator.archive(experiment_id), key=lambda pair: -pair[0].objective)
         index = folder / "index.csv"
@@ -139,7 +145,7 @@ class BenchmarkExporter:
                     f"maps/{map_name}", cell.cell_index, *cell.grid_index, *cell.measures, cell.objective,
                     figures.value(config, evaluation), *[per[n]["metric"] for n in names],
                     *[per[n]["success_rate"] for n in names], evaluation.agents, len(evaluation.scens), len(scenarios),
-                    min(s.buckets for s in scenarios), min(len(s.entries) for s in scenarios), evaluation.id,
+                    scenarios[0].per_bucket or "", min(s.buckets for s in scenarios), min(len(s.entries) for s in scenarios), evaluation.id,
                 ])  # fmt: skip
         (folder / "README.txt").write_text(
             _README.format(experiment_id=experiment_id, name=row.name, count=len(pairs), scens=self.scens, per_bucket=self.per_bucket)

@@ -66,10 +66,10 @@ def test_export_writes_a_usable_suite(experiment, tmp_path):
         for path in evens:
             counts = _check_even(read_scen(path), map_path.name, obstacles, 10)
             assert sum(counts.values()) >= int(row["even_agents"]) and len(counts) >= int(row["even_buckets"])
-            if max(counts.values()) == 10:  # a map large enough for the benchmark's ten per bucket
+            if row["even_per_bucket"]:  # a map large enough for the benchmark's ten per bucket
                 assert set(counts.values()) == {10}
-            else:  # a small map: the most agents it holds, spread evenly over its buckets
-                assert max(counts.values()) - min(counts.values()) <= 1
+            else:  # a small map: the most agents it holds, dealt over all its buckets
+                assert len(counts) == max(counts) + 1
         searched = sorted((tmp_path / "suite" / "scen-search").glob(f"{stem}-search-*.scen"))
         assert len(searched) == int(row["search_scens"]) == 2
         entries = read_scen(searched[0])
