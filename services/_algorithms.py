@@ -34,6 +34,14 @@ class AlgorithmInfo:
         For a reference program run through its adapter (``program`` is then unused).
     needs_weights : bool
         True for learned policies: the registry appends ``--weights DIR`` (server-side).
+    path_format : str
+        How the solver is asked to write paths ("xy", the contract's readable default,
+        or the compact "moves" the built-in binaries write).
+    batch : bool
+        One process runs all instances of a map (solvers/README.md, batch runs).
+    anytime : bool
+        An anytime solver: its first-solution CPU report is its runtime (when not above
+        the OS-measured figure).
     """
 
     name: str
@@ -43,16 +51,22 @@ class AlgorithmInfo:
     description: str
     adapter: AdapterSpec | None = None
     needs_weights: bool = False
+    path_format: str = "xy"
+    batch: bool = False
+    anytime: bool = False
 
 
 BUILTIN_ALGORITHMS = (
-    AlgorithmInfo("pibt", ("pibt",), "rsr", 1000, "PIBT (Okumura et al.), rule-based"),
-    AlgorithmInfo("cbs", ("eecbs", "--suboptimality", "1"), "runtime", 1000, "CBS: EECBS with w = 1, optimal"),
-    AlgorithmInfo("eecbs", ("eecbs", "--suboptimality", "1.5"), "runtime", 1000, "EECBS with w = 1.5"),
-    AlgorithmInfo("pbs", ("pbs",), "runtime", 1000, "Priority-Based Search, incomplete"),
+    AlgorithmInfo("pibt", ("pibt",), "rsr", 1000, "PIBT (Okumura et al.), rule-based", path_format="moves"),
+    AlgorithmInfo("cbs", ("eecbs", "--suboptimality", "1"), "runtime", 1000, "CBS: EECBS with w = 1, optimal",
+                  path_format="moves"),
+    AlgorithmInfo("eecbs", ("eecbs", "--suboptimality", "1.5"), "runtime", 1000, "EECBS with w = 1.5", path_format="moves"),
+    AlgorithmInfo("pbs", ("pbs",), "runtime", 1000, "Priority-Based Search, incomplete", path_format="moves"),
     # LaCAM's first solutions on dense mazes run past 1,000 steps; the reference has no limit.
-    AlgorithmInfo("lacam3", ("lacam3",), "runtime", 1_000_000, "LaCAM3 (LaCAM*), time to first solution"),
-    AlgorithmInfo("ltf", ("@python", "-m", "ltf.cli"), "rsr", 512, "Learn-to-Follow (Follower policy)", needs_weights=True),
+    AlgorithmInfo("lacam3", ("lacam3",), "runtime", 1_000_000, "LaCAM3 (LaCAM*), time to first solution",
+                  path_format="moves", anytime=True),
+    AlgorithmInfo("ltf", ("@python", "-m", "ltf.cli"), "rsr", 512, "Learn-to-Follow (Follower policy)", needs_weights=True,
+                  batch=True),
 )
 
 
@@ -115,6 +129,9 @@ class AlgorithmRegistry:
             argv=tuple(self.executable(spec.name)),
             time_limit=spec.time_limit,
             makespan_limit=spec.makespan_limit or info.makespan_limit,
+            path_format=info.path_format,
+            batch=info.batch,
+            anytime=info.anytime,
         )
 
 
@@ -140,6 +157,7 @@ class SolverEntry(BaseModel):
     metric: Metric
     makespan_limit: int = Field(1000, ge=1)
     description: str = ""
+    anytime: bool = Field(False, description="its first-solution CPU report is its runtime (never above the OS figure)")
 
     @model_validator(mode="after")
     def _one_way_to_run(self) -> "SolverEntry":
@@ -154,7 +172,8 @@ class SolverEntry(BaseModel):
         """The registration this entry makes."""
         adapter = AdapterSpec(self.adapter.kind, self.adapter.binary, self.adapter.extra) if self.adapter else None
         return AlgorithmInfo(
-            self.name, tuple(self.program or ()), self.metric, self.makespan_limit, self.description or self.name, adapter
+            self.name, tuple(self.program or ()), self.metric, self.makespan_limit, self.description or self.name, adapter,
+            anytime=self.anytime,
         )
 
 

@@ -4,9 +4,19 @@ from pathlib import Path
 from typing import Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
-from workers import Direction, Metric, Realization
+from workers import REALIZATIONS, Direction, Metric, Realization
+
+
+def field_error(location: tuple, message: str, value) -> ValidationError:
+    """A validation error located at ``location`` (e.g. ("objective", "target")), for checks across fields.
+
+    Model-level checks raise it so that a 422 names the field, not just the model.
+    """
+    detail = InitErrorDetails(type=PydanticCustomError("value_error", message), loc=location, input=value)
+    return ValidationError.from_exception_data("ExperimentConfig", [detail])
 from workers.measures import TileReferenceName
 
 MapMeasureName = Literal[
@@ -195,28 +205,25 @@ class ExperimentConfig(_Strict):
     @model_validator(mode="after")
     def _consistent(self) -> "ExperimentConfig":
         objective, count = self.objective, len(self.algorithms)
-        wanted = {"single": "exactly one algorithm", "difference": "exactly two algorithms", "rank": "two or more algorithms"}
-        if (objective.realization == "single") != (count == 1) or (objective.realization == "difference" and count != 2):
-            raise ValueError(f"the '{objective.realization}' realization takes {wanted[objective.realization]}, got {count}")
+        problem = REALIZATIONS[objective.realization].check(count, objective.target)
+        if problem:
+            raise field_error(("objective", "realization"), problem, objective.realization)
         names = [a.name for a in self.algorithms]
         if len(set(names)) != len(names):
-            raise ValueError(f"algorithms repeat a name: {names}")
-        if objective.target is not None and (objective.realization != "rank" or objective.target not in names):
-            raise ValueError("objective.target must name one of the algorithms, with the 'rank' realization")
+            raise field_error(("algorithms",), f"algorithms repeat a name: {names}", names)
+        if objective.target is not None and objective.target not in names:
+            raise field_error(("objective", "target"), f"objective.target must name one of the algorithms {names}", objective.target)
         if objective.metric == "work" and any(a.work_limit is None for a in self.algorithms):
-            raise ValueError("the 'work' metric needs a work_limit on every algorithm")
+            raise field_error(("objective", "metric"), "the 'work' metric needs a work_limit on every algorithm", "work")
         free_cells = self.map.height * self.map.width - self.map.obstacle_bounds[1]
         if self.instances.max_agents > free_cells:
-            raise ValueError(f"{self.instances.max_agents} agents do not fit in {free_cells} free cells")
+            message = f"{self.instances.max_agents} agents do not fit in {free_cells} free cells (map size minus the obstacle upper bound)"
+            raise field_error(("instances", "agents"), message, self.instances.max_agents)
         has_agents = any(m.name == "agents" for m in self.measures)
         if has_agents != (self.instances.agents_range is not None):
-            raise ValueError("an 'agents' measure and instances.agents_range go together")
+            raise field_error(("instances", "agents_range"), "an 'agents' measure and instances.agents_range go together",
+                              self.instances.agents_range)  # fmt: skip
         return self
-
-    @property
-    def searches_agents(self) -> bool:
-        """True when the number of agents is part of the search (an 'agents' measure)."""
-        return self.instances.agents_range is not None
 
 
 def load_config(path: str | Path) -> ExperimentConfig:

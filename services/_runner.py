@@ -1,7 +1,6 @@
 """Running one experiment: the CMA-MAE loop with Ray evaluations, storage and resume."""
 
 import hashlib
-import json
 import logging
 import time
 from collections.abc import Callable
@@ -16,14 +15,14 @@ from services._cluster import ensure_ray
 from services._config import ExperimentConfig
 from services._search import MapSearch
 from services._settings import Settings
-from services._storage import ArchiveCellRow, EvaluationRow, ExperimentStatus, RunRow, Store, dumps, utcnow
+from services._storage import ArchiveCellRow, EvaluationRow, ExperimentStatus, RunRow, Store, utcnow
 from services.generator import NCAGenerator, seed_map
-from workers import EvaluationOutcome, EvaluationSpec, MetricSpec, ObjectiveRule, evaluate_map
+from workers import EvaluationOutcome, EvaluationSpec, MetricSpec, ObjectiveRule, evaluate_map_on_node
 from workers.measures import MazeReference, MeasureSet, TileReference
 
 _LOG = logging.getLogger("qdmapper.runner")
 _WAIT_SECONDS = 1.0
-_evaluate_remote = ray.remote(num_cpus=1, max_retries=1)(evaluate_map)
+_evaluate_remote = ray.remote(num_cpus=1, max_retries=1)(evaluate_map_on_node)
 
 
 def evaluation_seed(experiment_seed: int, iteration: int, batch_index: int) -> int:
@@ -52,13 +51,9 @@ def build_measure_set(config: ExperimentConfig, settings: Settings) -> MeasureSe
     return MeasureSet(map_names, reference, tile_reference)
 
 
-def build_evaluation_spec(config: ExperimentConfig, registry: AlgorithmRegistry, settings: Settings) -> EvaluationSpec:
-    """The per-map evaluation recipe of an experiment.
-
-    The KL measures' reference comes from ``settings.reference_maps`` when set, else from
-    the generated perfect mazes (cached in ``settings.cache_dir``).
-    """
-    commands = tuple(registry.command(spec) for spec in config.algorithms)
+def build_objective_rule(config: ExperimentConfig, registry: AlgorithmRegistry) -> ObjectiveRule:
+    """How an experiment's maps are scored and shown, from its config and the registered algorithms."""
+    commands = [registry.command(spec) for spec in config.algorithms]
     # Compared algorithms share one RSR constant C (from the largest makespan limit), so
     # that |r_A - r_B| does not pick up a difference of constants.
     shared_makespan = max(command.makespan_limit for command in commands)
@@ -68,22 +63,24 @@ def build_evaluation_spec(config: ExperimentConfig, registry: AlgorithmRegistry,
             time_limit=command.time_limit,
             makespan_limit=shared_makespan,
             work_limit=spec.work_limit,
+            anytime=command.anytime,
         )
         for spec, command in zip(config.algorithms, commands)
     )
+    objective = config.objective
+    names = tuple(a.name for a in config.algorithms)
+    return ObjectiveRule(objective.realization, objective.direction, objective.target, names, metrics)
+
+
+def build_evaluation_spec(config: ExperimentConfig, registry: AlgorithmRegistry, settings: Settings) -> EvaluationSpec:
+    """The per-map evaluation recipe of an experiment (measures: :func:`build_measure_set`)."""
     names = tuple(m.name for m in config.measures)
     return EvaluationSpec(
         obstacle_bounds=config.map.obstacle_bounds,
         repair_time_limit=config.repair.time_limit,
         instance_count=config.instances.count,
-        commands=commands,
-        rule=ObjectiveRule(
-            config.objective.realization,
-            config.objective.direction,
-            config.objective.target,
-            tuple(a.name for a in config.algorithms),
-            metrics,
-        ),
+        commands=tuple(registry.command(spec) for spec in config.algorithms),
+        rule=build_objective_rule(config, registry),
         measure_names=names,
         map_measures=build_measure_set(config, settings),
     )
@@ -160,10 +157,10 @@ class ExperimentRunner:
         except Exception as error:  # noqa: BLE001 - any failure is recorded, the service lives on
             _LOG.exception("experiment %d failed", experiment_id)
             self.store.update_experiment(
-                experiment_id, status=ExperimentStatus.FAILED.value, error=f"{type(error).__name__}: {error}", finished_at=utcnow()
+                experiment_id, status=ExperimentStatus.FAILED, error=f"{type(error).__name__}: {error}", finished_at=utcnow()
             )
             return ExperimentStatus.FAILED
-        values = {"status": status.value}
+        values = {"status": status}
         if status is not ExperimentStatus.QUEUED:
             values["finished_at"] = utcnow()
         self.store.update_experiment(experiment_id, **values)
@@ -171,7 +168,7 @@ class ExperimentRunner:
 
     def _run(self, experiment_id: int, should_stop: Callable[[], bool]) -> ExperimentStatus:
         row = self.store.experiment(experiment_id)
-        config = ExperimentConfig.model_validate_json(row.config_json)
+        config = ExperimentConfig.model_validate(row.config)
         generator = NCAGenerator(config.generator.iterations, config.generator.hidden_channels)
         seed = seed_map(config.map.height, config.map.width)
         checkpoint = self.checkpoint_path(experiment_id)
@@ -238,16 +235,17 @@ class ExperimentRunner:
             failure_reason=outcome.failure_reason,
             raw_map=format_map(outcome.raw_map),
             repaired_map=None if outcome.repaired_map is None else format_map(outcome.repaired_map),
-            repair_json=dumps(outcome.repair),
+            repair=outcome.repair,
             instance_seed=map_seed,
-            scen_json=dumps(list(outcome.scen_texts)),
+            scens=list(outcome.scen_texts),
             objective=outcome.objective,
             metric=next(iter(outcome.per_algorithm.values()), {}).get("metric"),
-            measures_json=dumps(outcome.measures or []),
-            per_algorithm_json=dumps(outcome.per_algorithm),
-            details_json=dumps(outcome.details),
+            measures=outcome.measures or [],
+            per_algorithm=outcome.per_algorithm,
+            details=outcome.details,
             agents=outcome.agents,
-            timings_json=dumps(outcome.timings),
+            timings=outcome.timings,
+            node=outcome.node,
         )
         runs = [
             RunRow(
@@ -263,7 +261,7 @@ class ExperimentRunner:
                 makespan=r.makespan,
                 first_solution_cpu_seconds=r.first_solution_cpu_seconds,
                 lower_bound=r.lower_bound,
-                counters_json=dumps(r.counters),
+                counters=dict(r.counters),
             )
             for r in outcome.runs
         ]
@@ -277,7 +275,7 @@ class ExperimentRunner:
         objectives = np.array([row.objective if row.success else np.nan for row in ordered], dtype=np.float64)
         dim = len(search.archive.dims)
         measures = np.array(
-            [np.asarray(json.loads(row.measures_json), dtype=np.float64) if row.success else np.full(dim, np.nan) for row in ordered]
+            [np.asarray(row.measures, dtype=np.float64) if row.success else np.full(dim, np.nan) for row in ordered]
         )
         search.tell(solutions, objectives, measures, succeeded, np.array([row.id for row in ordered]))
         search.save(checkpoint)
@@ -286,8 +284,8 @@ class ExperimentRunner:
             ArchiveCellRow(
                 experiment_id=experiment_id,
                 cell_index=int(index),
-                grid_index_json=dumps([int(v) for v in search.result_archive.int_to_grid_index([index])[0]]),
-                measures_json=dumps([float(v) for v in measures_row]),
+                grid_index=[int(v) for v in search.result_archive.int_to_grid_index([index])[0]],
+                measures=[float(v) for v in measures_row],
                 objective=float(objective),
                 evaluation_id=int(evaluation_id),
             )
@@ -303,7 +301,6 @@ class ExperimentRunner:
             qd_score=stats.qd_score,
             coverage=stats.coverage,
             best_objective=stats.best_objective,
-            heartbeat_at=utcnow(),
         )
 
     def _cancel_requested(self, experiment_id: int) -> bool:

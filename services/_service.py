@@ -1,7 +1,6 @@
 """The coordinator's use cases (submit, inspect, cancel, archive, files, figures) for the API and CLI."""
 
 import csv
-import json
 from dataclasses import replace
 from pathlib import Path
 import numpy as np
@@ -11,10 +10,11 @@ from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmRegistry, load_sol
 from services._config import ExperimentConfig
 from services._figures import archive_heatmap_png, render_map_png
 from services._queue import ExperimentQueue
-from services._runner import ExperimentRunner, evaluation_rate
+from services._runner import ExperimentRunner, build_objective_rule, evaluation_rate
 from services._settings import Settings
-from services._storage import ArchiveCellRow, EvaluationRow, ExperimentRow, Store, ValidationJobRow
+from services._storage import ArchiveCellRow, EvaluationRow, ExperimentRow, JobStatus, RunRow, Store, ValidationJobRow
 from services._validation import MapSource, ValidationJobs, ValidationRequest, ValidationRow, Validator
+from workers import ObjectiveRule, Shown
 
 
 class NotFoundError(LookupError):
@@ -59,12 +59,25 @@ class Coordinator:
         self.queue.stop()
 
     # -- experiments ---------------------------------------------------------------
-    def check(self, config: ExperimentConfig) -> None:
-        """Raise :class:`ConfigProblem` when a config cannot run on this coordinator."""
-        for index, algorithm in enumerate(config.algorithms):
+    def algorithms(self) -> list[dict]:
+        """Every registered algorithm: name, metric, makespan limit, description, and why it cannot run here."""
+        entries = []
+        for name in self.registry.names():
+            info, problem = self.registry.info(name), self.registry.problem(name)
+            entries.append({"name": name, "metric": info.metric, "makespan_limit": info.makespan_limit,
+                            "description": info.description, "available": problem is None, "problem": problem})  # fmt: skip
+        return entries
+
+    def check_algorithms(self, algorithms) -> None:
+        """Raise :class:`ConfigProblem` naming the first algorithm (``AlgorithmSpec``) that cannot run here."""
+        for index, algorithm in enumerate(algorithms):
             problem = self.registry.problem(algorithm.name)
             if problem:
                 raise ConfigProblem(("algorithms", index, "name"), problem)
+
+    def check(self, config: ExperimentConfig) -> None:
+        """Raise :class:`ConfigProblem` when a config cannot run on this coordinator."""
+        self.check_algorithms(config.algorithms)
         if config.objective.metric is None:
             metrics = {a.name: self.registry.info(a.name).metric for a in config.algorithms}
             if len(set(metrics.values())) > 1:
@@ -74,9 +87,23 @@ class Coordinator:
         """Queue an experiment; return its id."""
         self.check(config)
         total = config.search.iterations * config.search.maps_per_iteration
-        experiment_id = self.store.add_experiment(config.name, config.model_dump_json(), total)
+        experiment_id = self.store.add_experiment(config.name, config.model_dump(mode="json"), total)
         self.queue.notify()
         return experiment_id
+
+    def experiments(self) -> list[ExperimentRow]:
+        """All experiments, newest first."""
+        return self.store.experiments()
+
+    def run_in_process(self, config: ExperimentConfig, export: bool = True) -> ExperimentRow:
+        """Submit a config and run it to its end in this process (no queue thread, no HTTP).
+
+        ``export`` writes the result files (heatmap, CSV, elites) as the queue does.
+        """
+        experiment_id = self.submit(config)
+        self.store.claim_next_queued(experiment_id)
+        self.runner.run(experiment_id, finalize=self.export if export else None)
+        return self.experiment(experiment_id)
 
     def experiment(self, experiment_id: int) -> ExperimentRow:
         """An experiment row; NotFoundError when absent."""
@@ -87,7 +114,7 @@ class Coordinator:
 
     def progress(self, row: ExperimentRow) -> dict:
         """Status, progress, rate and ETA of an experiment, JSON-ready."""
-        rate = evaluation_rate(row) if row.status == "running" else None
+        rate = evaluation_rate(row) if row.status is JobStatus.RUNNING else None
         remaining = max(row.evaluations_total - row.evaluations_done, 0)
         return {
             "id": row.id,
@@ -115,25 +142,29 @@ class Coordinator:
 
     def config(self, row: ExperimentRow) -> ExperimentConfig:
         """The stored config of an experiment."""
-        return ExperimentConfig.model_validate_json(row.config_json)
+        return ExperimentConfig.model_validate(row.config)
 
     # -- archive --------------------------------------------------------------------
     def archive(self, experiment_id: int) -> list[tuple[ArchiveCellRow, EvaluationRow]]:
         """The elites of an experiment with their evaluations."""
         self.experiment(experiment_id)
-        return [(cell, self.store.evaluation(cell.evaluation_id)) for cell in self.store.archive_cells(experiment_id)]
+        return self.store.archive(experiment_id)
 
     def elite(self, experiment_id: int, cell_index: int) -> tuple[ArchiveCellRow, EvaluationRow]:
         """One archive cell and its evaluation; NotFoundError when empty."""
         self.experiment(experiment_id)
-        cell = self.store.archive_cell(experiment_id, cell_index)
-        if cell is None:
+        found = self.store.archive(experiment_id, cell_index)
+        if not found:
             raise NotFoundError(f"cell {cell_index} of experiment {experiment_id} is empty")
-        return cell, self.store.evaluation(cell.evaluation_id)
+        return found[0]
+
+    def runs(self, evaluation: EvaluationRow) -> list[RunRow]:
+        """The solver runs of an evaluation, in the order they ran."""
+        return self.store.runs(evaluation.id)
 
     def scen_text(self, evaluation: EvaluationRow, instance: int, map_name: str | None = None) -> str:
         """The `.scen` text of one instance of an evaluation, naming ``map_name`` if given."""
-        scens = json.loads(evaluation.scen_json)
+        scens = evaluation.scens
         if not 0 <= instance < len(scens):
             raise NotFoundError(f"instance {instance} does not exist (the map has {len(scens)})")
         if map_name is None:
@@ -151,36 +182,23 @@ class Coordinator:
             starts, goals = [e.start for e in entries], [e.goal for e in entries]
         return render_map_png(obstacles, starts, goals, title=f"evaluation {evaluation.id}")
 
-    def display_value(self, config: ExperimentConfig, evaluation: EvaluationRow) -> tuple[float, str, str]:
-        """What a heatmap shows for a map: (value, label, colour map), yellow = hard.
+    def objective_rule(self, config: ExperimentConfig) -> ObjectiveRule:
+        """How a config's maps are scored and what its heatmap shows (the realization's view)."""
+        return build_objective_rule(config, self.registry)
 
-        One algorithm: its mean CPU seconds (or work), or its mean success rate for RSR.
-        Two: the signed difference of their metric. Rank: the target's margin or the spread.
-        """
-        names = [a.name for a in config.algorithms]
-        metric = config.objective.metric or self.registry.info(names[0]).metric
-        details = json.loads(evaluation.details_json)
-        realization = config.objective.realization
-        if realization == "difference":
-            return details["signed_difference"], f"{metric}: {names[0]} - {names[1]}", "coolwarm"
-        if realization == "rank":
-            key = "margin" if config.objective.target else "spread"
-            return details[key], f"{metric} hardness {key}", "viridis"
-        values = json.loads(evaluation.per_algorithm_json)[names[0]]
-        if metric == "rsr":
-            return values["success_rate"], f"{names[0]} mean success rate", "viridis_r"
-        unit = "CPU seconds (capped)" if metric == "runtime" else "work (capped)"
-        return values["metric"], f"{names[0]} mean {unit}", "viridis"
+    def display_value(self, config: ExperimentConfig, evaluation: EvaluationRow) -> Shown:
+        """What a heatmap shows for a map (value, label, colour map; yellow = hard)."""
+        return self.objective_rule(config).shown(evaluation.details, evaluation.per_algorithm)
 
     def heatmap_png(self, experiment_id: int) -> bytes:
         """The archive heatmap of an experiment."""
-        row = self.experiment(experiment_id)
-        config = self.config(row)
+        config = self.config(self.experiment(experiment_id))
+        rule = self.objective_rule(config)
         pairs = self.archive(experiment_id)
-        measures = np.array([json.loads(cell.measures_json) for cell, _ in pairs]).reshape(len(pairs), len(config.measures))
-        shown = [self.display_value(config, evaluation) for _, evaluation in pairs]
-        values = np.array([value for value, _, _ in shown])
-        label, cmap = (shown[0][1], shown[0][2]) if shown else ("value", "viridis")
+        measures = np.array([cell.measures for cell, _ in pairs]).reshape(len(pairs), len(config.measures))
+        shown = [rule.shown(evaluation.details, evaluation.per_algorithm) for _, evaluation in pairs]
+        values = np.array([entry.value for entry in shown])
+        label, cmap = (shown[0].label, shown[0].cmap) if shown else ("value", "viridis")
         return archive_heatmap_png(config, measures, values, label, cmap)
 
     # -- validation -------------------------------------------------------------------
@@ -193,10 +211,7 @@ class Coordinator:
 
     def submit_validation(self, request: ValidationRequest) -> int:
         """Check and start a validation job; return its id."""
-        for index, algorithm in enumerate(request.algorithms):
-            problem = self.registry.problem(algorithm.name)
-            if problem:
-                raise ConfigProblem(("algorithms", index, "name"), problem)
+        self.check_algorithms(request.algorithms)
         for index, source in enumerate(request.maps):
             if source.map is None:
                 try:
@@ -204,6 +219,12 @@ class Coordinator:
                 except NotFoundError as error:
                     raise ConfigProblem(("maps", index), str(error)) from error
         return self.validations.submit(request)
+
+    def validate_in_process(self, request: ValidationRequest, progress=None) -> list[ValidationRow]:
+        """Check and run a validation in this process; its report lines (``progress(done, total)`` as it goes)."""
+        self.check_algorithms(request.algorithms)
+        maps = [self.resolve_map(source, index) for index, source in enumerate(request.maps)]
+        return self.validations.validator.run(maps, request, progress)
 
     def validation(self, job_id: int) -> ValidationJobRow:
         """A validation job; NotFoundError when absent."""
@@ -215,7 +236,7 @@ class Coordinator:
     @staticmethod
     def validation_rows(row: ValidationJobRow) -> list[ValidationRow]:
         """The report lines of a finished validation job."""
-        return [ValidationRow(**line) for line in json.loads(row.report_json)]
+        return [ValidationRow(**line) for line in row.report]
 
     # -- files ------------------------------------------------------------------------
     def export_dir(self, experiment_id: int) -> Path:
@@ -238,17 +259,27 @@ class Coordinator:
                  *[f"{n}_success_rate" for n in names], "evaluation_id"]
             )  # fmt: skip
             for cell, evaluation in pairs:
-                shown, _, _ = self.display_value(config, evaluation)
-                per = json.loads(evaluation.per_algorithm_json)
+                shown = self.display_value(config, evaluation).value
+                per = evaluation.per_algorithm
                 writer.writerow(
-                    [cell.cell_index, *json.loads(cell.measures_json), cell.objective, shown,
+                    [cell.cell_index, *cell.measures, cell.objective, shown,
                      *[per[n]["metric"] for n in names], *[per[n]["success_rate"] for n in names], evaluation.id]
                 )  # fmt: skip
         for rank, (cell, evaluation) in enumerate(pairs[:hardest]):
             stem = folder / "elites" / f"{rank + 1}-cell-{cell.cell_index}"
             stem.with_suffix(".map").write_text(evaluation.repaired_map)
-            for instance in range(len(json.loads(evaluation.scen_json))):
+            for instance in range(len(evaluation.scens)):
                 text = self.scen_text(evaluation, instance, stem.with_suffix(".map").name)
                 Path(f"{stem}-{instance}.scen").write_text(text)
-            stem.with_suffix(".png").write_bytes(self.map_png(evaluation, 0 if evaluation.scen_json != "[]" else None))
+            stem.with_suffix(".png").write_bytes(self.map_png(evaluation, 0 if evaluation.scens else None))
         return folder
+
+    # -- dashboard, figures and export: read-only views (added with the dashboard) ----
+    def evaluations(self, experiment_id: int) -> list[EvaluationRow]:
+        """Every stored evaluation of an experiment, in the order CMA-MAE was told them."""
+        self.experiment(experiment_id)
+        return self.store.evaluations(experiment_id)
+
+    def validation_jobs(self) -> list[ValidationJobRow]:
+        """All validation jobs, newest first."""
+        return self.store.validations()

@@ -18,7 +18,7 @@ from services._cluster import ensure_ray
 from services._config import AlgorithmSpec
 from services._settings import Settings
 from services._storage import JobStatus
-from workers import MapJob, RunResult, run_map_job
+from workers import MapJob, RunResult, SolverCommand, run_map_job, runtime_value
 from workers.instances import generate_even_instances, instance_to_scen_entries
 
 _LOG = logging.getLogger("qdmapper.validation")
@@ -70,12 +70,12 @@ class ValidationRow:
     failed_runs: int
 
     @staticmethod
-    def from_runs(map_name: str, algorithm: str, runs: list[RunResult], time_limit: float) -> "ValidationRow":
-        """Aggregate the runs of one algorithm on one map (runtime capped at T, unsolved = T)."""
-        runtimes = [min(r.cpu_seconds, time_limit) if r.solved else time_limit for r in runs]
+    def from_runs(map_name: str, command: SolverCommand, runs: list[RunResult]) -> "ValidationRow":
+        """Aggregate the runs of one algorithm on one map (runtime as in experiments: capped at T, unsolved = T)."""
+        runtimes = [runtime_value(run, command.time_limit, command.anytime) for run in runs]
         return ValidationRow(
             map=map_name,
-            algorithm=algorithm,
+            algorithm=command.algorithm,
             instances=len(runs),
             solved_fraction=float(np.mean([r.solved for r in runs])),
             mean_success_rate=float(np.mean([r.success_rate for r in runs])),
@@ -149,7 +149,7 @@ class Validator:
             runs = [run for number in range(request.instances) for run in results[(map_index, number)]]
             for command in commands:
                 own = [run for run in runs if run.algorithm == command.algorithm]
-                rows.append(ValidationRow.from_runs(name, command.algorithm, own, command.time_limit))
+                rows.append(ValidationRow.from_runs(name, command, own))
         return rows
 
 

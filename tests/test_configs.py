@@ -82,16 +82,14 @@ def test_small_config_runs_to_completion(path, coordinator):
     config = _shrunk(path)
     if any(a.name == "ltf" for a in config.algorithms) and not WEIGHTS.is_dir():
         pytest.skip(f"LTF weights {WEIGHTS} are absent (they ship beside the project only for CI and developers)")
-    experiment_id = coordinator.submit(config)
-    coordinator.store.claim_next_queued(experiment_id)
-    status = coordinator.runner.run(experiment_id, finalize=coordinator.export)
-    row = coordinator.experiment(experiment_id)
-    assert status.value == "done", row.error
+    row = coordinator.run_in_process(config)
+    experiment_id = row.id
+    assert row.status.value == "done", row.error
     assert row.evaluations_done == 4
     pairs = coordinator.archive(experiment_id)
     assert pairs, "no map entered the archive"
     for _, evaluation in pairs:
-        runs = coordinator.store.runs(evaluation.id)
+        runs = coordinator.runs(evaluation)
         assert len(runs) == len(config.algorithms)
         assert all(run.status != "failed" for run in runs), [run.reason for run in runs]
     assert (coordinator.export_dir(experiment_id) / "heatmap.png").is_file()

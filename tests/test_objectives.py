@@ -14,8 +14,12 @@ def test_runtime_is_capped_and_unsolved_counts_as_the_limit():
     assert runtime_value(run(cpu=25.0), 20) == 20.0
     assert runtime_value(run("timeout", cpu=19.0, at_goal=0, soc=None), 20) == 20.0
     assert runtime_value(run("failed", cpu=0.1, at_goal=0, soc=None), 20) == 20.0
-    assert runtime_value(run(cpu=5.0, first=0.5), 20) == 0.5
-    assert runtime_value(run(cpu=1.0, first=3.0), 20) == 1.0  # a report cannot exceed the OS figure
+    assert runtime_value(run(cpu=5.0, first=0.5), 20, anytime=True) == 0.5
+    assert runtime_value(run(cpu=1.0, first=3.0), 20, anytime=True) == 1.0  # a report cannot exceed the OS figure
+    # Any other solver is timed by the OS alone: a claim of 0.0001 s does not lower 1.5 s.
+    assert runtime_value(run(cpu=1.5, first=0.0001), 20) == 1.5
+    assert MetricSpec("runtime", 20.0, 1000).mean([run(cpu=1.5, first=0.0001)]) == 1.5
+    assert MetricSpec("runtime", 20.0, 1000, anytime=True).mean([run(cpu=1.5, first=0.25)]) == 0.25
 
 
 def test_rsr_follows_the_paper():
@@ -73,3 +77,21 @@ def test_rank_spread_and_target_margin():
     assert target.details["margin"] == pytest.approx(6.0) and target.objective == pytest.approx(26.0)
     loses = _rule("rank", ["a", "b"], target="a").score([3.0, 15.0], 10)
     assert loses.objective == pytest.approx(20.0 - 12.0)
+
+
+def test_every_realization_says_what_its_heatmap_shows():
+    single = _rule("single", ["pibt"], metric="rsr").shown({}, {"pibt": {"success_rate": 0.4, "metric": 0.4}})
+    assert (single.value, single.cmap) == (0.4, "viridis_r") and "success rate" in single.label
+    runtime = _rule("single", ["cbs"]).shown({}, {"cbs": {"success_rate": 1.0, "metric": 7.5}})
+    assert runtime.value == 7.5 and "CPU seconds" in runtime.label
+    difference = _rule("difference", ["eecbs", "pbs"]).shown({"signed_difference": -2.0}, {})
+    assert (difference.value, difference.cmap) == (-2.0, "coolwarm") and "eecbs - pbs" in difference.label
+    assert _rule("rank", ["a", "b"], target="a").shown({"margin": 3.0}, {}).value == 3.0
+
+
+def test_realizations_check_their_algorithm_counts():
+    from workers import REALIZATIONS
+
+    assert REALIZATIONS["single"].check(2, None) and REALIZATIONS["difference"].check(3, None)
+    assert REALIZATIONS["rank"].check(1, None) and REALIZATIONS["single"].check(1, "a")
+    assert REALIZATIONS["rank"].check(3, "a") is None and REALIZATIONS["difference"].check(2, None) is None

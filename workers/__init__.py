@@ -2,12 +2,15 @@
 
 from workers._evaluation import EvaluationOutcome, EvaluationSpec, evaluate_map, evaluate_map_on_node
 from workers._objectives import (
+    METRICS,
+    REALIZATIONS,
     Direction,
     Metric,
     MetricSpec,
     ObjectiveRule,
     Realization,
     Score,
+    Shown,
     rsr_value,
     runtime_value,
     work_value,
@@ -16,6 +19,8 @@ from workers._process import ProcessOutcome, process_cpu_seconds, run_process
 from workers._runner import MapJob, RunResult, SolverCommand, run_instance, run_map_job
 
 __all__ = [
+    "METRICS",
+    "REALIZATIONS",
     "Direction",
     "EvaluationOutcome",
     "EvaluationSpec",
@@ -27,6 +32,7 @@ __all__ = [
     "Realization",
     "RunResult",
     "Score",
+    "Shown",
     "SolverCommand",
     "evaluate_map",
     "evaluate_map_on_node",

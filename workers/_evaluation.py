@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mapf import format_map, format_scen
-from workers._objectives import ObjectiveRule
+from workers._objectives import MetricSpec, ObjectiveRule
 from workers._runner import MapJob, RunResult, SolverCommand, run_map_job
 from workers.instances import generate_even_instances, instance_to_scen_entries
 from workers.measures import MeasureSet
@@ -50,13 +50,13 @@ class EvaluationOutcome:
     node: str = ""
 
 
-def _summary(runs: list[RunResult], metric_value: float, time_limit: float) -> dict[str, float]:
+def _summary(runs: list[RunResult], metric: MetricSpec) -> dict[str, float]:
     """Per-algorithm figures of one map, for storage, plots and reports."""
     return {
-        "metric": metric_value,
+        "metric": metric.mean(runs),
         "success_rate": float(np.mean([run.success_rate for run in runs])),
         "solved_fraction": float(np.mean([run.solved for run in runs])),
-        "runtime": float(np.mean([min(run.cpu_seconds, time_limit) for run in runs])),
+        "runtime": metric.runtime(runs),
         "failed_runs": float(sum(run.status == "failed" for run in runs)),
     }
 
@@ -108,8 +108,8 @@ def evaluate_map(raw_map: np.ndarray, spec: EvaluationSpec, seed: int, agents: i
     values = []
     for command, metric in zip(spec.commands, spec.rule.metrics):
         runs = [run for run in outcome.runs if run.algorithm == command.algorithm]
-        values.append(metric.mean(runs))
-        outcome.per_algorithm[command.algorithm] = _summary(runs, values[-1], command.time_limit)
+        outcome.per_algorithm[command.algorithm] = _summary(runs, metric)
+        values.append(outcome.per_algorithm[command.algorithm]["metric"])
     score = spec.rule.score(values, agents)
     outcome.objective, outcome.details = score.objective, score.details
     outcome.success = True

@@ -1,5 +1,6 @@
-"""Objectives of the paper and beyond: capped runtime, RSR, work, and how algorithms combine."""
+"""Metrics (runtime, RSR, work) and realizations (single, difference, rank): each an object, registered once."""
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -7,28 +8,25 @@ import numpy as np
 
 from workers._runner import RunResult
 
-Metric = Literal["runtime", "rsr", "work"]
-Realization = Literal["single", "difference", "rank"]
-Direction = Literal["hard", "easy"]
-
 
 def rsr_constant(num_agents: int, makespan_limit: int) -> float:
     """The constant C of the RSR: above any SoC, so every SR = 1 run ranks above SR < 1."""
     return float(num_agents * makespan_limit + 1)
 
 
-def runtime_value(run: RunResult, time_limit: float) -> float:
+def runtime_value(run: RunResult, time_limit: float, anytime: bool = False) -> float:
     """CPU runtime capped at T; a run that did not solve counts as T.
 
-    The OS-measured CPU time of the whole process is the figure, except that a solver's
-    own report of its CPU time to the first solution is used when it is smaller: that is
-    the hardness figure of anytime solvers (LaCAM3), which may go on improving. A report
-    can never raise the figure above what the OS measured.
+    The figure is the CPU time the OS measured for the solver's process. For an anytime
+    solver (LaCAM3, or a user's solver registered as anytime), which may go on improving
+    after its first solution, the solver's own report of its CPU time to the first
+    solution counts instead, but only when it is not above the OS figure: a report can
+    never raise the figure, and no other solver can lower its figure by a claim.
     """
     if not run.solved:
         return float(time_limit)
     seconds = run.cpu_seconds
-    if run.first_solution_cpu_seconds is not None:
+    if anytime and run.first_solution_cpu_seconds is not None:
         seconds = min(seconds, run.first_solution_cpu_seconds)
     return float(min(seconds, time_limit))
 
@@ -55,36 +53,86 @@ def work_value(run: RunResult, work_limit: int) -> float:
 
 @dataclass(frozen=True)
 class MetricSpec:
-    """How one algorithm's runs become a number, and that number's range."""
+    """How one algorithm's runs become a number, and that number's range.
 
-    metric: Metric
+    Attributes
+    ----------
+    metric : Metric
+        A name of :data:`METRICS`.
+    time_limit : float
+        T, the runtime cap.
+    makespan_limit : int
+        M, which sets the RSR's constant C.
+    work_limit : int | None
+        The work metric's cap.
+    anytime : bool
+        The solver is anytime: its first-solution CPU report counts (see :func:`runtime_value`).
+    """
+
+    metric: "Metric"
     time_limit: float
     makespan_limit: int
     work_limit: int | None = None
+    anytime: bool = False
+
+    @property
+    def kind(self) -> "MetricKind":
+        """The metric's behaviour."""
+        return METRICS[self.metric]
 
     def value(self, run: RunResult) -> float:
         """The metric of one run."""
-        if self.metric == "runtime":
-            return runtime_value(run, self.time_limit)
-        if self.metric == "work":
-            return work_value(run, self.work_limit)
-        return rsr_value(run, self.makespan_limit)
+        return self.kind.value(run, self)
 
     def mean(self, runs: list[RunResult]) -> float:
         """The metric averaged over a map's instances."""
         return float(np.mean([self.value(run) for run in runs]))
 
+    def runtime(self, runs: list[RunResult]) -> float:
+        """The mean capped CPU runtime of runs, whatever the metric (for reports)."""
+        return float(np.mean([runtime_value(run, self.time_limit, self.anytime) for run in runs]))
+
     def upper(self, num_agents: int) -> float:
         """Largest possible value: T for runtime, the cap for work, C for RSR."""
-        if self.metric == "runtime":
-            return float(self.time_limit)
-        if self.metric == "work":
-            return float(self.work_limit)
-        return rsr_constant(num_agents, self.makespan_limit)
+        return self.kind.upper(self, num_agents)
 
     def hardness(self, value: float, num_agents: int) -> float:
-        """A value in [0, upper] that grows with hardness (runtime and work as they are; C - RSR)."""
-        return value if self.metric in ("runtime", "work") else self.upper(num_agents) - value
+        """A value in [0, upper] that grows with hardness."""
+        return value if self.kind.larger_is_harder else self.upper(num_agents) - value
+
+
+@dataclass(frozen=True)
+class MetricKind:
+    """One metric: its per-run value, its upper bound, which way is hard, and how it is shown."""
+
+    name: str
+    larger_is_harder: bool
+    unit: str
+
+    def value(self, run: RunResult, spec: MetricSpec) -> float:
+        """The metric of one run under ``spec``'s limits."""
+        if self.name == "runtime":
+            return runtime_value(run, spec.time_limit, spec.anytime)
+        if self.name == "work":
+            return work_value(run, spec.work_limit)
+        return rsr_value(run, spec.makespan_limit)
+
+    def upper(self, spec: MetricSpec, num_agents: int) -> float:
+        """The largest value the metric takes."""
+        if self.name == "runtime":
+            return float(spec.time_limit)
+        if self.name == "work":
+            return float(spec.work_limit)
+        return rsr_constant(num_agents, spec.makespan_limit)
+
+
+METRICS: dict[str, MetricKind] = {
+    "runtime": MetricKind("runtime", True, "CPU seconds (capped)"),
+    "rsr": MetricKind("rsr", False, "success rate"),
+    "work": MetricKind("work", True, "work (capped)"),
+}
+Metric = Literal[tuple(METRICS)]  # type: ignore[valid-type]
+Direction = Literal["hard", "easy"]
 
 
 @dataclass(frozen=True)
@@ -96,13 +144,118 @@ class Score:
 
 
 @dataclass(frozen=True)
+class Shown:
+    """What a heatmap shows for one map: the value, its label and the colour map (yellow = hard)."""
+
+    value: float
+    label: str
+    cmap: str
+
+
+class _RealizationKind:
+    """What every realization shares: a name and which algorithm counts (and targets) it takes."""
+
+    name = ""
+    wanted = ""
+    takes_target = False
+
+    def accepts(self, count: int) -> bool:
+        """True when the realization works on ``count`` algorithms."""
+        raise NotImplementedError
+
+    def check(self, count: int, target: str | None) -> str | None:
+        """Why ``count`` algorithms (and ``target``) do not fit, or None."""
+        if not self.accepts(count):
+            return f"the '{self.name}' realization takes {self.wanted}, got {count}"
+        if target is not None and not self.takes_target:
+            return "objective.target needs the 'rank' realization"
+        return None
+
+
+class SingleRealization(_RealizationKind):
+    """One algorithm: hard maps maximise its runtime (or work) or minimise its RSR."""
+
+    name, wanted = "single", "exactly one algorithm"
+
+    def accepts(self, count: int) -> bool:
+        """Exactly one algorithm."""
+        return count == 1
+
+    def score(self, rule: "ObjectiveRule", values: Sequence[float], num_agents: int) -> Score:
+        """Hardness of the one algorithm (or its complement, for easy maps)."""
+        hardness = rule.metrics[0].hardness(values[0], num_agents)
+        return rule.oriented(hardness, num_agents, {"hardness": hardness})
+
+    def shown(self, rule: "ObjectiveRule", details: dict, per_algorithm: dict) -> Shown:
+        """The algorithm's mean metric; its mean success rate for RSR."""
+        name, metric = rule.algorithms[0], rule.metrics[0].metric
+        if metric == "rsr":
+            return Shown(per_algorithm[name]["success_rate"], f"{name} mean success rate", "viridis_r")
+        return Shown(per_algorithm[name]["metric"], f"{name} mean {METRICS[metric].unit}", "viridis")
+
+
+class DifferenceRealization(_RealizationKind):
+    """Two algorithms: |v_A - v_B| of their metric; the signed difference is kept per map."""
+
+    name, wanted = "difference", "exactly two algorithms"
+
+    def accepts(self, count: int) -> bool:
+        """Exactly two algorithms."""
+        return count == 2
+
+    def score(self, rule: "ObjectiveRule", values: Sequence[float], num_agents: int) -> Score:
+        """The absolute gap between the two algorithms' metrics."""
+        signed = values[0] - values[1]
+        gap = abs(signed)
+        return rule.oriented(gap, num_agents, {"signed_difference": signed, "gap": gap})
+
+    def shown(self, rule: "ObjectiveRule", details: dict, per_algorithm: dict) -> Shown:
+        """The signed difference A - B, on a diverging scale."""
+        first, second = rule.algorithms
+        return Shown(details["signed_difference"], f"{rule.metrics[0].metric}: {first} - {second}", "coolwarm")
+
+
+class RankRealization(_RealizationKind):
+    """Two or more algorithms: the spread of their hardness, or how far ``target`` falls behind the others."""
+
+    name, wanted, takes_target = "rank", "two or more algorithms", True
+
+    def accepts(self, count: int) -> bool:
+        """Two or more algorithms."""
+        return count >= 2
+
+    def score(self, rule: "ObjectiveRule", values: Sequence[float], num_agents: int) -> Score:
+        """Spread (no target) or the target's margin over the easiest other algorithm."""
+        hardness = [m.hardness(v, num_agents) for m, v in zip(rule.metrics, values)]
+        ranking = [rule.algorithms[i] for i in np.argsort(hardness, kind="stable")[::-1]]
+        if rule.target is None:
+            spread = max(hardness) - min(hardness)
+            return rule.oriented(spread, num_agents, {"spread": spread, "ranking": ranking})
+        target = rule.algorithms.index(rule.target)
+        margin = hardness[target] - min(h for i, h in enumerate(hardness) if i != target)
+        # The margin may be negative: shifted by the upper bound so the objective stays >= 0.
+        upper = rule.upper(num_agents)
+        objective = upper + margin if rule.direction == "hard" else upper - margin
+        return Score(objective, {"margin": margin, "ranking": ranking})
+
+    def shown(self, rule: "ObjectiveRule", details: dict, per_algorithm: dict) -> Shown:
+        """The target's margin, or the spread."""
+        key = "margin" if rule.target else "spread"
+        return Shown(details[key], f"{rule.metrics[0].metric} hardness {key}", "viridis")
+
+
+REALIZATIONS = {kind.name: kind for kind in (SingleRealization(), DifferenceRealization(), RankRealization())}
+Realization = Literal[tuple(REALIZATIONS)]  # type: ignore[valid-type]
+
+
+@dataclass(frozen=True)
 class ObjectiveRule:
     """Turns per-algorithm mean metrics into the archive's objective (>= 0, larger is better).
 
     Parameters
     ----------
     realization : Realization
-        single, difference or rank.
+        A name of :data:`REALIZATIONS`.
     direction : Direction
         hard (maximise) or easy (minimise the same quantity).
     target : str | None
@@ -119,22 +272,24 @@ class ObjectiveRule:
     algorithms: tuple[str, ...]
     metrics: tuple[MetricSpec, ...]
 
+    @property
+    def kind(self):
+        """The realization's behaviour."""
+        return REALIZATIONS[self.realization]
+
+    def upper(self, num_agents: int) -> float:
+        """The largest value any of the metrics takes."""
+        return max(m.upper(num_agents) for m in self.metrics)
+
+    def oriented(self, quantity: float, num_agents: int, details: dict) -> Score:
+        """``quantity`` as the objective for hard maps, its complement for easy ones."""
+        objective = quantity if self.direction == "hard" else self.upper(num_agents) - quantity
+        return Score(objective, details)
+
     def score(self, values: list[float], num_agents: int) -> Score:
         """The objective of a map from each algorithm's mean metric."""
-        realization, hard = self.realization, self.direction == "hard"
-        upper = max(m.upper(num_agents) for m in self.metrics)
-        if realization == "difference":
-            signed = values[0] - values[1]
-            gap = abs(signed)
-            return Score(gap if hard else upper - gap, {"signed_difference": signed, "gap": gap})
-        hardness = [m.hardness(v, num_agents) for m, v in zip(self.metrics, values)]
-        ranking = [self.algorithms[i] for i in np.argsort(hardness, kind="stable")[::-1]]
-        if realization == "single":
-            return Score(hardness[0] if hard else upper - hardness[0], {"hardness": hardness[0]})
-        if self.target is None:
-            spread = max(hardness) - min(hardness)
-            return Score(spread if hard else upper - spread, {"spread": spread, "ranking": ranking})
-        target = self.algorithms.index(self.target)
-        margin = hardness[target] - min(h for i, h in enumerate(hardness) if i != target)
-        objective = upper + margin if hard else upper - margin
-        return Score(objective, {"margin": margin, "ranking": ranking})
+        return self.kind.score(self, values, num_agents)
+
+    def shown(self, details: dict, per_algorithm: dict) -> Shown:
+        """What the heatmap shows for a map with these stored details and per-algorithm figures."""
+        return self.kind.shown(self, details, per_algorithm)

@@ -39,6 +39,9 @@ class SolverCommand:
     batch : bool
         True for a batch-capable solver: one process runs all instances of a map (the
         ``--scen --output --seed`` triples repeated), so start-up is paid once per map.
+    anytime : bool
+        True for an anytime solver (it may improve after its first solution): its own
+        first-solution CPU report is its runtime, when not above the OS figure.
     """
 
     algorithm: str
@@ -49,6 +52,7 @@ class SolverCommand:
     wall_factor: float = 4.0
     path_format: str = "xy"
     batch: bool = False
+    anytime: bool = False
 
     def __post_init__(self) -> None:
         if self.path_format not in PATH_FORMATS:
