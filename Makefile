@@ -9,7 +9,7 @@ STAMP := $(BUILD)/.python-installed
 logged = echo "$(1) (log: $(BUILD)/$(2).log)"; mkdir -p $(BUILD); { $(3); } > $(BUILD)/$(2).log 2>&1 || \
 	{ tail -n 40 $(BUILD)/$(2).log; echo "failed: $(1) (whole log: $(BUILD)/$(2).log)"; exit 1; }
 
-.PHONY: all install solvers run serve test bench clean
+.PHONY: all install solvers browser run serve test bench clean
 
 all: install solvers
 
@@ -40,7 +40,17 @@ run: install solvers
 serve: install solvers
 	$(PYTHON) -m api.cli serve --port $(PORT) --data-dir $(DATA)
 
-test: install solvers
+# The dashboard's browser test drives Debian's headless Chromium; installed here (as root,
+# with apt-get) where it is missing. Where it cannot be, the test skips and says why.
+browser:
+	@if command -v chromium >/dev/null && command -v chromedriver >/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  echo "installing chromium and chromium-driver (apt-get) for the dashboard's browser test"; \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null) \
+	    || echo "could not install chromium: the browser test will skip"; \
+	else echo "chromium is missing and cannot be installed here (needs root and apt-get): the browser test will skip"; fi
+
+test: install solvers browser
 	$(PYTHON) -m pytest -q
 
 bench: install solvers

@@ -5,7 +5,7 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI, Request, status
 from fastapi.responses import JSONResponse
 
-from api.routers import algorithms, experiments, validations
+from api.routers import algorithms, dashboard, experiments, figures, validations
 from services import ConfigProblem, Coordinator, NotFoundError, Settings
 
 
@@ -49,6 +49,9 @@ def create_app(settings: Settings | None = None, run_queue: bool = True) -> Fast
     app.include_router(experiments.router)
     app.include_router(validations.router)
     app.include_router(algorithms.router)
+    app.include_router(figures.router)
+    app.include_router(dashboard.router)
+    app.mount("/static", dashboard.static_files(), name="static")
 
     @app.get("/health", tags=["health"])
     def health() -> dict:

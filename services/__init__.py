@@ -3,6 +3,8 @@
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmInfo, AlgorithmRegistry
 from services._cluster import ensure_ray
 from services._config import ExperimentConfig, load_config
+from services._export import BenchmarkExporter
+from services._figures import ExperimentFigures
 from services._map_measures import MapMeasurement, MapMeasurer, measure_maps
 from services._queue import ExperimentQueue
 from services._runner import ExperimentRunner, build_evaluation_spec
@@ -24,11 +26,13 @@ __all__ = [
     "BUILTIN_ALGORITHMS",
     "AlgorithmInfo",
     "AlgorithmRegistry",
+    "BenchmarkExporter",
     "ArchiveStats",
     "ClippingSummary",
     "ConfigProblem",
     "Coordinator",
     "ExperimentConfig",
+    "ExperimentFigures",
     "ExperimentQueue",
     "ExperimentRunner",
     "ExperimentStatus",

@@ -1,5 +1,5 @@
 """HTTP routers of the coordinator."""
 
-from api.routers import algorithms, experiments, validations
+from api.routers import algorithms, dashboard, experiments, figures, validations
 
-__all__ = ["algorithms", "experiments", "validations"]
+__all__ = ["algorithms", "dashboard", "experiments", "figures", "validations"]
