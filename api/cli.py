@@ -1,4 +1,4 @@
-"""The `qdmapper` command line: serve, submit, run, status, validate, measure."""
+"""The `qdmapper` command line: serve, submit, run, status, validate, measure, figure, export."""
 
 import argparse
 import json
@@ -237,6 +237,49 @@ def cmd_status(args) -> int:
     return 0
 
 
+_FIGURES = ("archive", "maps", "growth", "history")
+
+
+def cmd_figure(args) -> int:
+    """Write one of the paper's figures of a stored experiment as PNG."""
+    from services import Coordinator, ExperimentFigures, NotFoundError, Settings
+
+    figures = ExperimentFigures(Coordinator(Settings.from_env(data_dir=args.data_dir)))
+    try:
+        if args.kind == "maps":
+            image = figures.maps_png(args.id, args.cell or None)
+        elif args.kind == "growth":
+            image = figures.growth_png(args.id, args.cell[0] if args.cell else None)
+        else:
+            image = getattr(figures, f"{args.kind}_png")(args.id)
+    except NotFoundError as error:
+        raise UsageError(str(error)) from error
+    output = args.output or Path(f"experiment-{args.id}-{args.kind}.png")
+    try:
+        output.write_bytes(image)
+    except OSError as error:
+        raise UsageError(f"cannot write {output}: {error.strerror}") from error
+    print(f"{args.kind} figure of experiment {args.id}: {output}")
+    return 0
+
+
+def cmd_export(args) -> int:
+    """Write an experiment's archive as a benchmark suite: .map, even .scen files, index.csv."""
+    from services import BenchmarkExporter, Coordinator, NotFoundError, Settings
+
+    coordinator = Coordinator(Settings.from_env(data_dir=args.data_dir))
+    try:
+        exporter = BenchmarkExporter(coordinator, scens=args.scens, per_bucket=args.per_bucket, seed=args.seed)
+        index = exporter.export(args.id, args.directory)
+    except (NotFoundError, ValueError) as error:
+        raise UsageError(str(error)) from error
+    except OSError as error:
+        raise UsageError(f"cannot write to {args.directory}: {error.strerror}") from error
+    maps = len(index.read_text().splitlines()) - 1
+    print(f"experiment {args.id}: {maps} maps with {args.scens} even scenarios each in {args.directory} (index: {index})")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of `qdmapper`."""
     parser = argparse.ArgumentParser(prog="qdmapper", description="Find the maps on which MAPF algorithms break.")
@@ -281,6 +324,23 @@ def build_parser() -> argparse.ArgumentParser:
     measure.add_argument("--config", required=True, help="experiment config (YAML) whose measures to use")
     measure.add_argument("maps", nargs="+", type=Path, help="MovingAI .map files or released QD-MAPPER .json maps")
     measure.set_defaults(handler=cmd_measure)
+    figure = commands.add_parser("figure", help="write a paper figure of a stored experiment (PNG)")
+    figure.add_argument("id", type=int, help="experiment id")
+    figure.add_argument("kind", choices=_FIGURES,
+                        help="archive heatmap, archive with four maps, NCA growth of a map, QD score and coverage")
+    figure.add_argument("--cell", type=int, action="append", help="cell(s) to show (maps: up to 4; growth: one)")
+    figure.add_argument("-o", "--output", type=Path, help="PNG file (default experiment-ID-KIND.png)")
+    figure.add_argument("--data-dir", type=Path)
+    figure.set_defaults(handler=cmd_figure)
+
+    export = commands.add_parser("export", help="write an experiment's archive as a MAPF benchmark suite")
+    export.add_argument("id", type=int, help="experiment id")
+    export.add_argument("directory", type=Path)
+    export.add_argument("--scens", type=int, default=25, help="even scenarios per map (default 25, as the benchmark)")
+    export.add_argument("--per-bucket", type=int, default=10, help="start/goal pairs per distance bucket (default 10)")
+    export.add_argument("--seed", type=int, default=0)
+    export.add_argument("--data-dir", type=Path)
+    export.set_defaults(handler=cmd_export)
     figure = commands.add_parser("figure", help="write a paper figure of a stored experiment (PNG)")
     figure.add_argument("id", type=int, help="experiment id")
     figure.add_argument("kind", choices=_FIGURES,
