@@ -1,6 +1,6 @@
 """Shared MAPF domain code: grids, MovingAI files, path validation, solver results."""
 
-from mapf._grid import bfs_distances, free_components, is_connected
+from mapf._grid import FreeCellGraph, bfs_distances, free_components, is_connected
 from mapf._movingai import (
     MapFormatError,
     ScenarioEntry,
@@ -17,6 +17,7 @@ from mapf._result import PathMoves, SolverResult, SolverStatus
 from mapf._validator import PathReport, stack_paths, sum_of_costs, validate_paths, validate_positions
 
 __all__ = [
+    "FreeCellGraph",
     "MapFormatError",
     "PathMoves",
     "PathReport",

@@ -1,4 +1,4 @@
-"""Grid connectivity helpers on boolean obstacle arrays (True = obstacle)."""
+"""Grid connectivity on boolean obstacle arrays (True = obstacle): components, BFS, the free-cell graph."""
 
 from collections import deque
 
@@ -64,3 +64,60 @@ def bfs_distances(obstacles: np.ndarray, source: tuple[int, int]) -> np.ndarray:
                 dist[nr, nc] = next_dist
                 queue.append((nr, nc))
     return dist
+
+
+class FreeCellGraph:
+    """The 4-connected graph on a map's free cells, numbered row by row.
+
+    The one graph every part of the project builds on (measures, instances, LTF's
+    guide paths): cell ``u`` is ``cells[u]``, and ``index`` maps a (row, col) back to it.
+
+    Parameters
+    ----------
+    obstacles : np.ndarray
+        Boolean array of shape (height, width), True where a cell is blocked.
+
+    Attributes
+    ----------
+    cells : np.ndarray
+        (n, 2) int64 (row, col) of each free cell, in row-major order.
+    index : np.ndarray
+        (height, width) int64 cell number, -1 on obstacles.
+    neighbours : np.ndarray
+        (n, 4) int64 numbers of the east, south, west and north neighbours; ``n`` (a
+        dummy node) where there is none.
+    indptr, indices : np.ndarray
+        CSR adjacency: the neighbours of ``u`` are ``indices[indptr[u]:indptr[u + 1]]``,
+        in increasing order.
+    """
+
+    def __init__(self, obstacles: np.ndarray) -> None:
+        free = ~np.asarray(obstacles, dtype=bool)
+        height, width = free.shape
+        padded = np.full((height + 2, width + 2), -1, dtype=np.int64)
+        rows, cols = np.nonzero(free)
+        n = rows.size
+        padded[rows + 1, cols + 1] = np.arange(n)
+        around = np.stack(
+            [padded[rows + 1, cols + 2], padded[rows + 2, cols + 1], padded[rows + 1, cols], padded[rows, cols + 1]],
+            axis=1,
+        )
+        self.cells = np.stack([rows, cols], axis=1).astype(np.int64)
+        self.index = padded[1:-1, 1:-1].copy()
+        self.neighbours = np.where(around < 0, n, around)
+        ordered = np.sort(np.where(around < 0, np.iinfo(np.int64).max, around), axis=1)
+        valid = ordered != np.iinfo(np.int64).max
+        self.indices = ordered[valid]
+        self.indptr = np.concatenate([[0], np.cumsum(valid.sum(axis=1))]).astype(np.int64)
+
+    @property
+    def size(self) -> int:
+        """Number of free cells."""
+        return int(self.cells.shape[0])
+
+    def adjacency(self, weights: np.ndarray | None = None):
+        """The graph as a scipy CSR matrix (n x n); ``weights`` per CSR entry (default 1)."""
+        from scipy.sparse import csr_matrix  # imported here, as in free_components
+
+        data = np.ones(self.indices.size) if weights is None else weights
+        return csr_matrix((data, self.indices, self.indptr), shape=(self.size, self.size))

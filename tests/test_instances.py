@@ -185,10 +185,10 @@ def test_octile_distance_and_buckets_agree_with_benchmark_even_scens(name, tmp_p
 
 def test_bucket_table_matches_an_independent_dijkstra_on_every_pair():
     # The sampler draws from this table, so every pair's bucket must be exact.
-    from workers.instances._graph import build_free_cell_graph, octile_bucket_matrix
+    from workers.instances._graph import build_instance_graph, octile_bucket_matrix
 
     obstacles = random_connected_map(12, 0.3, seed=8)
-    graph = build_free_cell_graph(obstacles)
+    graph = build_instance_graph(obstacles)
     table = octile_bucket_matrix(graph, 4)
     cells = [tuple(int(x) for x in c) for c in graph.cells]
     for i, start in enumerate(cells):

@@ -6,8 +6,8 @@ import numba
 import numpy as np
 
 from workers.instances._graph import (
-    FreeCellGraph,
-    build_free_cell_graph,
+    InstanceGraph,
+    build_instance_graph,
     octile_bucket_matrix,
     pair_distances,
 )
@@ -198,7 +198,7 @@ def generate_even_instances(
     """
     if num_agents < 1 or count < 0:
         raise ValueError(f"need num_agents >= 1 and count >= 0, got {num_agents}, {count}")
-    graph = build_free_cell_graph(obstacles)
+    graph = build_instance_graph(obstacles)
     if graph.size < num_agents:
         raise ValueError(
             f"the map's largest free component has {graph.size} cells, fewer than "
@@ -210,7 +210,7 @@ def generate_even_instances(
     return [_to_instance(graph, rows) for rows in drawn]
 
 
-def _to_instance(graph: FreeCellGraph, rows: list[tuple[int, int, int]]) -> Instance:
+def _to_instance(graph: InstanceGraph, rows: list[tuple[int, int, int]]) -> Instance:
     starts = np.array([r[0] for r in rows], dtype=np.int64)
     goals = np.array([r[1] for r in rows], dtype=np.int64)
     octile, grid = pair_distances(graph, starts, goals)

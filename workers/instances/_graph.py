@@ -5,51 +5,57 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-from scipy import ndimage
 from scipy.sparse import csr_matrix
 
-_FOUR = ndimage.generate_binary_structure(2, 1)
+from mapf import FreeCellGraph, free_components
+
 _SQRT2 = math.sqrt(2.0)
 
 
 @dataclass(frozen=True)
-class FreeCellGraph:
-    """The cells of the largest 4-connected free component, with 4- and 8-connected edges.
+class InstanceGraph:
+    """The largest 4-connected free component of a map, with 4- and 8-connected edges.
 
     Attributes
     ----------
-    cells : np.ndarray
-        (n, 2) int array of (row, col) of the component's cells, in row-major order.
-    four : csr_matrix
-        Unit-weight 4-connected adjacency between the cells (n x n).
+    grid : FreeCellGraph
+        The component's cells (the rest of the map counts as blocked), numbered row by row.
     octile : csr_matrix
         8-connected adjacency, weight 1 orthogonally and sqrt(2) diagonally; a diagonal
         move is present only when both orthogonal cells beside it are free (no corner
         cutting), as in the MovingAI benchmark.
     """
 
-    cells: np.ndarray
-    four: csr_matrix
+    grid: FreeCellGraph
     octile: csr_matrix
+
+    @property
+    def cells(self) -> np.ndarray:
+        """(n, 2) int (row, col) of the component's cells, in row-major order."""
+        return self.grid.cells
+
+    @property
+    def four(self) -> csr_matrix:
+        """Unit-weight 4-connected adjacency between the cells (n x n)."""
+        return self.grid.adjacency()
 
     @property
     def size(self) -> int:
         """Number of cells in the component."""
-        return int(self.cells.shape[0])
+        return self.grid.size
 
 
 def largest_free_component(obstacles: np.ndarray) -> np.ndarray:
     """Boolean mask of the largest 4-connected component of free cells (ties: lowest label)."""
-    free = ~np.asarray(obstacles, dtype=bool)
-    labels, count = ndimage.label(free, structure=_FOUR)
+    labels, count = free_components(obstacles)
     if count == 0:
-        return np.zeros_like(free)
+        return np.zeros(labels.shape, dtype=bool)
     sizes = np.bincount(labels.ravel(), minlength=count + 1)
     sizes[0] = 0
     return labels == int(np.argmax(sizes))
 
 
-def build_free_cell_graph(obstacles: np.ndarray) -> FreeCellGraph:
+def build_instance_graph(obstacles: np.ndarray) -> InstanceGraph:
     """Build the 4- and 8-connected graphs on the largest free component of a map.
 
     Parameters
@@ -59,16 +65,14 @@ def build_free_cell_graph(obstacles: np.ndarray) -> FreeCellGraph:
 
     Returns
     -------
-    FreeCellGraph
+    InstanceGraph
         Cells outside the largest component are left out: instances must lie in one
         component, and agents cannot reach the others.
     """
     inside = largest_free_component(obstacles)
+    grid = FreeCellGraph(~inside)
     height, width = inside.shape
-    index = np.full((height, width), -1, dtype=np.int64)
-    rows, cols = np.nonzero(inside)
-    index[rows, cols] = np.arange(rows.size)
-    n = rows.size
+    index, n = grid.index, grid.size
 
     def edges(dr: int, dc: int, extra: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         # Pairs (cell, cell + (dr, dc)) with both cells inside; `extra` masks corner cutting.
@@ -77,31 +81,21 @@ def build_free_cell_graph(obstacles: np.ndarray) -> FreeCellGraph:
         ok = inside[r0:r1, c0:c1] & inside[r0 + dr : r1 + dr, c0 + dc : c1 + dc]
         if extra is not None:
             ok &= extra
-        src = index[r0:r1, c0:c1][ok]
-        dst = index[r0 + dr : r1 + dr, c0 + dc : c1 + dc][ok]
-        return src, dst
+        return index[r0:r1, c0:c1][ok], index[r0 + dr : r1 + dr, c0 + dc : c1 + dc][ok]
 
-    orth = [edges(0, 1), edges(1, 0)]
-    diag = []
+    parts = [(*edges(0, 1), 1.0), (*edges(1, 0), 1.0)]
     for dc in (1, -1):
-        r0, r1 = 0, height - 1
         c0, c1 = max(0, -dc), width - max(0, dc)
         # Both orthogonal neighbours of the diagonal step must be free.
-        side = inside[r0 + 1 : r1 + 1, c0:c1] & inside[r0:r1, c0 + dc : c1 + dc]
-        diag.append(edges(1, dc, side))
-
-    def matrix(parts: list[tuple[np.ndarray, np.ndarray, float]]) -> csr_matrix:
-        src = np.concatenate([p[0] for p in parts] + [p[1] for p in parts])
-        dst = np.concatenate([p[1] for p in parts] + [p[0] for p in parts])
-        weight = np.concatenate([np.full(p[0].size, p[2]) for p in parts] * 2)
-        return csr_matrix((weight, (src, dst)), shape=(n, n))
-
-    four = matrix([(s, d, 1.0) for s, d in orth])
-    octile = matrix([(s, d, 1.0) for s, d in orth] + [(s, d, _SQRT2) for s, d in diag])
-    return FreeCellGraph(np.stack([rows, cols], axis=1), four, octile)
+        side = inside[1:height, c0:c1] & inside[0 : height - 1, c0 + dc : c1 + dc]
+        parts.append((*edges(1, dc, side), _SQRT2))
+    src = np.concatenate([p[0] for p in parts] + [p[1] for p in parts])
+    dst = np.concatenate([p[1] for p in parts] + [p[0] for p in parts])
+    weight = np.concatenate([np.full(p[0].size, p[2]) for p in parts] * 2)
+    return InstanceGraph(grid, csr_matrix((weight, (src, dst)), shape=(n, n)))
 
 
-def octile_bucket_matrix(graph: FreeCellGraph, bucket_size: float) -> np.ndarray:
+def octile_bucket_matrix(graph: InstanceGraph, bucket_size: float) -> np.ndarray:
     """floor(octile distance / bucket_size) of every ordered pair of cells, -1 on the diagonal.
 
     One Dijkstra per cell on the 8-connected graph; int16 (int32 on huge maps) keeps
@@ -117,7 +111,7 @@ def octile_bucket_matrix(graph: FreeCellGraph, bucket_size: float) -> np.ndarray
 
 
 def pair_distances(
-    graph: FreeCellGraph, starts: np.ndarray, goals: np.ndarray
+    graph: InstanceGraph, starts: np.ndarray, goals: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Octile and 4-connected shortest-path lengths of the pairs (starts[i], goals[i]).
 

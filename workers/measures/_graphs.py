@@ -8,44 +8,11 @@ from scipy.sparse import csr_matrix, diags, identity
 from scipy.sparse.csgraph import floyd_warshall
 from scipy.sparse.linalg import eigsh
 
+from mapf import FreeCellGraph
+
 # Up to this many nodes lambda_2 uses a dense eigensolver; above, sparse shift-invert
 # (measured: 11 ms vs 92 ms dense at 511 nodes, 102 ms vs 10 s at 3248 nodes).
 _DENSE_LIMIT = 64
-
-
-class FreeCellGrid:
-    """The 4-connected graph on all free cells of a map.
-
-    Attributes
-    ----------
-    neighbours : np.ndarray
-        (n, 4) int64 node ids of the E, S, W, N neighbours; ``n`` (a dummy node) where
-        there is none.
-    adjacency : csr_matrix
-        Symmetric 0/1 adjacency (n x n).
-    """
-
-    def __init__(self, obstacles: np.ndarray) -> None:
-        free = ~np.asarray(obstacles, dtype=bool)
-        height, width = free.shape
-        index = np.full((height + 2, width + 2), -1, dtype=np.int64)
-        rows, cols = np.nonzero(free)
-        n = rows.size
-        index[rows + 1, cols + 1] = np.arange(n)
-        around = np.stack(
-            [
-                index[rows + 1, cols + 2],
-                index[rows + 2, cols + 1],
-                index[rows + 1, cols],
-                index[rows, cols + 1],
-            ],
-            axis=1,
-        )
-        self.size = int(n)
-        self.neighbours = np.where(around < 0, n, around)
-        src = np.repeat(np.arange(n), 4)[around.ravel() >= 0]
-        dst = around.ravel()[around.ravel() >= 0]
-        self.adjacency = csr_matrix((np.ones(src.size), (src, dst)), shape=(n, n))
 
 
 def betweenness_centrality(obstacles: np.ndarray) -> np.ndarray:
@@ -68,7 +35,7 @@ def betweenness_centrality(obstacles: np.ndarray) -> np.ndarray:
     np.ndarray
         float64 array of length n (free cells in row-major order).
     """
-    grid = FreeCellGrid(obstacles)
+    grid = FreeCellGraph(obstacles)
     n = grid.size
     if n <= 2:
         return np.zeros(n)
@@ -134,13 +101,13 @@ def normalized_laplacian(obstacles: np.ndarray) -> csr_matrix:
 
     Same convention as networkx.normalized_laplacian_matrix.
     """
-    grid = FreeCellGrid(obstacles)
-    degree = np.asarray(grid.adjacency.sum(axis=1)).ravel()
+    grid = FreeCellGraph(obstacles)
+    degree = np.asarray(grid.adjacency().sum(axis=1)).ravel()
     inv_sqrt = np.zeros_like(degree)
     inv_sqrt[degree > 0] = 1.0 / np.sqrt(degree[degree > 0])
     scale = diags(inv_sqrt)
     eye = diags((degree > 0).astype(np.float64))
-    return (eye - scale @ grid.adjacency @ scale).tocsr()
+    return (eye - scale @ grid.adjacency() @ scale).tocsr()
 
 
 def lambda2(obstacles: np.ndarray) -> float:
@@ -179,10 +146,10 @@ def penultimate_count_std(obstacles: np.ndarray) -> float:
     order does not. Floyd-Warshall is O(n^3) in the free cells: about 0.1 s at 600,
     tens of seconds at 3,000 (64 x 64); meant for the 32 x 32 appendix experiment.
     """
-    grid = FreeCellGrid(obstacles)
+    grid = FreeCellGraph(obstacles)
     if grid.size < 2:
         return 0.0
-    _, predecessors = floyd_warshall(grid.adjacency, unweighted=True, return_predecessors=True)
+    _, predecessors = floyd_warshall(grid.adjacency(), unweighted=True, return_predecessors=True)
     counts = np.bincount(predecessors[predecessors >= 0], minlength=grid.size).astype(np.float64)
     counts = counts[counts > 0]
     return float((counts / counts.sum()).std()) if counts.size else 0.0
