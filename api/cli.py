@@ -140,12 +140,10 @@ def cmd_run(args) -> int:
     coordinator = Coordinator(Settings.from_env(data_dir=args.data_dir))
 
     try:
-        experiment_id = coordinator.submit(config)
+        row = coordinator.run_in_process(config)
     except ConfigProblem as problem:
         raise UsageError(str(problem)) from problem
-    coordinator.store.claim_next_queued(experiment_id)
-    coordinator.runner.run(experiment_id, finalize=coordinator.export)
-    view = coordinator.progress(coordinator.experiment(experiment_id))
+    view = coordinator.progress(row)
     print(_progress_line(view), flush=True)
     return _report(view, None)
 
@@ -182,10 +180,6 @@ def cmd_validate(args) -> int:
     except ValidationError as error:
         raise UsageError(f"invalid validation request\n{_format_errors(error.errors())}") from error
     coordinator = Coordinator(Settings.from_env(data_dir=args.data_dir))
-    for index, spec in enumerate(request.algorithms):
-        problem = coordinator.registry.problem(spec.name)
-        if problem:
-            raise UsageError(str(ConfigProblem(("algorithm", index), problem)))
     started = time.monotonic()
     shown = [0.0]
     interactive = sys.stderr.isatty()
@@ -200,7 +194,10 @@ def cmd_validate(args) -> int:
         line = f"{done}/{total} runs, {rate:.1f} runs/s, ETA {eta}"
         print(f"\r{line}   " if interactive else line, end="" if interactive else "\n", file=sys.stderr, flush=True)
 
-    rows = coordinator.validations.validator.run(maps, request, progress)
+    try:
+        rows = coordinator.validate_in_process(request, progress)
+    except ConfigProblem as problem:
+        raise UsageError(str(problem)) from problem
     print(file=sys.stderr)
     print(report_text(rows))
     if args.csv:

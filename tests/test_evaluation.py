@@ -5,13 +5,13 @@ import numpy as np
 from conftest import SOLVER_DIR, solver_binary
 from mapf import is_connected, parse_scen, write_map
 from services import AlgorithmRegistry, ExperimentConfig, Settings, build_evaluation_spec
-from workers import evaluate_map
 from tiny_config import tiny_config
+from workers import evaluate_map
 
 
-def _spec(tmp_path, **settings):
+def _spec(tmp_path, measures=None, **settings):
     solver_binary("pibt")
-    config = ExperimentConfig.model_validate(tiny_config())
+    config = ExperimentConfig.model_validate(tiny_config(**({"measures": measures} if measures else {})))
     return config, build_evaluation_spec(config, AlgorithmRegistry(SOLVER_DIR), Settings(data_dir=tmp_path, **settings))
 
 
@@ -45,7 +45,13 @@ def test_a_folder_of_user_maps_can_replace_the_generated_reference(tmp_path):
     stripes[::2, 1:] = True
     stripes[1::4, 0] = True
     write_map(folder / "stripes.map", stripes)
-    _, own = _spec(tmp_path, reference_maps=folder)
-    _, generated = _spec(tmp_path)
-    # tile_kl is the second measure: zero against a reference made of the map itself.
+    # The padded tile KL (the project's own variant) takes its reference from the folder;
+    # the paper's tile_kl always compares against its shipped reference vector.
+    measures = [{"name": "obstacles", "low": 76.8, "high": 179.2, "bins": 6},
+                {"name": "tile_kl_padded", "low": 0.0, "high": 6.0, "bins": 6}]  # fmt: skip
+    _, own = _spec(tmp_path, measures, reference_maps=folder)
+    _, generated = _spec(tmp_path, measures)
+    # Zero against a reference made of the map itself.
     assert own.map_measures.compute(stripes)[1] < 1e-3 < generated.map_measures.compute(stripes)[1]
+    _, paper = _spec(tmp_path, reference_maps=folder)
+    assert paper.map_measures.compute(stripes)[1] == _spec(tmp_path)[1].map_measures.compute(stripes)[1]
