@@ -198,6 +198,16 @@ def test_timeout_on_hard_instance(eecbs: Path, tmp_path: Path) -> None:
     assert data["counters"]["low_level_expanded"] > 0
 
 
+def test_deadline_binds_inside_the_wdg_heuristic(eecbs: Path, tmp_path: Path) -> None:
+    """With 200 agents most CPU goes to the pair searches of WDG; the limit still binds."""
+    map_path, scen_path = benchmark_files("random-32-32-20", tmp_path, "random-1")
+    data = run(eecbs, map_path, scen_path, 200, tmp_path / "out.json", "--suboptimality", "1",
+               time_limit=2.0)
+    assert data["status"] == "timeout"
+    assert data["counters"]["pair_searches"] > 100
+    assert data["cpu_seconds"] <= 2.0 + 0.5
+
+
 def test_deterministic_for_a_seed(eecbs: Path, tmp_path: Path) -> None:
     map_path, scen_path = benchmark_files("maze-32-32-2", tmp_path, "even-1")
     runs = [run(eecbs, map_path, scen_path, 30, tmp_path / f"out{i}.json", "--suboptimality", "1.2",

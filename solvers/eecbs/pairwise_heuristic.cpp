@@ -68,6 +68,12 @@ int PairwiseHeuristic::value(const HLNode& node) {
   std::vector<bool> counted(k, false);
   int delta = 0;
   for (const auto& [key, ag] : pairs) {
+    // A node can hold hundreds of pairs, each with a small search and its MDDs: check the
+    // budget per pair, not only inside the pair searches' high level.
+    if (context_->deadline().expired()) {
+      context_->timed_out = true;
+      return 0;
+    }
     const auto [a1, a2] = ag;
     auto& per_pair = memo_[key];
     ConstraintKey ckey = context_->key_for(node, {a1, a2});
