@@ -14,14 +14,18 @@ void PriorityGraph::clear() {
 }
 
 void PriorityGraph::add(int low, int high) {
-  higher_[low].push_back(high);
-  lower_[high].push_back(low);
+  // Sorted lists: the topological ranking visits neighbours in increasing agent order.
+  auto insert = [](std::vector<int>& list, int value) {
+    list.insert(std::lower_bound(list.begin(), list.end(), value), value);
+  };
+  insert(higher_[low], high);
+  insert(lower_[high], low);
 }
 
 void PriorityGraph::remove(int low, int high) {
   auto drop = [](std::vector<int>& list, int value) {
-    auto it = std::find(list.rbegin(), list.rend(), value);
-    if (it != list.rend()) list.erase(std::next(it).base());
+    auto it = std::lower_bound(list.begin(), list.end(), value);
+    if (it != list.end() && *it == value) list.erase(it);
   };
   drop(higher_[low], high);
   drop(lower_[high], low);
@@ -52,7 +56,9 @@ std::vector<char> PriorityGraph::lower_than(int agent) const {
 }
 
 std::vector<int> PriorityGraph::topological_ranks() const {
-  // Depth-first post-order along "higher" edges puts every agent after all agents above it.
+  // Depth-first post-order along "higher" edges puts every agent after all agents above it;
+  // roots and neighbours in increasing agent order, as the reference PBS orders them
+  // (which decides the replanning order of agents the priorities leave unordered).
   const int n = num_agents();
   std::vector<int> rank(n, -1);
   std::vector<char> visited(n, 0);

@@ -12,7 +12,7 @@ class PriorityGraph {
 
   void clear();
   void add(int low, int high);
-  // Removes the most recently added edge low -> high.
+  // Removes the edge low -> high.
   void remove(int low, int high);
 
   // Agents transitively above / below `agent` (the agent itself excluded), as flags.
