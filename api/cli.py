@@ -321,23 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
     measure.add_argument("--config", required=True, help="experiment config (YAML) whose measures to use")
     measure.add_argument("maps", nargs="+", type=Path, help="MovingAI .map files or released QD-MAPPER .json maps")
     measure.set_defaults(handler=cmd_measure)
-    figure = commands.add_parser("figure", help="write a paper figure of a stored experiment (PNG)")
-    figure.add_argument("id", type=int, help="experiment id")
-    figure.add_argument("kind", choices=_FIGURES,
-                        help="archive heatmap, archive with four maps, NCA growth of a map, QD score and coverage")
-    figure.add_argument("--cell", type=int, action="append", help="cell(s) to show (maps: up to 4; growth: one)")
-    figure.add_argument("-o", "--output", type=Path, help="PNG file (default experiment-ID-KIND.png)")
-    figure.add_argument("--data-dir", type=Path)
-    figure.set_defaults(handler=cmd_figure)
 
-    export = commands.add_parser("export", help="write an experiment's archive as a MAPF benchmark suite")
-    export.add_argument("id", type=int, help="experiment id")
-    export.add_argument("directory", type=Path)
-    export.add_argument("--scens", type=int, default=25, help="even scenarios per map (default 25, as the benchmark)")
-    export.add_argument("--per-bucket", type=int, default=10, help="start/goal pairs per distance bucket (default 10)")
-    export.add_argument("--seed", type=int, default=0)
-    export.add_argument("--data-dir", type=Path)
-    export.set_defaults(handler=cmd_export)
     figure = commands.add_parser("figure", help="write a paper figure of a stored experiment (PNG)")
     figure.add_argument("id", type=int, help="experiment id")
     figure.add_argument("kind", choices=_FIGURES,
