@@ -12,13 +12,14 @@ from ._problem import (Candidates, ContractedGraph, candidates, cost_of, count_b
 from ._result import RepairError, RepairResult
 from ._steiner import solve_steiner, steiner_work
 
-#: DP element-operation budget (about 2 s on one core); larger problems go to CP-SAT.
+#: DP element-operation budget (about 1.5 s on one core); larger problems go to CP-SAT.
 DEFAULT_STEINER_WORK = 1.5e9
 #: Deterministic CP-SAT budget per remaining wall second. Measured: one deterministic
 #: unit took about 4 wall seconds on the shared 2-core machine under load 8.
 _DETERMINISTIC_FRACTION = 0.2
-#: Measured DP throughput (element operations per second, one core), for the time check.
-_STEINER_RATE = 5e8
+#: DP throughput (element operations per second, one core) for the time check: measured
+#: 1.2e9-2e9 on 12-16 region blobby maps (numba kernels), rounded down for load.
+_STEINER_RATE = 1e9
 
 
 def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float = 10.0,

@@ -1,30 +1,35 @@
-"""Exact repair by Steiner-tree dynamic programming over subsets of free regions.
+"""Exact repair by Steiner-tree dynamic programming over subsets of free regions (numba).
 
 dp[S][v] is the least number of obstacle cells in a connected node set containing the
-regions S and node v (v's own weight counted), on the candidate graph. It is built level by
-level (|S| = 1, 2, ..., k) with the Dreyfus-Wagner / Erickson-Monma-Veinott recurrences
-for node weights:
+terminal regions S and node v (v's own weight counted), on the candidate graph. Masks are
+processed in increasing order (every proper submask of S is smaller than S) with the
+Dreyfus-Wagner / Erickson-Monma-Veinott recurrences for node weights:
 
-    merge: dp[S][v] = min over A (a proper subset of S holding S's lowest region)
+    merge: dp[S][v] = min over A (a proper subset of S holding S's lowest terminal)
                       of dp[A][v] + dp[S - A][v] - w(v)
     grow:  dp[S][v] = min(dp[S][v], min over neighbours u of dp[S][u] + w(v))
 
-ST(S) = dp[S][r] for any region r in S, and the optimum of the repair is min_S J(S)
-(see ``_problem``). Values are capped at upper + 1: every operation is monotone and
-counts v's weight at most once, so values <= upper stay exact. Merges are only
-evaluated at regions and at cells of candidate degree >= 3 (``_merge_first_order``). All
-subsets of one level are processed together as numpy arrays (node-major for the grow
-step), int8 when the cap allows.
+The grow step is a bucket-queue shortest-path pass (weights are 0 or 1). Values are capped
+at upper + 1: every operation is monotone and counts v's weight at most once, so values
+<= upper stay exact. Merges are only evaluated at regions and at cells of candidate
+degree >= 3 (``_merge_first_order``).
+
+When the largest region is larger than the upper bound, every optimum keeps it
+(``Candidates.fixed``); it is then the root, not a terminal: the tree of S plus the root
+is dp[S][root], and the DP runs over one terminal fewer (a third of the work). The
+optimum of the repair is min_S J(S) (see ``_problem``).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from ._problem import Candidates, Choice, CountBounds
 
-_CHUNK = 1 << 22  # elements per temporary array
+#: Largest DP table kept in memory (bytes); a problem above it is not run exactly.
+MAX_TABLE_BYTES = 256 << 20
 
 
 @dataclass(frozen=True)
@@ -36,52 +41,66 @@ class SteinerOutcome:
 
 
 def steiner_work(cands: Candidates, terminals: int | None = None) -> float:
-    """Rough element-operation count of the DP, to decide whether to run it."""
-    k = cands.n_regions if terminals is None else terminals
+    """Rough element-operation count of the DP (merges plus grow passes), to budget it.
+
+    Infinite when the table would not fit in ``MAX_TABLE_BYTES``.
+    """
+    bits = _terminal_bits(cands, cands.n_regions if terminals is None else int(terminals))
     n = cands.nodes.size
+    if (1 << bits) * n * 2 > MAX_TABLE_BYTES:
+        return float("inf")
+    n_merge = _merge_first_order(cands)[1]
     e = 2 * cands.edges.shape[0] + n
-    return 0.5 * 3.0 ** k * n + 2.0 ** k * e * 20
+    return 0.5 * 3.0 ** bits * n_merge + 2.0 ** bits * e * 4
 
 
 def solve_steiner(cands: Candidates, bounds: CountBounds, total_free: int,
                   upper: int, terminals: int | None = None) -> SteinerOutcome:
     """Exact minimum of J over all region subsets (``upper``: cost of a known repair).
 
-    With ``terminals`` = q < k only the q largest regions are terminals; the others stay
-    zero-weight nodes and are counted as kept for free. That relaxes J (J falls with
-    the kept size and rises with the tree, and the tree of a subset costs at most the
-    tree of a superset), so ``cost`` is then a lower bound on the optimum and
+    With ``terminals`` = q < k only the q largest regions are decided exactly; the
+    others stay zero-weight nodes and are counted as kept for free. That relaxes J (J
+    falls with the kept size and rises with the tree, and the tree of a subset costs at
+    most the tree of a superset), so ``cost`` is then a lower bound on the optimum and
     ``choice`` (a tree over the chosen terminals) a starting point, not an optimum.
     """
     k = cands.n_regions if terminals is None else int(terminals)
-    free_bonus = int(cands.sizes[k:].sum())
+    if k < 1:
+        raise ValueError("the DP needs at least one region")
     cap = upper + 1
     if cap >= 16000:
-        raise ValueError("upper bound too large for int16 DP")
-    # int8 halves memory traffic; a sum of two capped values must still fit.
-    dtype = np.int8 if 2 * cap <= 127 else np.int16
+        raise ValueError("upper bound too large for the int16 DP")
+    rooted = bool(cands.fixed[0])
+    bits = _terminal_bits(cands, k)
     order, n_merge = _merge_first_order(cands)
     rank = np.empty_like(order)
     rank[order] = np.arange(order.size)
-    edges = rank[cands.edges]
-    w = cands.weights[order].astype(dtype)
-    hood = _Neighbourhood(edges, order.size)
-    dp = np.full((1 << k, order.size), cap, dtype=dtype)
-    by_level = _masks_by_popcount(k)
-    first = np.full((k, order.size), cap, dtype=dtype)
-    first[np.arange(k), np.arange(k)] = 0
-    dp[1 << np.arange(k)] = _grow(first, hood, w, cap)
-    for level in range(2, k + 1):
-        masks = by_level[level]
-        merged = np.full((masks.size, order.size), cap, dtype=dtype)
-        merged[:, :n_merge] = _merge(dp, masks, level, w, cap, n_merge)
-        dp[masks] = _grow(merged, hood, w, cap)
-    best_mask, best_cost = _best_subset(dp, cands, bounds, total_free, cap, k, free_bonus)
-    nodes = [int(order[v]) for v in _reconstruct(dp, best_mask, hood, w, k)]
+    ptr, idx = _csr(rank[cands.edges], order.size)
+    w = cands.weights[order].astype(np.int16)
+    # Regions come first in ``order``, so region r is node r of the DP.
+    term_nodes = np.arange(1 if rooted else 0, k, dtype=np.int64)
+    dp = np.empty((1 << bits, order.size), dtype=np.int16)
+    _fill_table(dp, term_nodes, ptr, idx, w, n_merge, cap)
+    sizes = np.asarray(cands.sizes, dtype=np.int64)
+    root_size = int(sizes[0]) if rooted else 0
+    free_bonus = int(sizes[k:].sum())
+    mask, cost = _best_subset(dp, term_nodes, sizes[term_nodes], bounds, total_free, cap,
+                              rooted, root_size + free_bonus)
+    if mask == 0:
+        nodes = [0]  # the root alone
+    else:
+        start = 0 if rooted else int(term_nodes[_lowest_bit(mask)])
+        nodes = [int(order[v]) for v in _reconstruct(dp, mask, start, term_nodes, ptr, idx,
+                                                      w, n_merge)]
     regions = cands.n_regions
     kept = frozenset(int(cands.nodes[v]) for v in nodes if v < regions)
     tunnel = frozenset(int(cands.nodes[v]) for v in nodes if v >= regions)
-    return SteinerOutcome(choice=Choice(kept, tunnel), cost=best_cost)
+    return SteinerOutcome(choice=Choice(kept, tunnel), cost=int(cost))
+
+
+def _terminal_bits(cands: Candidates, terminals: int) -> int:
+    """Terminals of the DP table: the decided regions, less the root when there is one."""
+    return max(0, terminals - 1) if cands.fixed[0] else terminals
 
 
 def _merge_first_order(cands: Candidates) -> tuple[np.ndarray, int]:
@@ -103,98 +122,102 @@ def _merge_first_order(cands: Candidates) -> tuple[np.ndarray, int]:
     return np.r_[np.arange(k), branching, other].astype(np.int64), k + branching.size
 
 
-def _masks_by_popcount(k: int) -> list[np.ndarray]:
-    masks = np.arange(1 << k, dtype=np.int64)
-    pop = np.zeros(1 << k, dtype=np.int64)
-    for bit in range(k):
-        pop += (masks >> bit) & 1
-    return [masks[pop == level] for level in range(k + 1)]
+def _csr(edges: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Neighbour lists of an undirected edge list as (pointer, index) arrays."""
+    if edges.size == 0:
+        return np.zeros(n + 1, np.int64), np.zeros(0, np.int64)
+    u = np.r_[edges[:, 0], edges[:, 1]]
+    v = np.r_[edges[:, 1], edges[:, 0]]
+    sort = np.argsort(u, kind="stable")
+    ptr = np.zeros(n + 1, np.int64)
+    np.cumsum(np.bincount(u, minlength=n), out=ptr[1:])
+    return ptr, v[sort].astype(np.int64)
 
 
-class _Neighbourhood:
-    """Neighbour lists for vectorised relaxation: a padded table for degree <= 4 (every
-    obstacle cell) plus explicit lists for the few high-degree region nodes."""
-
-    def __init__(self, edges: np.ndarray, n: int) -> None:
-        lists: list[list[int]] = [[v] for v in range(n)]  # self-loop pads harmlessly
-        for u, v in edges:
-            lists[int(u)].append(int(v))
-            lists[int(v)].append(int(u))
-        self.table = np.array([(nb + [v] * 5)[:5] for v, nb in enumerate(lists)],
-                              dtype=np.int64)
-        self.wide = [(v, np.array(nb, dtype=np.int64)) for v, nb in enumerate(lists)
-                     if len(nb) > 5]
-        self.lists = lists
+def _lowest_bit(mask: int) -> int:
+    return (mask & -mask).bit_length() - 1
 
 
-def _grow(x: np.ndarray, hood: _Neighbourhood, w: np.ndarray, cap: int) -> np.ndarray:
-    """Shortest-path closure of each row (a batch of subsets), in row chunks.
-
-    Works node-major (nodes x subsets) so every gather moves contiguous rows.
-    """
-    n = x.shape[1]
-    rows = max(1, _CHUNK // max(1, 5 * n))
-    out = np.empty_like(x)
-    weight = w[:, None]
-    for lo in range(0, x.shape[0], rows):
-        block = np.ascontiguousarray(x[lo:lo + rows].T)
-        while True:
-            relaxed = block[hood.table[:, 0]]
-            for j in range(1, 5):
-                np.minimum(relaxed, block[hood.table[:, j]], out=relaxed)
-            for v, nb in hood.wide:
-                relaxed[v] = block[nb].min(axis=0)
-            relaxed += weight
-            np.minimum(relaxed, cap, out=relaxed)
-            np.minimum(relaxed, block, out=relaxed)
-            if np.array_equal(relaxed, block):
-                break
-            block = relaxed
-        out[lo:lo + rows] = block.T
-    return out
-
-
-def _submask_table(masks: np.ndarray, level: int) -> np.ndarray:
-    """For each mask S, the proper submasks A holding S's lowest bit (one row per S)."""
-    bits = np.zeros((masks.size, level), dtype=np.int64)
-    rest = masks.copy()
-    for j in range(level):
-        low = rest & -rest
-        bits[:, j] = low
-        rest ^= low
-    combos = (np.arange((1 << (level - 1)) - 1)[:, None] >> np.arange(level - 1)) & 1
-    return bits[:, :1] + bits[:, 1:] @ combos.T
+@numba.njit(cache=True, nogil=True)
+def _fill_table(dp, term_nodes, ptr, idx, w, n_merge, cap):  # pragma: no cover - compiled
+    """All rows of the table in increasing mask order: merge (or a terminal), then grow."""
+    n = dp.shape[1]
+    head = np.empty(cap + 1, np.int64)
+    entries = n + idx.size + 1
+    nxt = np.empty(entries, np.int64)
+    node = np.empty(entries, np.int64)
+    for s in range(1, dp.shape[0]):
+        row = dp[s]
+        row[:] = cap
+        low = s & -s
+        if s == low:
+            bit = 0
+            while (1 << bit) != s:
+                bit += 1
+            row[term_nodes[bit]] = 0
+        else:
+            rest = s ^ low
+            sub = (rest - 1) & rest
+            while True:
+                a = dp[low | sub]
+                b = dp[s ^ (low | sub)]
+                for v in range(n_merge):
+                    t = a[v] + b[v] - w[v]
+                    if t < row[v]:
+                        row[v] = t
+                if sub == 0:
+                    break
+                sub = (sub - 1) & rest
+        _grow_row(row, ptr, idx, w, cap, head, nxt, node)
 
 
-def _merge(dp: np.ndarray, masks: np.ndarray, level: int, w: np.ndarray,
-           cap: int, n: int) -> np.ndarray:
-    """Merged values at the first ``n`` nodes for every mask of one level."""
-    subs = _submask_table(masks, level)
-    rows = max(1, _CHUNK // max(1, subs.shape[1] * n))
-    out = np.empty((masks.size, n), dtype=dp.dtype)
-    head = dp[:, :n]
-    for lo in range(0, masks.size, rows):
-        a = subs[lo:lo + rows]
-        b = masks[lo:lo + rows, None] ^ a
-        total = head[a] + head[b]  # (rows, submasks, n)
-        best = total.min(axis=1)
-        best -= w[:n]
-        np.minimum(best, cap, out=best)
-        out[lo:lo + rows] = best
-    return out
+@numba.njit(cache=True, nogil=True)
+def _grow_row(row, ptr, idx, w, cap, head, nxt, node):  # pragma: no cover - compiled
+    """Shortest-path closure of one row: a bucket queue over values 0..cap-1."""
+    head[:] = -1
+    count = 0
+    for v in range(row.size):
+        d = row[v]
+        if d < cap:
+            node[count] = v
+            nxt[count] = head[d]
+            head[d] = count
+            count += 1
+    for d in range(cap):
+        while head[d] != -1:
+            e = head[d]
+            head[d] = nxt[e]
+            v = node[e]
+            if row[v] != d:
+                continue  # stale entry: v was lowered after it was queued
+            for j in range(ptr[v], ptr[v + 1]):
+                u = idx[j]
+                nd = d + w[u]
+                if nd < row[u]:
+                    row[u] = nd
+                    if nd < cap:
+                        node[count] = u
+                        nxt[count] = head[nd]
+                        head[nd] = count
+                        count += 1
 
 
-def _best_subset(dp: np.ndarray, cands: Candidates, bounds: CountBounds, total_free: int,
-                 cap: int, k: int, free_bonus: int) -> tuple[int, int]:
-    masks = np.arange(1, 1 << k, dtype=np.int64)
+def _best_subset(dp: np.ndarray, term_nodes: np.ndarray, term_sizes: np.ndarray,
+                 bounds: CountBounds, total_free: int, cap: int, rooted: bool,
+                 base_size: int) -> tuple[int, int]:
+    """The mask of least J and that J (mask 0 = the root alone, rooted only)."""
+    bits = term_nodes.size
+    masks = np.arange(0 if rooted else 1, 1 << bits, dtype=np.int64)
     low = np.zeros(masks.size, dtype=np.int64)
-    size = np.zeros(masks.size, dtype=np.int64)
-    for bit in range(k - 1, -1, -1):
+    size = np.full(masks.size, base_size, dtype=np.int64)
+    for bit in range(bits - 1, -1, -1):
         has = ((masks >> bit) & 1).astype(bool)
-        low[has] = bit
-        size[has] += int(cands.sizes[bit])
-    tree = dp[masks, low].astype(np.int64)
-    size += free_bonus
+        low[has] = term_nodes[bit]
+        size[has] += int(term_sizes[bit])
+    tree = np.zeros(masks.size, dtype=np.int64) if bits == 0 else (
+        dp[masks, 0] if rooted else dp[masks, low]).astype(np.int64)
+    if rooted:
+        tree[masks == 0] = 0
     free = size + tree
     cost = (total_free - size) + tree + np.maximum(0, free - bounds.free_hi) \
         + np.maximum(0, bounds.free_lo - free)
@@ -203,42 +226,45 @@ def _best_subset(dp: np.ndarray, cands: Candidates, bounds: CountBounds, total_f
     return int(masks[pick]), int(cost[pick])
 
 
-def _reconstruct(dp: np.ndarray, mask: int, hood: _Neighbourhood, w: np.ndarray,
-                 k: int) -> set[int]:
-    """Nodes of a tree attaining dp[mask][lowest region of mask]."""
-    low = (mask & -mask).bit_length() - 1
+def _reconstruct(dp: np.ndarray, mask: int, start: int, term_nodes: np.ndarray,
+                 ptr: np.ndarray, idx: np.ndarray, w: np.ndarray, n_merge: int) -> set[int]:
+    """Nodes of a tree attaining dp[mask][start]."""
+    bit_of = {int(t): b for b, t in enumerate(term_nodes)}
     nodes: set[int] = set()
-    stack = [(mask, low)]
+    stack = [(mask, start)]
     while stack:
         s, v = stack.pop()
         nodes.add(v)
         value = int(dp[s, v])
-        if s == 1 << v and v < k and value == 0:
+        if v in bit_of and s == 1 << bit_of[v] and value == 0:
             continue
-        split = _find_split(dp, s, v, value, int(w[v]))
-        if split is not None:
+        split = _find_split(dp, s, v, value, int(w[v])) if v < n_merge else -1
+        if split >= 0:
             stack.append((split, v))
             stack.append((s ^ split, v))
             continue
-        for u in hood.lists[v]:
-            if u != v and int(dp[s, u]) + int(w[v]) == value:
-                stack.append((s, int(u)))
+        for j in range(ptr[v], ptr[v + 1]):
+            u = int(idx[j])
+            if int(dp[s, u]) + int(w[v]) == value:
+                stack.append((s, u))
                 break
         else:
             raise AssertionError("Steiner DP reconstruction failed")
     return nodes
 
 
-def _find_split(dp: np.ndarray, s: int, v: int, value: int, weight: int) -> int | None:
+@numba.njit(cache=True, nogil=True)
+def _find_split(dp, s, v, value, weight):  # pragma: no cover - compiled
+    """A proper submask A of s (holding its lowest bit) with the merge value, or -1."""
     if s & (s - 1) == 0:
-        return None
+        return -1
     low = s & -s
     rest = s ^ low
-    sub = rest
+    sub = (rest - 1) & rest
     while True:
         a = low | sub
-        if a != s and int(dp[a, v]) + int(dp[s ^ a, v]) - weight == value:
+        if dp[a, v] + dp[s ^ a, v] - weight == value:
             return a
         if sub == 0:
-            return None
+            return -1
         sub = (sub - 1) & rest
