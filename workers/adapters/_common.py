@@ -40,7 +40,7 @@ class ContractArgs:
 
 
 @dataclass(frozen=True)
-class Instance:
+class PreparedInstance:
     """The instance the adapter hands to the reference program.
 
     Attributes
@@ -83,7 +83,7 @@ def check_args(args: ContractArgs) -> None:
         raise InputError(f"the directory of --output {args.output} does not exist")
 
 
-def load_instance(args: ContractArgs, run_dir: Path) -> Instance:
+def load_instance(args: ContractArgs, run_dir: Path) -> PreparedInstance:
     """Read the contract's map and scen, write normalised copies into ``run_dir``.
 
     Raises
@@ -109,7 +109,7 @@ def load_instance(args: ContractArgs, run_dir: Path) -> Instance:
     map_file, scen_file = run_dir / _MAP_FILE, run_dir / _SCEN_FILE
     map_file.write_text(format_map(obstacles))
     scen_file.write_text(format_scen(chosen))
-    return Instance(obstacles, tuple(chosen), map_file, scen_file)
+    return PreparedInstance(obstacles, tuple(chosen), map_file, scen_file)
 
 
 def split_extra(extra: str, reserved: frozenset[str]) -> list[str]:
@@ -262,11 +262,11 @@ class ReferenceProgram(Protocol):
 
     name: str
 
-    def command(self, binary: str, extra: str, instance: Instance, args: ContractArgs) -> list[str]:
+    def command(self, binary: str, extra: str, instance: PreparedInstance, args: ContractArgs) -> list[str]:
         """The program's argv (writing any input files it needs into the run dir); raises InputError."""
         ...
 
-    def parse(self, run: ProgramRun, instance: Instance, args: ContractArgs) -> Outcome:
+    def parse(self, run: ProgramRun, instance: PreparedInstance, args: ContractArgs) -> Outcome:
         """Read the program's outputs after it ended."""
         ...
 
@@ -330,7 +330,7 @@ def transpose(configurations: list[list[tuple[int, int]]], agents: int) -> list[
 KEI_RESULT_FILE = "result.txt"
 
 
-def read_kei_result(program: str, run: ProgramRun, instance: Instance) -> tuple[dict[str, str], list] | Outcome:
+def read_kei_result(program: str, run: ProgramRun, instance: PreparedInstance) -> tuple[dict[str, str], list] | Outcome:
     """The key=value lines and configurations of a lacam3/pibt2 result file.
 
     Returns the Outcome to report instead when the program was killed, wrote no result
@@ -350,7 +350,7 @@ def read_kei_result(program: str, run: ProgramRun, instance: Instance) -> tuple[
     return values, configurations
 
 
-def check_kei_instance(values: dict[str, str], instance: Instance) -> None:
+def check_kei_instance(values: dict[str, str], instance: PreparedInstance) -> None:
     """Check that the program's ``starts=``/``goals=`` lines are the instance's (else it read another)."""
     for key, expected in (("starts", instance.starts), ("goals", instance.goals)):
         if key in values and parse_kei_cells(values[key]) != expected:
@@ -376,7 +376,7 @@ def require_float(values: dict[str, str], key: str) -> float:
     return number
 
 
-def contract_result(solver: str, outcome: Outcome, instance: Instance, args: ContractArgs, fallback_cpu: float) -> dict:
+def contract_result(solver: str, outcome: Outcome, instance: PreparedInstance, args: ContractArgs, fallback_cpu: float) -> dict:
     """The contract's JSON object for an outcome, with SoC and makespan recomputed from the paths.
 
     A search-based program has no makespan bound of its own: a solution longer than

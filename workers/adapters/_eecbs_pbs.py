@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from mapf import SolverStatus
 from workers.adapters._common import (
     ContractArgs,
-    Instance,
+    PreparedInstance,
     Outcome,
     OutputFormatError,
     ProgramRun,
@@ -62,7 +62,7 @@ class LiProgram:
     name: str
     lower_bound_column: str
 
-    def command(self, binary: str, extra: str, instance: Instance, args: ContractArgs) -> list[str]:
+    def command(self, binary: str, extra: str, instance: PreparedInstance, args: ContractArgs) -> list[str]:
         """The program's argv: the contract's values in its flags, then the registered extras."""
         return [
             binary,
@@ -75,7 +75,7 @@ class LiProgram:
             *split_extra(extra, _RESERVED),
         ]  # fmt: skip
 
-    def parse(self, run: ProgramRun, instance: Instance, args: ContractArgs) -> Outcome:
+    def parse(self, run: ProgramRun, instance: PreparedInstance, args: ContractArgs) -> Outcome:
         """Status and runtime from the stats CSV (or the stdout line), paths from the paths file."""
         if run.killed:
             message = f"{self.name} overran its time limit; killed after {run.wall_seconds:.1f} s"

@@ -19,7 +19,7 @@ from mapf import SolverStatus
 from workers.adapters._common import (
     KEI_RESULT_FILE,
     ContractArgs,
-    Instance,
+    PreparedInstance,
     Outcome,
     OutputFormatError,
     ProgramRun,
@@ -56,7 +56,7 @@ class Lacam3Program:
 
     name: str = "lacam3"
 
-    def command(self, binary: str, extra: str, instance: Instance, args: ContractArgs) -> list[str]:
+    def command(self, binary: str, extra: str, instance: PreparedInstance, args: ContractArgs) -> list[str]:
         """The program's argv: the contract's values in its flags, then the registered extras."""
         return [
             binary,
@@ -70,7 +70,7 @@ class Lacam3Program:
             *split_extra(extra, _RESERVED),
         ]  # fmt: skip
 
-    def parse(self, run: ProgramRun, instance: Instance, args: ContractArgs) -> Outcome:
+    def parse(self, run: ProgramRun, instance: PreparedInstance, args: ContractArgs) -> Outcome:
         """Status, times and counters from the result file; the status of a failure from stdout."""
         loaded = read_kei_result("lacam3", run, instance)
         if isinstance(loaded, Outcome):

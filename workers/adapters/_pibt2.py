@@ -22,7 +22,7 @@ from mapf import SolverStatus
 from workers.adapters._common import (
     KEI_RESULT_FILE,
     ContractArgs,
-    Instance,
+    PreparedInstance,
     Outcome,
     OutputFormatError,
     ProgramRun,
@@ -48,7 +48,7 @@ def map_file_reference(map_file: Path) -> str:
     return _CLIMB + str(map_file.resolve()).lstrip("/")
 
 
-def format_instance(instance: Instance, args: ContractArgs) -> str:
+def format_instance(instance: PreparedInstance, args: ContractArgs) -> str:
     """The text of a pibt2 instance file for the contract's values."""
     milliseconds = max(1, math.ceil(args.time_limit * 1000))
     lines = [
@@ -69,7 +69,7 @@ class Pibt2Program:
 
     name: str = "pibt2"
 
-    def command(self, binary: str, extra: str, instance: Instance, args: ContractArgs) -> list[str]:
+    def command(self, binary: str, extra: str, instance: PreparedInstance, args: ContractArgs) -> list[str]:
         """Write the instance file; the argv is ``-i instance.txt -s PIBT -o result.txt`` and the extras."""
         words = split_extra(extra, _RESERVED)
         instance_file = instance.map_file.parent / _INSTANCE_FILE
@@ -77,7 +77,7 @@ class Pibt2Program:
         solver = [] if any(word.split("=", 1)[0] in _SOLVER_FLAGS for word in words) else ["-s", "PIBT"]
         return [binary, "-i", str(instance_file), *solver, "-o", KEI_RESULT_FILE, *words]
 
-    def parse(self, run: ProgramRun, instance: Instance, args: ContractArgs) -> Outcome:
+    def parse(self, run: ProgramRun, instance: PreparedInstance, args: ContractArgs) -> Outcome:
         """Status from ``solved`` and how the run ended (step limit or time), paths from the plan."""
         loaded = read_kei_result("pibt2", run, instance)
         if isinstance(loaded, Outcome):
