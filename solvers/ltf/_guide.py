@@ -247,6 +247,7 @@ class GuidePlanner:
         # Goals never change in classical MAPF, so the official reset of the dynamic costs
         # on a goal change never fires: counts start at zero and only grow.
         self.dynamic = np.zeros((count, n), dtype=np.float64)
+        self._goal_rows = field.heuristic_rows(self._goal_ids)
         # Per agent: its last full path (cells to the goal), each cell's place on it, a
         # tie flag per place, the first place from which it is still the cheapest (a
         # fresh agent has none: n), and "goal unreachable".
@@ -260,6 +261,7 @@ class GuidePlanner:
         )
         self._buffers = (
             np.zeros(n), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64),
+            np.zeros(n, dtype=np.int64),
             np.zeros(4 * n + 4), np.zeros(4 * n + 4, dtype=np.int64), np.zeros(1, dtype=np.int64),
             np.zeros(1, dtype=np.int64),
         )
@@ -305,7 +307,7 @@ class GuidePlanner:
         flags = np.empty(count, dtype=np.int64)
         if count:
             plan_paths(self.graph.indptr, self.graph.indices, self.graph.cells, self.field.static64, self.dynamic,
-                       self.field.heuristic_rows(starts), self.field.row_of, self._goal_ids, agents, starts, self.obs_radius,
+                       self._goal_rows, self.field.row_of, self._goal_ids, agents, starts, self.obs_radius,
                        self._cache,
                        self._buffers, out_cells, out_counts, flags)
         self.cached += int((flags == 3).sum())

@@ -1,13 +1,13 @@
 """Compiled kernels of the guide planner: sightings, A* towards each agent, cached paths.
 
 Every agent's guide path is the shortest path from its cell to its goal under the cost
-of entering a cell, static(c) + dynamic_a(c), searched backwards from the goal (as the
-scipy Dijkstra of the reference planner did) by A* towards the agent's cell. Its heuristic,
-the static cost of going from the agent's cell to v, is consistent and exact where the
-agent has seen no one (dynamic costs are >= 0); each start cell's row is computed once
-per map. The search goes on until every
-cell with f <= the path's cost is settled, so that each path cell's next hop is known to
-be the only cheapest one, or is flagged as a tie.
+of entering a cell, static(c) + dynamic_a(c), searched by A* from the agent's cell. Its
+heuristic, the static cost from v to the goal, is consistent and exact where the agent
+has seen no one (dynamic costs are >= 0); each goal's row is computed once per map. The
+search goes on until every cell with f <= the path's cost is settled; then the cells on
+some cheapest path are marked from the goal back, and the path is read from the start
+choosing the next hop as the reference planner (a Dijkstra from the goal) would, or
+flagging a tie its heap order alone decides.
 
 Costs are float32 values >= 1 plus integer counts, so every sum here is a multiple of
 2^-23 below 2^29: float64 adds them exactly, in any order, and ties are exact ties.
@@ -106,16 +106,16 @@ def static_from(indptr, indices, costs_static, sources, out):
 
 
 @numba.njit(cache=True, nogil=True)
-def _search(indptr, indices, costs_static, dynamic_row, heuristic, goal, start, buffers, stamp):
-    """A* from ``goal`` towards ``start``; cost-to-goal in dist where seen[v] == stamp.
+def _search(indptr, indices, costs_static, dynamic_row, goal_row, goal, start, buffers, stamp):
+    """A* from ``start`` to ``goal``; cost from the start in dist where settled[v] == stamp.
 
-    Returns the cost of the path from start, or -1.0 when the goal is unreachable.
+    Goes on until every cell with f <= the path's cost is settled. Returns the path's
+    cost, or -1.0 when the goal is unreachable.
     """
-    dist, successor, seen, settled, keys, nodes, counters = buffers
-    dist[goal] = 0.0
-    successor[goal] = -1
-    seen[goal] = stamp
-    size = _heap_push(keys, nodes, 0, heuristic[goal], goal)
+    dist, _, seen, settled, _, keys, nodes, counters = buffers
+    dist[start] = 0.0
+    seen[start] = stamp
+    size = _heap_push(keys, nodes, 0, _to_goal(costs_static, goal_row, goal, start), start)
     best = -1.0
     while size > 0:
         key, u = keys[0], nodes[0]
@@ -126,30 +126,69 @@ def _search(indptr, indices, costs_static, dynamic_row, heuristic, goal, start, 
             break  # every cell that could be on a cheapest path is settled
         settled[u] = stamp
         counters[0] += 1
-        if u == start:
+        if u == goal:
             best = dist[u]
-        step = dist[u] + (costs_static[u] + dynamic_row[u])
         for e in range(indptr[u], indptr[u + 1]):
             v = indices[e]
+            step = dist[u] + (costs_static[v] + dynamic_row[v])
             if settled[v] == stamp or (seen[v] == stamp and dist[v] <= step):
                 continue
             dist[v] = step
-            successor[v] = u
             seen[v] = stamp
-            size = _heap_push(keys, nodes, size, step + heuristic[v], v)
+            size = _heap_push(keys, nodes, size, step + _to_goal(costs_static, goal_row, goal, v), v)
     return best
 
 
 @numba.njit(cache=True, nogil=True)
-def _is_tie(indptr, indices, costs_static, dynamic_row, v, buffers, stamp):
-    """Whether cell v has two or more next hops of equal least cost (all of them settled)."""
-    dist, _, _, settled, _, _, _ = buffers
-    cheapest = 0
+def _to_goal(costs_static, goal_row, goal, v):
+    """Static cost from v to the goal: the goal's row runs the other way (it enters v, not the goal)."""
+    return goal_row[v] - costs_static[v] + costs_static[goal]
+
+
+@numba.njit(cache=True, nogil=True)
+def _tight(costs_static, dynamic_row, dist, u, v):
+    """Whether the move u -> v lies on a cheapest path from the start to v."""
+    return abs(dist[u] + (costs_static[v] + dynamic_row[v]) - dist[v]) <= TIE_TOLERANCE
+
+
+@numba.njit(cache=True, nogil=True)
+def _mark_cheapest(indptr, indices, costs_static, dynamic_row, goal, buffers, stamp):
+    """Mark (optimal[v] = stamp) every cell on some cheapest path from the start to the goal."""
+    dist, stack, _, settled, optimal, _, _, _ = buffers
+    optimal[goal] = stamp
+    stack[0] = goal
+    top = 1
+    while top > 0:
+        top -= 1
+        x = stack[top]
+        for e in range(indptr[x], indptr[x + 1]):
+            w = indices[e]
+            if settled[w] == stamp and optimal[w] != stamp and _tight(costs_static, dynamic_row, dist, w, x):
+                optimal[w] = stamp
+                stack[top] = w
+                top += 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _next_hop(indptr, indices, costs_static, dynamic_row, v, buffers, stamp):
+    """(the reference's next hop from cell v on a cheapest path, whether the choice is a tie).
+
+    The reference Dijkstra scans cells from the goal in order of their cost to it and
+    keeps, as v's next hop, the first scanned cell that reaches v at its least cost:
+    among the cheapest next hops, the one nearest the goal (the largest cost from the
+    start). Only next hops equally near the goal are left to its heap: a tie.
+    """
+    dist, _, _, settled, optimal, _, _, _ = buffers
+    best, count = -1, 0
     for e in range(indptr[v], indptr[v + 1]):
         u = indices[e]
-        if settled[u] == stamp and abs(dist[u] + (costs_static[u] + dynamic_row[u]) - dist[v]) <= TIE_TOLERANCE:
-            cheapest += 1
-    return cheapest > 1
+        if optimal[u] != stamp or settled[u] != stamp or not _tight(costs_static, dynamic_row, dist, v, u):
+            continue
+        if best < 0 or dist[u] > dist[best] + TIE_TOLERANCE:
+            best, count = u, 1
+        elif abs(dist[u] - dist[best]) <= TIE_TOLERANCE:
+            count += 1
+    return best, count > 1
 
 
 @numba.njit(cache=True, nogil=True)
@@ -160,8 +199,8 @@ def plan_paths(indptr, indices, cells, costs_static, dynamic, static_rows, row_o
     ``buffers`` = search scratch arrays, then (settled cells,) counters, then (stamp,).
     ``cache`` = (path, length, path_position, tie, usable_from, unreachable) per agent;
     ``out_cells[j]`` receives agent j's window path (``out_counts[j]`` cells, from its
-    own); ``static_rows[row_of[c]]`` is the static cost from cell c to every cell, for
-    every start c; ``out_flags[j]`` is 0 (path), 1 (no path: goal unreachable), 2 (a tie on the
+    own); ``static_rows[row_of[g]]`` is the static cost from cell g to every cell, for
+    every goal g; ``out_flags[j]`` is 0 (path), 1 (no path: goal unreachable), 2 (a tie on the
     window path: the caller resolves it), 3 (like 0, read from the cache).
     """
     path, length, path_position, tie, usable_from, unreachable = cache
@@ -179,7 +218,8 @@ def plan_paths(indptr, indices, cells, costs_static, dynamic, static_rows, row_o
             stamps[0] += 1
             stamp = stamps[0]
             dynamic_row = dynamic[a]
-            if _search(indptr, indices, costs_static, dynamic_row, static_rows[row_of[start]], goal_ids[a], start,
+            goal = goal_ids[a]
+            if _search(indptr, indices, costs_static, dynamic_row, static_rows[row_of[goal]], goal, start,
                        search_buffers, stamp) < 0.0:
                 unreachable[a] = True
                 out_counts[j] = 0
@@ -187,14 +227,16 @@ def plan_paths(indptr, indices, cells, costs_static, dynamic, static_rows, row_o
                 continue
             for i in range(length[a]):
                 path_position[a, path[a, i]] = -1
-            successor = search_buffers[1]
+            _mark_cheapest(indptr, indices, costs_static, dynamic_row, goal, search_buffers, stamp)
             v, i = start, 0
-            while v >= 0:
+            while True:
                 path[a, i] = v
                 path_position[a, v] = i
-                tie[a, i] = _is_tie(indptr, indices, costs_static, dynamic_row, v, search_buffers, stamp) if v != goal_ids[a] else False
-                v = successor[v]
+                tie[a, i] = False
                 i += 1
+                if v == goal:
+                    break
+                v, tie[a, i - 1] = _next_hop(indptr, indices, costs_static, dynamic_row, v, search_buffers, stamp)
             length[a] = i
             usable_from[a] = 0
         first = path_position[a, start]
