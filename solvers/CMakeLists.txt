@@ -15,6 +15,8 @@ add_compile_options(-Wall -Wextra)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 find_package(Threads REQUIRED)
+# Component tests of the core and the solvers: `ctest --test-dir solvers/build`.
+enable_testing()
 
 add_subdirectory(core)
 

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "checker.hpp"
 #include "distance_table.hpp"
 #include "json_writer.hpp"
 #include "movingai.hpp"
@@ -17,24 +18,7 @@
 
 namespace {
 
-class Checker {
- public:
-  void expect(bool condition, const std::string& what) {
-    ++checks_;
-    if (!condition) {
-      ++failures_;
-      std::cout << "FAIL: " << what << "\n";
-    }
-  }
-  int finish() const {
-    std::cout << checks_ - failures_ << "/" << checks_ << " checks passed\n";
-    return failures_ == 0 ? 0 : 1;
-  }
-
- private:
-  int checks_ = 0;
-  int failures_ = 0;
-};
+using mapf::Checker;
 
 mapf::Grid small_grid() {
   std::istringstream text("type octile\r\nheight 3\r\nwidth 4 \r\nmap\r\n....\r\n.@..  \r\n....\r\n");
