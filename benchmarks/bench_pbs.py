@@ -135,6 +135,13 @@ def released_instances(data_dir: Path, work: Path) -> list[tuple[str, int, Path,
 
 
 
+def git_commit(binary: Path) -> str:
+    """The commit of the git work tree holding `binary`, or 'unknown' outside one."""
+    proc = subprocess.run(["git", "-C", str(binary.resolve().parent), "rev-parse", "HEAD"],
+                          capture_output=True, text=True, check=False)
+    return proc.stdout.strip() if proc.returncode == 0 else "unknown"
+
+
 def fmt(run: Run | None) -> str:
     """status, OS CPU seconds, SoC and high-level expansions of one run as table cells."""
     if run is None:
@@ -157,8 +164,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--binary", type=Path, default=DEFAULT_BINARY)
     parser.add_argument("--data", type=Path, default=DEFAULT_DATA)
     parser.add_argument("--output", type=Path, default=DEFAULT_OUTPUT)
-    parser.add_argument("--reference", type=Path, default=None,
-                        help="reference PBS binary (github.com/Jiaoyang-Li/PBS, built outside the project)")
+    parser.add_argument("--reference", type=Path, default=os.environ.get("QDMAPPER_REFERENCE_PBS"),
+                        help="reference PBS binary (github.com/Jiaoyang-Li/PBS, built outside the "
+                             "project); default: $QDMAPPER_REFERENCE_PBS")
+    parser.add_argument("--reference-version", default=None,
+                        help="the reference's commit, for the report (default: asked of git in "
+                             "the folders above the binary)")
+    parser.add_argument("--skip-figures", action="store_true",
+                        help="do not rerun the reference figures of shared/notes/solvers.md")
     parser.add_argument("--time-limit", type=float, default=20.0)
     parser.add_argument("--agents", type=int, nargs="+", default=[10, 25, 50, 75, 100])
     parser.add_argument("--scens", nargs="+", default=["even-1", "random-1"])
@@ -168,6 +181,9 @@ def main(argv: list[str] | None = None) -> int:
     if not args.binary.is_file():
         sys.exit(f"{args.binary} missing; build: cmake -S solvers -B solvers/build && "
                  "cmake --build solvers/build -j2")
+    if args.reference is not None:
+        args.reference = Path(args.reference)
+        args.reference_version = args.reference_version or git_commit(args.reference)
     if not (args.data / "mapf-benchmark").is_dir():
         sys.exit(f"benchmark data not found under {args.data}")
 
@@ -200,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
             all_ours += ours_runs
             per_map.append(f"| {name} | {solved_count(ours_runs)} | {median_cpu(ours_runs)} "
                            f"| {solved_count(ref_runs) if ref_runs else '-'} | {median_cpu(ref_runs)} |")
-        for name, scen, agents, figure in REFERENCE_FIGURES:
+        for name, scen, agents, figure in ([] if args.skip_figures else REFERENCE_FIGURES):
             map_path, scen_paths = extract(args.data, work, name, [scen])
             ours, ref = both(map_path, scen_paths[scen], agents, work)
             all_ours.append(ours)
@@ -224,7 +240,10 @@ def main(argv: list[str] | None = None) -> int:
         f"- date: {now}",
         f"- settings: time limit {args.time_limit:g} CPU s, seed 0, makespan limit 1000 (default);"
         f" scenarios {', '.join(args.scens)}; agents {', '.join(map(str, args.agents))}",
-        f"- reference: {'`' + str(args.reference) + '` (J. Li, PBS with SIPP) run in the same process' if args.reference else 'not run'}",
+        "- reference: " + (f"J. Li's PBS (github.com/Jiaoyang-Li/PBS, commit {args.reference_version}, "
+                           "SIPP low level, its defaults) run in the same process"
+                           if args.reference else "not run"),
+        f"- load average at the end (1, 5, 15 min): {', '.join(f'{x:.1f}' for x in os.getloadavg())}",
         "",
         "CPU = OS-measured child CPU seconds (process start and file reading included); a",
         "failed run counts with the CPU it used (about the limit for a timeout). HL = high-",
