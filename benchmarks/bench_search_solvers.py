@@ -5,7 +5,7 @@ on the same instances: first k rows of even/random scenarios of six 32x32 maps, 
 paper's released CBS/EECBS maps (50 agents, 5 instances each). Writes a markdown report.
 
     python benchmarks/bench_search_solvers.py --solver eecbs --suboptimality 1.2 \
-        --reference /tmp/ref/EECBS/build/eecbs --out benchmarks/results/eecbs.md
+        --reference PATH/TO/EECBS/build/eecbs --out benchmarks/results/eecbs.md
 """
 
 import argparse
