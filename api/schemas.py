@@ -1,8 +1,17 @@
-"""HTTP response schemas (requests are services.ExperimentConfig)."""
+"""HTTP response schemas and path-parameter types (requests are services.ExperimentConfig and ValidationRequest)."""
 
+from typing import Annotated
+
+from fastapi import Path
 from pydantic import BaseModel, Field
 
-from services import ValidationRow
+from services import SQLITE_INTEGER_MAX, ValidationRow
+
+# Path ids: an integer SQLite cannot store names nothing, so it is a 404 (see api.app), not a 500.
+ExperimentId = Annotated[int, Path(ge=1, le=SQLITE_INTEGER_MAX, description="an experiment's id")]
+ValidationId = Annotated[int, Path(ge=1, le=SQLITE_INTEGER_MAX, description="a validation job's id")]
+CellIndex = Annotated[int, Path(ge=0, le=SQLITE_INTEGER_MAX, description="an archive cell's flat index")]
+InstanceIndex = Annotated[int, Path(ge=0, le=SQLITE_INTEGER_MAX, description="an instance's number, from 0")]
 
 
 class SubmitResponse(BaseModel):
@@ -43,6 +52,8 @@ class CellOut(BaseModel):
     per_algorithm: dict[str, dict[str, float]]
     evaluation_id: int
     node: str = Field(description="the Ray node that evaluated the map")
+    no_solution_runs: dict[str, int] = Field(default_factory=dict,
+                                             description="per algorithm, runs that proved no solution (PBS)")
     map_url: str
 
 

@@ -390,8 +390,8 @@ class ExperimentFigures:
         """Config, colour scale and every filled cell with its shown value."""
         config = self.coordinator.config(self.coordinator.experiment(experiment_id))
         cells = []
+        no_solution = self.coordinator.no_solution_runs(experiment_id)
         for cell, evaluation in self.coordinator.archive(experiment_id):
-            runs = self.coordinator.runs(evaluation)
             cells.append(CellValue(
                 index=cell.cell_index,
                 grid_index=tuple(cell.grid_index),
@@ -399,7 +399,7 @@ class ExperimentFigures:
                 value=float(self.value(config, evaluation)),
                 objective=cell.objective,
                 evaluation_id=evaluation.id,
-                no_solution=tuple(sorted({run.algorithm for run in runs if run.status == "no_solution"})),
+                no_solution=tuple(sorted(no_solution.get(evaluation.id, {}))),
             ))  # fmt: skip
         return ArchiveFigureData(config, self.scale(config, [c.value for c in cells]), cells)
 

@@ -27,6 +27,7 @@ from sqlalchemy import (
     UniqueConstraint,
     create_engine,
     event,
+    func,
     inspect,
     select,
     update,
@@ -115,6 +116,7 @@ class EvaluationRow(Base):
     agents: Mapped[int] = mapped_column(Integer, default=0)
     timings: Mapped[dict] = mapped_column("timings_json", JSON, default=dict)
     node: Mapped[str] = mapped_column(String(200), default="")
+    system_failure: Mapped[bool] = mapped_column(Boolean, default=False)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
 
@@ -265,6 +267,20 @@ class Store:
                 select(EvaluationRow).where(EvaluationRow.experiment_id == experiment_id, EvaluationRow.iteration == iteration)
             )
             return {row.batch_index: row for row in rows}
+
+    def no_solution_runs(self, experiment_id: int) -> dict[int, dict[str, int]]:
+        """Per elite evaluation of an experiment's archive, the count of ``no_solution`` runs per algorithm (one query)."""
+        query = (
+            select(RunRow.evaluation_id, RunRow.algorithm, func.count())
+            .join(ArchiveCellRow, ArchiveCellRow.evaluation_id == RunRow.evaluation_id)
+            .where(ArchiveCellRow.experiment_id == experiment_id, RunRow.status == "no_solution")
+            .group_by(RunRow.evaluation_id, RunRow.algorithm)
+        )
+        counts: dict[int, dict[str, int]] = {}
+        with self.session() as session:
+            for evaluation_id, algorithm, count in session.execute(query):
+                counts.setdefault(evaluation_id, {})[algorithm] = count
+        return counts
 
     def evaluations(self, experiment_id: int) -> list[EvaluationRow]:
         """Every evaluation of an experiment, in the order CMA-MAE was told them."""

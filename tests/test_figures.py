@@ -63,6 +63,7 @@ def test_cells_are_on_the_paper_scale(client, experiment):
         assert cell["value"] == pytest.approx(archive[cell["index"]]["per_algorithm"]["pibt"]["success_rate"])
         runs = client.get(f"/experiments/{experiment_id}/archive/{cell['index']}").json()["runs"]
         assert cell["no_solution"] == sorted({r["algorithm"] for r in runs if r["status"] == "no_solution"})
+        assert cell["no_solution"] == sorted(archive[cell["index"]]["no_solution_runs"])
 
 
 def test_runtime_and_difference_scales_are_fixed(experiment):

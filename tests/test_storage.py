@@ -5,6 +5,7 @@ import threading
 from pathlib import Path
 
 from alembic import command
+from alembic.script import ScriptDirectory
 from sqlalchemy import create_engine, event
 
 from services import Settings
@@ -31,7 +32,11 @@ def _filled_store(tmp_path: Path, cells: int = 3) -> tuple[Store, int]:
     for index in range(cells):
         run = RunRow(algorithm="pibt", instance=0, status="solved", reason="", cpu_seconds=0.1, wall_seconds=0.1,
                      num_agents=3, agents_at_goal=3, soc=9, makespan=4, counters={"steps": 4})  # fmt: skip
-        evaluation_id = store.add_evaluation(_evaluation(experiment_id, index), [run])
+        runs = [run]
+        if index == 1:  # PBS proved two of this map's instances unsolvable
+            runs += [RunRow(algorithm="pbs", instance=i, status="no_solution", reason="", cpu_seconds=0.2, wall_seconds=0.2,
+                            num_agents=3, agents_at_goal=0, counters={}) for i in (0, 1)]  # fmt: skip
+        evaluation_id = store.add_evaluation(_evaluation(experiment_id, index), runs)
         archive.append(ArchiveCellRow(experiment_id=experiment_id, cell_index=10 + index, grid_index=[1, index],
                                       measures=[1.0, 2.0 * index], objective=float(index), evaluation_id=evaluation_id))
     store.replace_archive(experiment_id, archive, iterations_done=1, qd_score=3.0, coverage=0.1)
@@ -47,6 +52,12 @@ def test_rows_come_back_decoded_with_enum_statuses(tmp_path):
     assert cell.grid_index == [1, 0] and evaluation.repair == {"hamming": 0} and evaluation.node == "node-a"
     assert store.runs(evaluation.id)[0].counters == {"steps": 4}
     assert [row.batch_index for row in store.evaluations(experiment_id)] == [0, 1, 2]
+
+
+def test_no_solution_runs_are_counted_per_elite_and_algorithm(tmp_path):
+    store, experiment_id = _filled_store(tmp_path)
+    by_cell = {cell.cell_index: evaluation.id for cell, evaluation in store.archive(experiment_id)}
+    assert store.no_solution_runs(experiment_id) == {by_cell[11]: {"pbs": 2}}
 
 
 def test_an_archive_is_read_in_one_query(tmp_path):
@@ -92,7 +103,7 @@ def test_yesterdays_database_is_upgraded_and_its_data_kept(tmp_path):
     row = store.experiment(1)
     assert row.status is JobStatus.DONE and row.config == {"name": "old"} and row.coverage == 0.25
     with sqlite3.connect(path) as db:
-        assert db.execute("select version_num from alembic_version").fetchall() == [("0002",)]
+        assert db.execute("select version_num from alembic_version").fetchall() == [(ScriptDirectory.from_config(config).get_current_head(),)]
         columns = {line[1] for line in db.execute("pragma table_info(experiments)")}
     assert "heartbeat_at" not in columns and "best_metric" not in columns
     upgrade_schema(store.engine)  # idempotent at head

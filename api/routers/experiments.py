@@ -5,7 +5,7 @@ import json
 from fastapi import APIRouter, Response, status
 
 from api._dependencies import CoordinatorDep
-from api.schemas import CellOut, EliteOut, ExperimentOut, RunOut, SubmitResponse
+from api.schemas import CellIndex, CellOut, EliteOut, ExperimentId, ExperimentOut, InstanceIndex, RunOut, SubmitResponse
 from services import ExperimentConfig
 
 router = APIRouter(prefix="/experiments", tags=["experiments"])
@@ -27,24 +27,24 @@ def list_experiments(coordinator: CoordinatorDep) -> list[ExperimentOut]:
 
 
 @router.get("/{experiment_id}", response_model=ExperimentOut)
-def get_experiment(experiment_id: int, coordinator: CoordinatorDep) -> ExperimentOut:
+def get_experiment(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> ExperimentOut:
     """Status, progress, QD score, coverage, best objective, rate and ETA."""
     return ExperimentOut(**coordinator.progress(coordinator.experiment(experiment_id)))
 
 
 @router.get("/{experiment_id}/config", response_model=ExperimentConfig)
-def get_config(experiment_id: int, coordinator: CoordinatorDep) -> ExperimentConfig:
+def get_config(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> ExperimentConfig:
     """The config the experiment runs with (defaults filled in)."""
     return coordinator.config(coordinator.experiment(experiment_id))
 
 
 @router.post("/{experiment_id}/cancel", response_model=ExperimentOut)
-def cancel(experiment_id: int, coordinator: CoordinatorDep) -> ExperimentOut:
+def cancel(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> ExperimentOut:
     """Cancel a queued experiment, or stop a running one after its current maps."""
     return ExperimentOut(**coordinator.progress(coordinator.cancel(experiment_id)))
 
 
-def _cell_out(experiment_id: int, cell, evaluation) -> dict:
+def _cell_out(experiment_id: int, cell, evaluation, no_solution: dict[int, dict[str, int]]) -> dict:
     return {
         "index": cell.cell_index,
         "grid_index": cell.grid_index,
@@ -53,26 +53,28 @@ def _cell_out(experiment_id: int, cell, evaluation) -> dict:
         "per_algorithm": evaluation.per_algorithm,
         "evaluation_id": evaluation.id,
         "node": evaluation.node,
+        "no_solution_runs": no_solution.get(evaluation.id, {}),
         "map_url": f"/experiments/{experiment_id}/archive/{cell.cell_index}/map",
     }
 
 
 @router.get("/{experiment_id}/archive", response_model=list[CellOut])
-def archive(experiment_id: int, coordinator: CoordinatorDep) -> list[CellOut]:
+def archive(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> list[CellOut]:
     """Every filled cell of the result archive."""
     pairs = coordinator.archive(experiment_id)
-    return [CellOut(**_cell_out(experiment_id, cell, evaluation)) for cell, evaluation in pairs]
+    no_solution = coordinator.no_solution_runs(experiment_id)
+    return [CellOut(**_cell_out(experiment_id, cell, evaluation, no_solution)) for cell, evaluation in pairs]
 
 
 @router.get("/{experiment_id}/archive/{cell_index}", response_model=EliteOut)
-def elite(experiment_id: int, cell_index: int, coordinator: CoordinatorDep) -> EliteOut:
+def elite(experiment_id: ExperimentId, cell_index: CellIndex, coordinator: CoordinatorDep) -> EliteOut:
     """One cell's elite: its map, repair record, instances and solver runs."""
     cell, evaluation = coordinator.elite(experiment_id, cell_index)
     base = f"/experiments/{experiment_id}/archive/{cell_index}"
     count = len(evaluation.scens)
     runs = [RunOut(**{k: getattr(r, k) for k in RunOut.model_fields}) for r in coordinator.runs(evaluation)]
     return EliteOut(
-        **_cell_out(experiment_id, cell, evaluation),
+        **_cell_out(experiment_id, cell, evaluation, coordinator.no_solution_runs(experiment_id)),
         map=evaluation.repaired_map,
         raw_map=evaluation.raw_map,
         repair=evaluation.repair,
@@ -84,7 +86,7 @@ def elite(experiment_id: int, cell_index: int, coordinator: CoordinatorDep) -> E
 
 
 @router.get("/{experiment_id}/archive/{cell_index}/map", response_class=Response, responses={200: {"content": {_TEXT: {}}}})
-def elite_map(experiment_id: int, cell_index: int, coordinator: CoordinatorDep) -> Response:
+def elite_map(experiment_id: ExperimentId, cell_index: CellIndex, coordinator: CoordinatorDep) -> Response:
     """The elite's repaired map as a MovingAI `.map` file."""
     _, evaluation = coordinator.elite(experiment_id, cell_index)
     name = f"experiment-{experiment_id}-cell-{cell_index}.map"
@@ -93,7 +95,7 @@ def elite_map(experiment_id: int, cell_index: int, coordinator: CoordinatorDep) 
 
 @router.get("/{experiment_id}/archive/{cell_index}/scen/{instance}", response_class=Response,
             responses={200: {"content": {_TEXT: {}}}})
-def elite_scen(experiment_id: int, cell_index: int, instance: int, coordinator: CoordinatorDep) -> Response:
+def elite_scen(experiment_id: ExperimentId, cell_index: CellIndex, instance: InstanceIndex, coordinator: CoordinatorDep) -> Response:
     """One of the elite's instances as a MovingAI `.scen` file."""
     _, evaluation = coordinator.elite(experiment_id, cell_index)
     text = coordinator.scen_text(evaluation, instance, f"experiment-{experiment_id}-cell-{cell_index}.map")
@@ -102,13 +104,13 @@ def elite_scen(experiment_id: int, cell_index: int, instance: int, coordinator: 
 
 
 @router.get("/{experiment_id}/archive/{cell_index}/png", response_class=Response, responses={200: {"content": {_PNG: {}}}})
-def elite_png(experiment_id: int, cell_index: int, coordinator: CoordinatorDep, instance: int | None = None) -> Response:
+def elite_png(experiment_id: ExperimentId, cell_index: CellIndex, coordinator: CoordinatorDep, instance: int | None = None) -> Response:
     """A PNG render of the elite's map (with one instance's starts and goals if asked)."""
     _, evaluation = coordinator.elite(experiment_id, cell_index)
     return Response(coordinator.map_png(evaluation, instance), media_type=_PNG)
 
 
 @router.get("/{experiment_id}/heatmap.png", response_class=Response, responses={200: {"content": {_PNG: {}}}})
-def heatmap(experiment_id: int, coordinator: CoordinatorDep) -> Response:
+def heatmap(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> Response:
     """The archive heatmap (yellow = hard for the algorithm)."""
     return Response(coordinator.heatmap_png(experiment_id), media_type=_PNG)
