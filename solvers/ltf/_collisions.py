@@ -13,6 +13,7 @@ Agents may follow each other into cells being vacated, and move in rotations of 
 or more.
 """
 
+import numba
 import numpy as np
 
 # (d_row, d_col) of the actions 0 wait, 1 up, 2 down, 3 left, 4 right.
@@ -33,9 +34,14 @@ class SoftCollisionRule:
         self._width = obstacles.shape[1] + 2
         # One blocked ring around the map, so that every target cell has an id.
         self._blocked = np.pad(obstacles, 1, constant_values=True).ravel()
+        cells = self._blocked.size
+        # Per cell: its claimants in claiming order, their count, and the agent living there.
+        self._claims = np.zeros((cells, _MAX_CLAIMANTS), dtype=np.int64)
+        self._counts = np.zeros(cells, dtype=np.int64)
+        self._owner = np.full(cells, -1, dtype=np.int64)
 
-    def _cell_ids(self, cells: np.ndarray) -> list[int]:
-        return ((cells[:, 0] + 1) * self._width + (cells[:, 1] + 1)).tolist()
+    def _cell_ids(self, cells: np.ndarray) -> np.ndarray:
+        return (cells[:, 0] + 1) * self._width + (cells[:, 1] + 1)
 
     def resolve(self, positions: np.ndarray, actions: np.ndarray, acting: np.ndarray | None = None) -> np.ndarray:
         """The actions that are carried out: blocked ones become 0 (wait).
@@ -62,47 +68,72 @@ class SoftCollisionRule:
             actions[~np.asarray(acting, dtype=bool)] = 0
         home = self._cell_ids(positions)
         target = self._cell_ids(positions + MOVES[actions])
-        agents = order.tolist()
-
-        claims: dict[int, list[int]] = {}
-        for agent in agents:
-            claims.setdefault(target[agent], []).append(agent)
-
-        owner = {home[agent]: agent for agent in agents}
-        for agent in agents:
-            partner = owner.get(target[agent])
-            if actions[agent] != 0 and partner is not None and partner > agent and target[partner] == home[agent]:
-                self._stay(agent, claims, target, home, actions)
-
-        for agent in reversed(agents):
-            cell = target[agent]
-            if len(claims[cell]) > 1 or self._blocked[cell]:
-                self._stop_chain(agent, claims, target, home, actions)
+        _resolve(home, target, actions, order, self._blocked, self._claims, self._counts, self._owner)
         return actions
-
-    @staticmethod
-    def _stay(agent: int, claims: dict[int, list[int]], target: list[int], home: list[int], actions: np.ndarray) -> None:
-        claims[target[agent]].remove(agent)
-        claims.setdefault(home[agent], []).append(agent)
-        actions[agent] = 0
-        target[agent] = home[agent]
-
-    @staticmethod
-    def _stop_chain(
-        agent: int, claims: dict[int, list[int]], target: list[int], home: list[int], actions: np.ndarray
-    ) -> None:
-        """Stop ``agent``; while its home cell is claimed by movers, stop the earliest one."""
-        while True:
-            claims[target[agent]].remove(agent)
-            actions[agent] = 0
-            target[agent] = home[agent]
-            waiting_list = claims.setdefault(home[agent], [])
-            had_claimants = bool(waiting_list)
-            waiting_list.append(agent)
-            if not had_claimants:
-                return
-            agent = waiting_list[0]
 
     def step(self, positions: np.ndarray, actions: np.ndarray, acting: np.ndarray | None = None) -> np.ndarray:
         """The positions after resolving and carrying out ``actions`` (see ``resolve``)."""
         return np.asarray(positions, dtype=np.int64) + MOVES[self.resolve(positions, actions, acting)]
+
+
+# A cell is claimed by at most its four neighbours and its own agent.
+_MAX_CLAIMANTS = 8
+
+
+@numba.njit(cache=True, nogil=True)
+def _claim(claims, counts, cell, agent):
+    claims[cell, counts[cell]] = agent
+    counts[cell] += 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _unclaim(claims, counts, cell, agent):
+    """Remove ``agent`` from the cell's claimants, keeping the others' order."""
+    count = counts[cell]
+    found = False
+    for i in range(count):
+        if found:
+            claims[cell, i - 1] = claims[cell, i]
+        elif claims[cell, i] == agent:
+            found = True
+    if found:
+        counts[cell] = count - 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _stop_chain(agent, claims, counts, target, home, actions):
+    """Stop ``agent``; while its home cell is claimed by movers, stop the earliest one."""
+    while True:
+        _unclaim(claims, counts, target[agent], agent)
+        actions[agent] = 0
+        target[agent] = home[agent]
+        cell = home[agent]
+        had_claimants = counts[cell] > 0
+        _claim(claims, counts, cell, agent)
+        if not had_claimants:
+            return
+        agent = claims[cell, 0]
+
+
+@numba.njit(cache=True, nogil=True)
+def _resolve(home, target, actions, order, blocked, claims, counts, owner):
+    for agent in order:
+        _claim(claims, counts, target[agent], agent)
+        owner[home[agent]] = agent
+    for agent in order:
+        partner = owner[target[agent]]
+        if actions[agent] != 0 and partner > agent and target[partner] == home[agent]:
+            # A head-on swap: the lower index gives up its move and claims its own cell.
+            _unclaim(claims, counts, target[agent], agent)
+            _claim(claims, counts, home[agent], agent)
+            actions[agent] = 0
+            target[agent] = home[agent]
+    for k in range(order.size - 1, -1, -1):
+        agent = order[k]
+        cell = target[agent]
+        if counts[cell] > 1 or blocked[cell]:
+            _stop_chain(agent, claims, counts, target, home, actions)
+    for agent in order:  # leave the scratch arrays clean for the next step
+        counts[home[agent]] = 0
+        counts[target[agent]] = 0
+        owner[home[agent]] = -1

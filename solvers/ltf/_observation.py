@@ -10,8 +10,8 @@ network's input radius r <= R (the path is drawn before cropping, so a path that
 the small window and comes back inside the large one shows its return).
 """
 
+import numba
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 
 from ltf._guide import GuidePaths
 
@@ -40,6 +40,7 @@ class ObservationBuilder:
         self._padded_shape = (height + 2 * obs_radius, width + 2 * obs_radius)
         # Channel 0's background: -1 on obstacles and the ring, 0.0 (not -0.0) elsewhere.
         self._obstacles = 0.0 - np.pad(ring, obs_radius - 1, constant_values=False).astype(np.float32)
+        self._agents = np.zeros(self._padded_shape, dtype=np.float32)  # 1 where an agent stands, during build
 
     def build(self, positions: np.ndarray, observers: np.ndarray, paths: GuidePaths) -> np.ndarray:
         """Observations of ``observers``.
@@ -63,19 +64,32 @@ class ObservationBuilder:
         positions = np.asarray(positions, dtype=np.int64)
         observers = np.asarray(observers, dtype=np.int64)
         side = 2 * small + 1
-        agents = np.zeros(self._padded_shape, dtype=np.float32)
-        agents[positions[:, 0] + big, positions[:, 1] + big] = 1.0
-        # The window of radius r around an agent starts, in padded coordinates, at its map
-        # coordinates plus (R - r). Path cells outside the crop are simply not drawn,
-        # which equals drawing the whole window path and cropping afterwards.
-        rows, cols = positions[observers, 0], positions[observers, 1]
         observations = np.empty((len(observers), 2, side, side), dtype=np.float32)
-        shift = big - small
-        observations[:, 0] = sliding_window_view(self._obstacles, (side, side))[rows + shift, cols + shift]
-        observations[:, 1] = sliding_window_view(agents, (side, side))[rows + shift, cols + shift]
-        slots = paths.slots
-        path_rows = paths.cells[:, 0] - rows[slots] + small
-        path_cols = paths.cells[:, 1] - cols[slots] + small
-        inside = (path_rows >= 0) & (path_rows < side) & (path_cols >= 0) & (path_cols < side)
-        observations[slots[inside], 0, path_rows[inside], path_cols[inside]] = 1.0
+        self._agents[positions[:, 0] + big, positions[:, 1] + big] = 1.0
+        _fill(self._obstacles, self._agents, positions, observers, paths.cells, paths.slots, big, small, observations)
+        self._agents[positions[:, 0] + big, positions[:, 1] + big] = 0.0
         return observations
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill(obstacles, agents, positions, observers, path_cells, path_slots, big, small, out):
+    """Crop each observer's window from the padded layers, then draw its path cells inside it.
+
+    The window of radius r around an agent starts, in padded coordinates, at its map
+    coordinates plus (R - r). Path cells outside the crop are simply not drawn, which
+    equals drawing the whole window path and cropping afterwards.
+    """
+    side = 2 * small + 1
+    shift = big - small
+    for k in range(observers.size):
+        row, col = positions[observers[k], 0] + shift, positions[observers[k], 1] + shift
+        for i in range(side):
+            for j in range(side):
+                out[k, 0, i, j] = obstacles[row + i, col + j]
+                out[k, 1, i, j] = agents[row + i, col + j]
+    for m in range(path_slots.size):
+        k = path_slots[m]
+        i = path_cells[m, 0] - positions[observers[k], 0] + small
+        j = path_cells[m, 1] - positions[observers[k], 1] + small
+        if 0 <= i < side and 0 <= j < side:
+            out[k, 0, i, j] = 1.0
