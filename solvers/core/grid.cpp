@@ -8,7 +8,10 @@
 namespace mapf {
 
 Grid::Grid(int width, int height, std::vector<bool> free_cells, std::string name)
-    : width_(width), height_(height), num_free_(0), name_(std::move(name)),
+    : width_(width),
+      height_(height),
+      num_free_(0),
+      name_(std::move(name)),
       free_(std::move(free_cells)) {
   if (width <= 0 || height <= 0) {
     throw std::runtime_error("grid must have positive width and height");
@@ -34,9 +37,7 @@ Grid::Grid(int width, int height, std::vector<bool> free_cells, std::string name
 
 bool Grid::is_free(int id) const { return id >= 0 && id < size() && free_[id]; }
 
-bool Grid::contains(int x, int y) const {
-  return x >= 0 && x < width_ && y >= 0 && y < height_;
-}
+bool Grid::contains(int x, int y) const { return x >= 0 && x < width_ && y >= 0 && y < height_; }
 
 bool Grid::adjacent_or_same(int a, int b) const {
   return std::abs(x(a) - x(b)) + std::abs(y(a) - y(b)) <= 1;

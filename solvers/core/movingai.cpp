@@ -107,9 +107,8 @@ Grid parse_map(std::istream& in, const std::string& name) {
     }
     const std::string text = trim_right(line);
     if (static_cast<int>(text.size()) != header.width) {
-      throw map_error(name, "row " + std::to_string(row) + " has " +
-                                std::to_string(text.size()) + " cells, expected " +
-                                std::to_string(header.width));
+      throw map_error(name, "row " + std::to_string(row) + " has " + std::to_string(text.size()) +
+                                " cells, expected " + std::to_string(header.width));
     }
     for (int col = 0; col < header.width; ++col) {
       free_cells[static_cast<std::size_t>(row) * header.width + col] = is_passable(text[col]);
@@ -156,8 +155,8 @@ ScenRow parse_scen_row(const std::string& text, const std::string& where) {
   int values[6] = {0, 0, 0, 0, 0, 0};
   for (int k = 0; k < 6; ++k) {
     if (!parse_int(fields[k + 2], values[k])) {
-      throw std::runtime_error(where + ": field " + std::to_string(k + 3) + " '" +
-                               fields[k + 2] + "' is not an integer");
+      throw std::runtime_error(where + ": field " + std::to_string(k + 3) + " '" + fields[k + 2] +
+                               "' is not an integer");
     }
   }
   return ScenRow{values[0], values[1], values[2], values[3], values[4], values[5]};
@@ -177,14 +176,12 @@ int checked_cell(const Grid& grid, int x, int y, const std::string& where,
   return cell;
 }
 
-void add_row(const Grid& grid, const ScenRow& row, const std::string& where,
-             Instance& instance, std::unordered_set<int>& starts,
-             std::unordered_set<int>& goals) {
+void add_row(const Grid& grid, const ScenRow& row, const std::string& where, Instance& instance,
+             std::unordered_set<int>& starts, std::unordered_set<int>& goals) {
   if (row.width != grid.width() || row.height != grid.height()) {
     throw std::runtime_error(where + ": scenario size " + std::to_string(row.width) + "x" +
                              std::to_string(row.height) + " does not match the map's " +
-                             std::to_string(grid.width()) + "x" +
-                             std::to_string(grid.height()));
+                             std::to_string(grid.width()) + "x" + std::to_string(grid.height()));
   }
   const int start = checked_cell(grid, row.sx, row.sy, where, "start");
   const int goal = checked_cell(grid, row.gx, row.gy, where, "goal");
@@ -196,8 +193,7 @@ void add_row(const Grid& grid, const ScenRow& row, const std::string& where,
 
 }  // namespace
 
-Instance parse_scen(const Grid& grid, std::istream& in, const std::string& name,
-                    int num_agents) {
+Instance parse_scen(const Grid& grid, std::istream& in, const std::string& name, int num_agents) {
   if (num_agents < 1) throw std::runtime_error("number of agents must be at least 1");
   Instance instance;
   instance.grid = &grid;
@@ -214,9 +210,8 @@ Instance parse_scen(const Grid& grid, std::istream& in, const std::string& name,
     add_row(grid, parse_scen_row(text, where), where, instance, starts, goals);
   }
   if (instance.num_agents() < num_agents) {
-    throw std::runtime_error("scenario " + name + " has " +
-                             std::to_string(instance.num_agents()) + " rows, but " +
-                             std::to_string(num_agents) + " agents were requested");
+    throw std::runtime_error("scenario " + name + " has " + std::to_string(instance.num_agents()) +
+                             " rows, but " + std::to_string(num_agents) + " agents were requested");
   }
   return instance;
 }

@@ -25,7 +25,6 @@ Grid parse_map(std::istream& in, const std::string& name);
 Instance load_scen(const Grid& grid, const std::string& path, int num_agents);
 
 // Same as load_scen, reading from a stream; `name` is used in messages.
-Instance parse_scen(const Grid& grid, std::istream& in, const std::string& name,
-                    int num_agents);
+Instance parse_scen(const Grid& grid, std::istream& in, const std::string& name, int num_agents);
 
 }  // namespace mapf

@@ -66,8 +66,7 @@ void ArgParser::add(const std::string& name, Kind kind, const std::string& defau
   order_.push_back(key);
 }
 
-void ArgParser::add_double(const std::string& name, double default_value,
-                           const std::string& help) {
+void ArgParser::add_double(const std::string& name, double default_value, const std::string& help) {
   std::ostringstream text;
   text.precision(17);
   text << default_value;
@@ -113,7 +112,8 @@ CommonOptions ArgParser::parse(int argc, char** argv) {
       throw UsageError("unexpected argument '" + arg + "'");
     }
     const std::size_t equals = arg.find('=');
-    const std::string name = arg.substr(2, equals == std::string::npos ? std::string::npos : equals - 2);
+    const std::string name =
+        arg.substr(2, equals == std::string::npos ? std::string::npos : equals - 2);
     auto found = options_.find(name);
     if (found == options_.end()) throw UsageError("unknown option --" + name);
     Option& option = found->second;

@@ -33,16 +33,11 @@ void ReservationTable::touch(int cell) {
   touched_cells_.push_back(cell);
 }
 
-void ReservationTable::add_hard_path(const mapf::Path& path) {
-  add_path(path, hard_, hard_moves_);
-}
+void ReservationTable::add_hard_path(const mapf::Path& path) { add_path(path, hard_, hard_moves_); }
 
-void ReservationTable::add_soft_path(const mapf::Path& path) {
-  add_path(path, soft_, soft_moves_);
-}
+void ReservationTable::add_soft_path(const mapf::Path& path) { add_path(path, soft_, soft_moves_); }
 
-void ReservationTable::add_path(const mapf::Path& path,
-                                std::vector<std::vector<Range>>& occupied,
+void ReservationTable::add_path(const mapf::Path& path, std::vector<std::vector<Range>>& occupied,
                                 std::vector<std::vector<Move>>& moves) {
   if (path.empty()) return;
   int arrived = 0;

@@ -85,8 +85,7 @@ PlanResult Sipp::plan(int agent, int start, int goal) {
   if (holding > max_timestep_) return result;
   const int h = distances_->get(agent, start);
   if (h >= mapf::kInfinity) return result;
-  offer({start, 0, 0, std::max(h, holding), first.front().soft_collision ? 1 : 0, -1, 0,
-         false});
+  offer({start, 0, 0, std::max(h, holding), first.front().soft_collision ? 1 : 0, -1, 0, false});
   long since_check = 0;
   while (!open_.empty()) {
     std::pop_heap(open_.begin(), open_.end(), Worse{&nodes_});
@@ -130,8 +129,8 @@ void Sipp::generate_moves(int index, int agent, int next_cell) {
   auto make = [&](int interval, int arrival, bool swap_collision) {
     const int conflicts = node.conflicts + lingering(here, node.arrival, arrival) +
                           (there[interval].soft_collision ? 1 : 0) + (swap_collision ? 1 : 0);
-    offer({next_cell, interval, arrival, std::max(node.f, arrival + h), conflicts, index, 0,
-           false});
+    offer(
+        {next_cell, interval, arrival, std::max(node.f, arrival + h), conflicts, index, 0, false});
   };
   for (int j = 0; j < static_cast<int>(there.size()); ++j) {
     const SafeInterval& target = there[j];
@@ -165,11 +164,11 @@ void Sipp::generate_wait(int index, int agent) {
   // Only a contiguous interval can be reached by waiting (no hard block in between).
   if (following.low != here[node.interval].high || following.low > max_timestep_) return;
   const int h = distances_->get(agent, node.cell);
-  const int conflicts = node.conflicts + lingering(here[node.interval], node.arrival,
-                                                   following.low) +
+  const int conflicts = node.conflicts +
+                        lingering(here[node.interval], node.arrival, following.low) +
                         (following.soft_collision ? 1 : 0);
-  offer({node.cell, next, following.low, std::max(node.f, following.low + h), conflicts, index,
-         0, false});
+  offer({node.cell, next, following.low, std::max(node.f, following.low + h), conflicts, index, 0,
+         false});
 }
 
 mapf::Path Sipp::extract(int index) const {

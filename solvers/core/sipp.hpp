@@ -27,8 +27,8 @@ struct PlanResult {
 // those it prefers few collisions with the soft paths.
 class Sipp {
  public:
-  Sipp(const mapf::Grid& grid, const mapf::DistanceTable& distances,
-       const mapf::Deadline& deadline, unsigned seed, int max_timestep);
+  Sipp(const mapf::Grid& grid, const mapf::DistanceTable& distances, const mapf::Deadline& deadline,
+       unsigned seed, int max_timestep);
 
   ReservationTable& table() { return table_; }
   PlanResult plan(int agent, int start, int goal);
@@ -44,7 +44,7 @@ class Sipp {
     int conflicts;  // collisions with soft paths so far
     int parent;     // index into nodes_, -1 for the start
     std::uint32_t tie;
-    bool dead;      // dominated after being generated
+    bool dead;  // dominated after being generated
   };
   // Min-heap order: f, then conflicts, then larger arrival (closer to goal), then tie.
   struct Worse {

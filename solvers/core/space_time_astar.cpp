@@ -77,8 +77,8 @@ void SpaceTimeAStar::raise_min_f(double w) {
   const double old_bound = focal_bound_;
   min_f_ = f;
   focal_bound_ = w * min_f_;
-  const int last = std::min<int>(static_cast<int>(buckets_.size()) - 1,
-                                 static_cast<int>(focal_bound_));
+  const int last =
+      std::min<int>(static_cast<int>(buckets_.size()) - 1, static_cast<int>(focal_bound_));
   for (int b = std::max(f, static_cast<int>(old_bound) + 1); b <= last; ++b) {
     if (b <= old_bound) continue;
     for (const auto& entry : buckets_[b]) {
@@ -96,8 +96,8 @@ Path SpaceTimeAStar::extract_path(int index) const {
 }
 
 PathResult SpaceTimeAStar::find_path(const AgentQuery& agent, const ConstraintTable& ct,
-                                     const ConflictAvoidanceTable* avoid, int lower_bound,
-                                     double w, const Deadline* deadline, uint32_t tie_seed) {
+                                     const ConflictAvoidanceTable* avoid, int lower_bound, double w,
+                                     const Deadline* deadline, uint32_t tie_seed) {
   PathResult result;
   reset();
   const std::vector<int>& dist = *agent.dist;
@@ -155,9 +155,8 @@ PathResult SpaceTimeAStar::find_path(const AgentQuery& agent, const ConstraintTa
       if (dist[next] >= kForever) continue;
       const int nh = std::max(lower_bound - ng, dist[next]);
       if (ng + nh > length_max) continue;
-      const int nconf =
-          snapshot.conflicts +
-          (avoid != nullptr ? avoid->conflicts_for_step(snapshot.cell, next, nt) : 0);
+      const int nconf = snapshot.conflicts +
+                        (avoid != nullptr ? avoid->conflicts_for_step(snapshot.cell, next, nt) : 0);
       const bool wag = next == agent.goal && snapshot.cell == agent.goal;
       const long long k2 = key(next, nt, wag);
       auto it = index_of_.find(k2);
@@ -186,8 +185,7 @@ PathResult SpaceTimeAStar::find_path(const AgentQuery& agent, const ConstraintTa
   return result;
 }
 
-int SpaceTimeAStar::travel_time(int start, int end, const ConstraintTable& ct,
-                                int upper_bound) {
+int SpaceTimeAStar::travel_time(int start, int end, const ConstraintTable& ct, int upper_bound) {
   struct Entry {
     int f, g, cell, t;
     bool operator<(const Entry& o) const {

@@ -21,8 +21,8 @@ struct AgentQuery {
 };
 
 struct PathResult {
-  Path path;              // empty when no path exists (or on timeout)
-  int lower_bound = 0;    // proven lower bound on the optimal path cost
+  Path path;            // empty when no path exists (or on timeout)
+  int lower_bound = 0;  // proven lower bound on the optimal path cost
   long expanded = 0;
   bool timed_out = false;
 };
@@ -73,7 +73,7 @@ class SpaceTimeAStar {
   const Grid* grid_;
   std::vector<Node> nodes_;
   std::unordered_map<long long, int> index_of_;
-  std::vector<FocalEntry> focal_;  // heap ordered by FocalWorse
+  std::vector<FocalEntry> focal_;                  // heap ordered by FocalWorse
   std::vector<std::vector<BucketEntry>> buckets_;  // open nodes by f
   std::vector<int> open_count_;                    // open nodes per f
   int open_total_ = 0;

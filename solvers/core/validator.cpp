@@ -15,19 +15,19 @@ std::string where(const Grid& grid, int cell) {
 
 Validation fail(const std::string& reason) { return Validation{false, reason}; }
 
-Validation check_single(const Instance& instance, const Path& path, int agent,
-                        bool require_goals) {
+Validation check_single(const Instance& instance, const Path& path, int agent, bool require_goals) {
   const Grid& grid = *instance.grid;
   const std::string who = "agent " + std::to_string(agent);
   if (path.empty()) return fail(who + ": empty path");
-  if (path.front() != instance.starts[agent]) return fail(who + ": path does not begin at its start");
+  if (path.front() != instance.starts[agent])
+    return fail(who + ": path does not begin at its start");
   for (std::size_t t = 0; t < path.size(); ++t) {
     if (!grid.is_free(path[t])) {
       return fail(who + ": blocked or out-of-map cell at t=" + std::to_string(t));
     }
     if (t > 0 && !grid.adjacent_or_same(path[t - 1], path[t])) {
-      return fail(who + ": jump from " + where(grid, path[t - 1]) + " to " +
-                  where(grid, path[t]) + " at t=" + std::to_string(t));
+      return fail(who + ": jump from " + where(grid, path[t - 1]) + " to " + where(grid, path[t]) +
+                  " at t=" + std::to_string(t));
     }
   }
   if (require_goals && path.back() != instance.goals[agent]) {
@@ -46,8 +46,8 @@ Validation check_step(const Instance& instance, const Paths& paths, std::size_t 
     const int cell = cell_at(paths[i], t);
     if (owner[cell] >= 0) {
       return fail("vertex conflict between agents " + std::to_string(owner[cell]) + " and " +
-                  std::to_string(i) + " at " + where(*instance.grid, cell) + " at t=" +
-                  std::to_string(t));
+                  std::to_string(i) + " at " + where(*instance.grid, cell) +
+                  " at t=" + std::to_string(t));
     }
     owner[cell] = i;
   }
@@ -59,8 +59,8 @@ Validation check_step(const Instance& instance, const Paths& paths, std::size_t 
     const int j = previous_owner[to];
     if (j >= 0 && j != i && cell_at(paths[j], t) == from) {
       return fail("swap conflict between agents " + std::to_string(i) + " and " +
-                  std::to_string(j) + " between t=" + std::to_string(t - 1) + " and t=" +
-                  std::to_string(t));
+                  std::to_string(j) + " between t=" + std::to_string(t - 1) +
+                  " and t=" + std::to_string(t));
     }
   }
   return Validation{};

@@ -132,7 +132,8 @@ bool CbsSearch::compute_heuristic(HLNode& node) {
       const int n = problem_->num_agents();
       std::vector<int> graph(n * n, 0);
       for (const auto& c : node.conflicts) {
-        if (c->priority == Priority::Cardinal) graph[c->a1 * n + c->a2] = graph[c->a2 * n + c->a1] = 1;
+        if (c->priority == Priority::Cardinal)
+          graph[c->a1 * n + c->a2] = graph[c->a2 * n + c->a1] = 1;
       }
       h = weighted_vertex_cover(graph, n);
       break;
@@ -194,7 +195,8 @@ bool CbsSearch::try_bypass(HLNode& node) {
     solved[i] = generate_child(*child[i], node);
     if (context_.timed_out) return false;
     if (!solved[i] || !allow_bypass || (i == 1 && !solved[0])) continue;
-    if (child[i]->soc > w * lower_bound_ || child[i]->distance_to_go >= node.distance_to_go) continue;
+    if (child[i]->soc > w * lower_bound_ || child[i]->distance_to_go >= node.distance_to_go)
+      continue;
     bool within = true;
     for (const auto& p : child[i]->paths) {
       within = within && static_cast<int>(p.path.size()) - 1 <= w * saved_lbs[p.agent];

@@ -21,9 +21,9 @@ struct Conflict {
   int secondary = 0;  // earliest timestep: earlier conflicts first
   uint32_t tie = 0;   // deterministic tie-break
   // Where and when it happened (for reasoning on the original collision).
-  int cell1 = -1;     // a1's cell (vertex: the shared cell)
-  int cell2 = -1;     // a2's cell for swaps, -1 for vertex conflicts
-  int t = 0;          // timestep of the collision (arrival for swaps)
+  int cell1 = -1;                        // a1's cell (vertex: the shared cell)
+  int cell2 = -1;                        // a2's cell for swaps, -1 for vertex conflicts
+  int t = 0;                             // timestep of the collision (arrival for swaps)
   std::vector<Constraint> constraints1;  // child 1
   std::vector<Constraint> constraints2;  // child 2
 

@@ -41,9 +41,7 @@ struct Constraint {
   }
 
   // True when the constraint changes what `other` may do.
-  bool affects(int other) const {
-    return agent == other || type == ConstraintType::LeqLength;
-  }
+  bool affects(int other) const { return agent == other || type == ConstraintType::LeqLength; }
   bool operator==(const Constraint& o) const {
     return type == o.type && agent == o.agent && cell == o.cell && cell2 == o.cell2 &&
            t_min == o.t_min && t_max == o.t_max;

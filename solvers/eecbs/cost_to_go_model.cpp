@@ -8,9 +8,9 @@ namespace eecbs {
 void CostToGoModel::estimate(HLNode& node) const {
   node.cost_to_go = 0;
   if (enabled_ && count_ > 0) {
-    const double per_conflict =
-        count_ <= sum_distance_errors_ ? sum_cost_errors_ / count_ * 10
-                                       : sum_cost_errors_ / (count_ - sum_distance_errors_);
+    const double per_conflict = count_ <= sum_distance_errors_
+                                    ? sum_cost_errors_ / count_ * 10
+                                    : sum_cost_errors_ / (count_ - sum_distance_errors_);
     node.cost_to_go = std::max(0, static_cast<int>(node.distance_to_go * per_conflict));
   }
   if (node.f() > node.f_hat()) node.cost_to_go += node.f() - node.f_hat();

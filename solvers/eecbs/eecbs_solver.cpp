@@ -25,9 +25,11 @@ void check_flags(const mapf::ArgParser& parser) {
     throw mapf::UsageError("--suboptimality must be >= 1");
   }
   const std::string h = parser.get_string("heuristic");
-  if (h != "wdg" && h != "cg" && h != "zero") throw mapf::UsageError("--heuristic must be wdg, cg or zero");
+  if (h != "wdg" && h != "cg" && h != "zero")
+    throw mapf::UsageError("--heuristic must be wdg, cg or zero");
   const std::string ih = parser.get_string("inadmissible");
-  if (ih != "global" && ih != "zero") throw mapf::UsageError("--inadmissible must be global or zero");
+  if (ih != "global" && ih != "zero")
+    throw mapf::UsageError("--inadmissible must be global or zero");
 }
 
 namespace {

@@ -24,10 +24,10 @@ struct HLNode {
   std::vector<Constraint> constraints;  // added by the branch that created this node
   std::list<NewPath> paths;             // stable addresses: the search points into them
 
-  int g = 0;           // sum of per-agent lower bounds
-  int h = 0;           // admissible estimate of the remaining cost increase
-  int soc = 0;         // sum of costs of the node's paths
-  int cost_to_go = 0;  // inadmissible estimate: f^ = soc + cost_to_go
+  int g = 0;               // sum of per-agent lower bounds
+  int h = 0;               // admissible estimate of the remaining cost increase
+  int soc = 0;             // sum of costs of the node's paths
+  int cost_to_go = 0;      // inadmissible estimate: f^ = soc + cost_to_go
   int distance_to_go = 0;  // number of conflicting agent pairs
   bool h_computed = false;
   ChosenFrom chosen_from = ChosenFrom::None;

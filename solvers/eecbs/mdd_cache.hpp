@@ -14,7 +14,8 @@ namespace eecbs {
 
 class MddCache {
  public:
-  explicit MddCache(SearchContext& context) : context_(&context), per_agent_(context.num_agents()) {}
+  explicit MddCache(SearchContext& context)
+      : context_(&context), per_agent_(context.num_agents()) {}
 
   // MDD of the agent's optimal-cost paths under the node's constraints (nullptr on
   // timeout or when no path exists).

@@ -40,8 +40,8 @@ struct SearchOutcome {
   Outcome outcome = Outcome::NoSolution;
   mapf::Paths paths;
   int cost = -1;
-  int lower_bound = 0;     // proven lower bound on the optimal sum of costs
-  int root_cost = 0;       // sum of the root's path costs (individually optimal if w = 1)
+  int lower_bound = 0;  // proven lower bound on the optimal sum of costs
+  int root_cost = 0;    // sum of the root's path costs (individually optimal if w = 1)
   std::vector<int> root_lengths;
   long hl_expanded = 0;
   long hl_generated = 0;

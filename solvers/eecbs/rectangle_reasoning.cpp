@@ -24,8 +24,8 @@ int manhattan(Point a, Point b) { return std::abs(a.r - b.r) + std::abs(a.c - b.
 
 class Rectangle {
  public:
-  Rectangle(const mapf::Grid& grid, const mapf::Path& p1, const mapf::Path& p2,
-            const mapf::Mdd& m1, const mapf::Mdd& m2)
+  Rectangle(const mapf::Grid& grid, const mapf::Path& p1, const mapf::Path& p2, const mapf::Mdd& m1,
+            const mapf::Mdd& m2)
       : grid_(grid), p1_(p1), p2_(p2), m1_(m1), m2_(m2) {}
 
   ConflictPtr find(const Conflict& conflict) const;
@@ -80,7 +80,7 @@ int classify(Point s1, Point s2, Point g1, Point g2, Point rg) {
   if ((s1.r - s2.r) * (s2.r - g2.r) < 0 && (s1.c - s2.c) * (s2.c - g2.c) < 0) return 0;
   int card1 = 0, card2 = 0;
   const bool split_by_row = (s1.r == s2.r && (s1.c - s2.c) * (s2.c - rg.c) >= 0) ||
-                                (s1.r != s2.r && (s1.r - s2.r) * (s2.r - rg.r) < 0);
+                            (s1.r != s2.r && (s1.r - s2.r) * (s2.r - rg.r) < 0);
   if (split_by_row) {
     card1 = rg.r == g1.r;
     card2 = rg.c == g2.c;
@@ -215,7 +215,9 @@ ConflictPtr Rectangle::find(const Conflict& conflict) const {
           best->type = ConflictType::Rectangle;
           best->constraints1 = std::move(c1);
           best->constraints2 = std::move(c2);
-          best->priority = type == 2 ? Priority::Cardinal : type == 1 ? Priority::Semi : Priority::Non;
+          best->priority = type == 2   ? Priority::Cardinal
+                           : type == 1 ? Priority::Semi
+                                       : Priority::Non;
           if (type == 2) return best;
         }
       }
@@ -227,11 +229,13 @@ ConflictPtr Rectangle::find(const Conflict& conflict) const {
 }  // namespace
 
 ConflictPtr find_rectangle_conflict(const Conflict& conflict, const mapf::Grid& grid,
-                                    const mapf::Path& p1, const mapf::Path& p2,
-                                    const mapf::Mdd& m1, const mapf::Mdd& m2) {
-  if (conflict.type != ConflictType::Standard || conflict.is_edge() || conflict.t < 1) return nullptr;
+                                    const mapf::Path& p1, const mapf::Path& p2, const mapf::Mdd& m1,
+                                    const mapf::Mdd& m2) {
+  if (conflict.type != ConflictType::Standard || conflict.is_edge() || conflict.t < 1)
+    return nullptr;
   if (m1.empty() || m2.empty()) return nullptr;
-  if (m1.num_levels() != static_cast<int>(p1.size()) || m2.num_levels() != static_cast<int>(p2.size())) {
+  if (m1.num_levels() != static_cast<int>(p1.size()) ||
+      m2.num_levels() != static_cast<int>(p2.size())) {
     return nullptr;
   }
   return Rectangle(grid, p1, p2, m1, m2).find(conflict);

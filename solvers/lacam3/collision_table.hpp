@@ -32,7 +32,7 @@ class CollisionTable {
   void adjust_collisions(const mapf::Path& path, int sign);
 
   std::vector<std::vector<std::vector<int>>> agents_;  // [cell][t] -> agents
-  std::vector<std::vector<int>> parked_since_;          // [cell] -> end timesteps
+  std::vector<std::vector<int>> parked_since_;         // [cell] -> end timesteps
   int horizon_ = 0;
   long collisions_ = 0;
 };

@@ -23,8 +23,8 @@ struct HNodeById {
 class HNode {
  public:
   // `id` is a creation counter; `parent` may be null (the start node).
-  HNode(mapf::Config config, long id, const mapf::DistanceTable& distances, HNode* parent,
-        int g, int h);
+  HNode(mapf::Config config, long id, const mapf::DistanceTable& distances, HNode* parent, int g,
+        int h);
 
   // Next constraint of the breadth-first tree, growing it lazily by one level of the
   // agent `order[depth]`. False when the tree is exhausted (its memory is then freed).

@@ -91,8 +91,7 @@ bool Pibt::plan(int agent, const mapf::Config& from, mapf::Config& to) {
     if (occupant != kNone && to[occupant] == here) continue;  // would swap
     occupied_next_[cell] = agent;
     to[agent] = cell;
-    if (occupant != kNone && cell != here && to[occupant] == kNone &&
-        !plan(occupant, from, to)) {
+    if (occupant != kNone && cell != here && to[occupant] == kNone && !plan(occupant, from, to)) {
       continue;  // the pushed agent could not move away
     }
     if (k == 0 && partner != kNone && to[partner] == kNone && occupied_next_[here] == kNone) {
@@ -113,8 +112,7 @@ int Pibt::swap_partner(int agent, const mapf::Config& from, const mapf::Config& 
   const int best = candidates_[agent][0];
   const int blocker = occupied_now_[best];
   if (blocker != kNone && blocker != agent && to[blocker] == kNone &&
-      swap_required(agent, blocker, here, from[blocker]) &&
-      swap_possible(from[blocker], here)) {
+      swap_required(agent, blocker, here, from[blocker]) && swap_possible(from[blocker], here)) {
     return blocker;
   }
   if (best == here) return kNone;
@@ -133,8 +131,8 @@ int Pibt::open_exits(int cell, int came_from, int& last) const {
   for (int next : instance_.grid->neighbors(cell)) {
     if (next == came_from) continue;
     const int parked = occupied_now_[next];
-    const bool dead_end_at_goal = instance_.grid->neighbors(next).size() == 1 &&
-                                  parked != kNone && instance_.goals[parked] == next;
+    const bool dead_end_at_goal = instance_.grid->neighbors(next).size() == 1 && parked != kNone &&
+                                  instance_.goals[parked] == next;
     if (dead_end_at_goal) continue;
     ++exits;
     last = next;

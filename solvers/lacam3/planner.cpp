@@ -31,8 +31,8 @@ void Planner::prepare() {
   }
   const int runs = std::max(1, options_.pibt_runs);
   for (int k = 0; k < runs; ++k) {
-    pibts_.push_back(std::make_unique<Pibt>(instance_, distances_, options_.seed + k,
-                                            options_.swap, scatter_.get()));
+    pibts_.push_back(std::make_unique<Pibt>(instance_, distances_, options_.seed + k, options_.swap,
+                                            scatter_.get()));
   }
   if (options_.threads > 1 && runs > 1) {
     pool_ = std::make_unique<WorkerPool>(std::min(options_.threads, runs));
@@ -137,11 +137,10 @@ HNode* Planner::find(const mapf::Config& config) const {
 }
 
 HNode* Planner::create_node(const mapf::Config& config, HNode* parent) {
-  const int g =
-      parent == nullptr ? 0 : parent->g + edge_cost(instance_, parent->config, config);
+  const int g = parent == nullptr ? 0 : parent->g + edge_cost(instance_, parent->config, config);
   const int h = heuristic(distances_, config);
-  nodes_.push_back(std::make_unique<HNode>(config, static_cast<long>(nodes_.size()), distances_,
-                                           parent, g, h));
+  nodes_.push_back(
+      std::make_unique<HNode>(config, static_cast<long>(nodes_.size()), distances_, parent, g, h));
   HNode* node = nodes_.back().get();
   explored_.emplace(&node->config, node);
   if (closest_ == nullptr || h < closest_->h) closest_ = node;

@@ -29,9 +29,9 @@ using Plan = std::vector<mapf::Config>;
 
 // What the search ended with.
 struct SearchOutcome {
-  Plan solution;            // configurations from start to goal; empty when none found
-  Plan closest;             // to the node nearest the goal, when no solution was found
-  bool exhausted = false;   // no open node left: no (better) solution within the bounds
+  Plan solution;              // configurations from start to goal; empty when none found
+  Plan closest;               // to the node nearest the goal, when no solution was found
+  bool exhausted = false;     // no open node left: no (better) solution within the bounds
   bool depth_pruned = false;  // some node hit the makespan limit
   double first_solution_seconds = -1.0;
   std::map<std::string, long> counters;

@@ -48,9 +48,9 @@ void refine_group(const mapf::Instance& instance, const mapf::DistanceTable& dis
   int new_loss = 0;
   mapf::Paths fresh;
   for (int agent : group) {
-    mapf::Path path = plan_loss_path(*instance.grid, distances, table, agent,
-                                     instance.starts[agent], instance.goals[agent],
-                                     old_loss - new_loss - 1, stop);
+    mapf::Path path =
+        plan_loss_path(*instance.grid, distances, table, agent, instance.starts[agent],
+                       instance.goals[agent], old_loss - new_loss - 1, stop);
     if (path.empty()) break;
     new_loss += path_loss(path);
     table.enroll(agent, path);

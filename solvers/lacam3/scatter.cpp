@@ -26,8 +26,8 @@ struct ScatterEntry {
 
 }  // namespace
 
-Scatter::Scatter(const mapf::Instance& instance, const mapf::DistanceTable& distances,
-                 int margin, unsigned seed)
+Scatter::Scatter(const mapf::Instance& instance, const mapf::DistanceTable& distances, int margin,
+                 unsigned seed)
     : instance_(instance),
       distances_(distances),
       margin_(margin),
@@ -58,8 +58,8 @@ mapf::Path Scatter::plan(int agent) const {
     for (int next : instance_.grid->neighbors(top.cell)) {
       const int f = top.g + 1 + distances_.get(agent, next);
       if (next == start || parent_of.count(next) != 0 || f > bound) continue;
-      open.push({top.collisions + table_.step_cost(top.cell, next, top.g), f, top.g + 1, next,
-                 top.cell});
+      open.push(
+          {top.collisions + table_.step_cost(top.cell, next, top.g), f, top.g + 1, next, top.cell});
     }
   }
   return {};

@@ -62,8 +62,8 @@ PbsSearch::Outcome PbsSearch::generate_root() {
       if (distances_.get(agent, start) >= mapf::kInfinity) {
         failure_ = "agent " + std::to_string(agent) + " cannot reach its goal";
       } else {
-        failure_ = "agent " + std::to_string(agent) +
-                   " cannot reach its goal within the makespan limit";
+        failure_ =
+            "agent " + std::to_string(agent) + " cannot reach its goal within the makespan limit";
       }
       return outcome;
     }
@@ -77,8 +77,7 @@ PbsSearch::Outcome PbsSearch::generate_root() {
   return Outcome::Ok;
 }
 
-PbsSearch::Outcome PbsSearch::replan(PbsNode& node, int agent,
-                                     const std::vector<char>& higher) {
+PbsSearch::Outcome PbsSearch::replan(PbsNode& node, int agent, const std::vector<char>& higher) {
   ReservationTable& table = sipp_.table();
   table.clear();
   for (int other = 0; other < instance_->num_agents(); ++other) {
@@ -158,8 +157,7 @@ PbsSearch::Outcome PbsSearch::generate_child(int parent, int low, int high, int&
   return Outcome::Ok;
 }
 
-void PbsSearch::collect_new_conflicts(PbsNode& node, int agent,
-                                      const std::vector<char>& higher,
+void PbsSearch::collect_new_conflicts(PbsNode& node, int agent, const std::vector<char>& higher,
                                       const std::vector<char>& queued,
                                       std::vector<int>& lower_hits) {
   std::vector<AgentPair>& conflicts = node.conflicts;

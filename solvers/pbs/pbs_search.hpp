@@ -16,7 +16,7 @@
 namespace pbs {
 
 struct PbsSettings {
-  double time_limit = 60.0;  // CPU seconds, checked in the high and the low level
+  double time_limit = 60.0;   // CPU seconds, checked in the high and the low level
   int makespan_limit = 1000;  // no path may reach beyond this timestep
   unsigned seed = 0;          // low-level tie-breaking among equally good nodes
 };

@@ -31,8 +31,7 @@ void PriorityGraph::remove(int low, int high) {
   drop(lower_[high], low);
 }
 
-std::vector<char> PriorityGraph::reachable(const std::vector<std::vector<int>>& edges,
-                                           int from) {
+std::vector<char> PriorityGraph::reachable(const std::vector<std::vector<int>>& edges, int from) {
   std::vector<char> seen(edges.size(), 0);
   std::vector<int> stack(edges[from].begin(), edges[from].end());
   while (!stack.empty()) {
@@ -47,13 +46,9 @@ std::vector<char> PriorityGraph::reachable(const std::vector<std::vector<int>>& 
   return seen;
 }
 
-std::vector<char> PriorityGraph::higher_than(int agent) const {
-  return reachable(higher_, agent);
-}
+std::vector<char> PriorityGraph::higher_than(int agent) const { return reachable(higher_, agent); }
 
-std::vector<char> PriorityGraph::lower_than(int agent) const {
-  return reachable(lower_, agent);
-}
+std::vector<char> PriorityGraph::lower_than(int agent) const { return reachable(lower_, agent); }
 
 std::vector<int> PriorityGraph::topological_ranks() const {
   // Depth-first post-order along "higher" edges puts every agent after all agents above it;

@@ -15,6 +15,4 @@ mapf::SolverResult solve(const mapf::Instance& instance, const mapf::CommonOptio
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  return mapf::run_solver(argc, argv, "pibt", nullptr, solve);
-}
+int main(int argc, char** argv) { return mapf::run_solver(argc, argv, "pibt", nullptr, solve); }

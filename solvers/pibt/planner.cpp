@@ -46,8 +46,8 @@ int Planner::ordered_candidates(int agent, int (&cells)[5]) {
     list[count++] = Candidate{distances_.get(agent, cell), occupied_now_[cell] >= 0 ? 1 : 0,
                               static_cast<std::uint32_t>(rng_()), cell};
   }
-  list[count++] = Candidate{distances_.get(agent, here), 1,
-                            static_cast<std::uint32_t>(rng_()), here};
+  list[count++] =
+      Candidate{distances_.get(agent, here), 1, static_cast<std::uint32_t>(rng_()), here};
   std::sort(list, list + count, [](const Candidate& a, const Candidate& b) {
     return std::tie(a.distance, a.occupied, a.random, a.cell) <
            std::tie(b.distance, b.occupied, b.random, b.cell);
@@ -126,8 +126,8 @@ SolverResult Planner::run(int makespan_limit, const Deadline& deadline) {
   std::vector<Config> configs{current_configuration()};
   for (int i = 0; i < instance_.num_agents(); ++i) {
     if (agents_[i].initial_distance >= kInfinity) {
-      return finish(Status::NoSolution,
-                    "agent " + std::to_string(i) + " cannot reach its goal", configs);
+      return finish(Status::NoSolution, "agent " + std::to_string(i) + " cannot reach its goal",
+                    configs);
     }
   }
   if (instance_.starts == instance_.goals) return finish(Status::Solved, "", configs);
@@ -139,8 +139,7 @@ SolverResult Planner::run(int makespan_limit, const Deadline& deadline) {
     }
     if (deadline.expired()) {
       return finish(Status::Timeout,
-                    "CPU time limit reached after " + std::to_string(steps_) + " steps",
-                    configs);
+                    "CPU time limit reached after " + std::to_string(steps_) + " steps", configs);
     }
     decide_next_configuration();
     const bool all_at_goal = apply_next_configuration();

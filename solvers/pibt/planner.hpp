@@ -27,9 +27,9 @@ class Planner {
  private:
   struct Agent {
     int now = -1;
-    int next = -1;            // -1 while undecided in the current step
-    int elapsed = 0;          // steps since the agent was last at its goal
-    int initial_distance = 0; // tie-break: farther agents first
+    int next = -1;             // -1 while undecided in the current step
+    int elapsed = 0;           // steps since the agent was last at its goal
+    int initial_distance = 0;  // tie-break: farther agents first
     std::uint32_t tie_breaker = 0;
   };
 

@@ -21,7 +21,8 @@ namespace {
 using mapf::Checker;
 
 mapf::Grid small_grid() {
-  std::istringstream text("type octile\r\nheight 3\r\nwidth 4 \r\nmap\r\n....\r\n.@..  \r\n....\r\n");
+  std::istringstream text(
+      "type octile\r\nheight 3\r\nwidth 4 \r\nmap\r\n....\r\n.@..  \r\n....\r\n");
   return mapf::parse_map(text, "small.map");
 }
 
@@ -32,8 +33,9 @@ void check_grid_and_readers(Checker& c) {
   c.expect(!grid.is_free(-1) && !grid.is_free(12), "is_free out of range");
   c.expect(grid.neighbors(grid.id(1, 0)).size() == 2, "neighbours skip obstacles");
   c.expect(grid.neighbors(grid.id(1, 1)).empty(), "blocked cell has no neighbours");
-  std::istringstream scen("version 1\n0\tsmall.map\t4\t3\t0\t0\t3\t2\t5\n"
-                          "0 small.map 4 3 3 2 0 0 5\n");
+  std::istringstream scen(
+      "version 1\n0\tsmall.map\t4\t3\t0\t0\t3\t2\t5\n"
+      "0 small.map 4 3 3 2 0 0 5\n");
   const mapf::Instance instance = mapf::parse_scen(grid, scen, "s.scen", 2);
   c.expect(instance.num_agents() == 2 && instance.starts[1] == grid.id(3, 2), "scen rows");
   bool threw = false;
@@ -54,9 +56,9 @@ void check_paths(Checker& c) {
   c.expect(mapf::arrival_time({3, 2, 3}, 3) == 2, "arrival is the last arrival");
   c.expect(mapf::arrival_time({1, 2}, 3) == -1, "no arrival");
   const mapf::Paths paths = mapf::paths_from_configs({{0, 5}, {1, 5}, {2, 6}}, 2);
-  c.expect(paths.size() == 2 && paths[0] == mapf::Path({0, 1, 2}) &&
-               paths[1] == mapf::Path({5, 5, 6}),
-           "paths from configs");
+  c.expect(
+      paths.size() == 2 && paths[0] == mapf::Path({0, 1, 2}) && paths[1] == mapf::Path({5, 5, 6}),
+      "paths from configs");
 }
 
 void check_validator(Checker& c) {
@@ -75,7 +77,8 @@ void check_validator(Checker& c) {
   c.expect(!check({{a, b}, {d, d, b}}, false).ok, "conflict with a finished agent");
   c.expect(!check({{a, b, d}, {d, d, d}}, false).ok, "vertex conflict at goal");
   c.expect(check({{a, b, d}, {d, below_d, grid.id(2, 2), grid.id(1, 2), grid.id(0, 2), below_a, a}},
-                 true).ok,
+                 true)
+               .ok,
            "valid detour solution");
   const mapf::Paths swap = {{b, d}, {d, b}};
   mapf::Instance swap_instance = instance;
@@ -97,11 +100,11 @@ void check_options(Checker& c) {
     std::vector<char*> argv{const_cast<char*>("t")};
     for (std::string& arg : args) argv.push_back(arg.data());
     mapf::CommonOptions options = parser.parse(static_cast<int>(argv.size()), argv.data());
-    return std::make_pair(options, parser.get_double("suboptimality") +
-                                       (parser.get_flag("no-swap") ? 100.0 : 0.0));
+    return std::make_pair(
+        options, parser.get_double("suboptimality") + (parser.get_flag("no-swap") ? 100.0 : 0.0));
   };
-  const std::vector<std::string> base{"--map", "m", "--scen", "s", "--agents", "3",
-                                      "--output", "o"};
+  const std::vector<std::string> base{"--map",    "m", "--scen",   "s",
+                                      "--agents", "3", "--output", "o"};
   auto parsed = parse(base);
   c.expect(parsed.first.agents == 3 && parsed.first.makespan_limit == 1000 &&
                parsed.first.seed == 0 && parsed.second == 1.5,
@@ -112,9 +115,11 @@ void check_options(Checker& c) {
   }
   parsed = parse(more);
   c.expect(parsed.first.seed == 4000000000u && parsed.second == 101.2, "solver flags");
-  for (const std::vector<std::string>& extra :
-       {std::vector<std::string>{"--bogus", "1"}, {"--agents", "2"}, {"--time-limit", "x"},
-        {"--suboptimality"}, {"--seed", "1.5"}}) {
+  for (const std::vector<std::string>& extra : {std::vector<std::string>{"--bogus", "1"},
+                                                {"--agents", "2"},
+                                                {"--time-limit", "x"},
+                                                {"--suboptimality"},
+                                                {"--seed", "1.5"}}) {
     std::vector<std::string> args = base;
     args.insert(args.end(), extra.begin(), extra.end());
     bool threw = false;
@@ -129,7 +134,9 @@ void check_options(Checker& c) {
 
 void check_json(Checker& c) {
   c.expect(mapf::json_quote("a\"b\\c\n\x01") == "\"a\\\"b\\\\c\\n\\u0001\"", "escaping");
-  c.expect(mapf::json_quote("\xff" "ok\xc3\xa9") == "\"?ok\xc3\xa9\"", "utf-8 sanitising");
+  c.expect(mapf::json_quote("\xff"
+                            "ok\xc3\xa9") == "\"?ok\xc3\xa9\"",
+           "utf-8 sanitising");
   mapf::JsonWriter json;
   json.begin_object().key("a").begin_array().value(1).value(2.5).null().end_array();
   json.key("b").value(2.0).end_object();
@@ -166,14 +173,14 @@ void check_run_solver(Checker& c, const std::string& dir) {
   const std::string out = dir + "/rs.json";
   std::ofstream(map) << "type octile\nheight 1\nwidth 3\nmap\n...\n";
   std::ofstream(scen) << "version 1\n0\trs.map\t3\t1\t0\t0\t2\t0\t2\n";
-  std::vector<std::string> args{"fake", "--map", map, "--scen", scen, "--agents", "1",
-                                "--output", out};
+  std::vector<std::string> args{"fake",     "--map", map,        "--scen", scen,
+                                "--agents", "1",     "--output", out};
   std::vector<char*> argv;
   for (std::string& arg : args) argv.push_back(arg.data());
   const auto run = [&](const mapf::SolveFunction& solve) {
     std::remove(out.c_str());
-    const int code = mapf::run_solver(static_cast<int>(argv.size()), argv.data(), "fake",
-                                      nullptr, solve);
+    const int code =
+        mapf::run_solver(static_cast<int>(argv.size()), argv.data(), "fake", nullptr, solve);
     return std::make_pair(code, read_file(out));
   };
   const auto answer = [](mapf::Path path) {
@@ -186,7 +193,8 @@ void check_run_solver(Checker& c, const std::string& dir) {
   };
   auto [code, text] = run(answer({0, 2}));
   c.expect(code == 0 && text.find("\"status\":\"error\"") != std::string::npos &&
-               text.find("jump") != std::string::npos && text.find("\"paths\":null") != std::string::npos,
+               text.find("jump") != std::string::npos &&
+               text.find("\"paths\":null") != std::string::npos,
            "invalid solution becomes error: " + text);
   std::tie(code, text) = run(answer({0, 1}));
   c.expect(code == 0 && text.find("\"status\":\"error\"") != std::string::npos,
@@ -195,10 +203,9 @@ void check_run_solver(Checker& c, const std::string& dir) {
   c.expect(code == 0 && text.find("\"status\":\"solved\",\"message\":\"\"") != std::string::npos &&
                text.find("\"soc\":2") != std::string::npos,
            "valid solution stays solved: " + text);
-  std::tie(code, text) = run([](const mapf::Instance&, const mapf::CommonOptions&,
-                                const mapf::ArgParser&) -> mapf::SolverResult {
-    throw std::runtime_error("boom");
-  });
+  std::tie(code, text) =
+      run([](const mapf::Instance&, const mapf::CommonOptions&,
+             const mapf::ArgParser&) -> mapf::SolverResult { throw std::runtime_error("boom"); });
   c.expect(code == 0 && text.find("boom") != std::string::npos &&
                text.find("\"status\":\"error\"") != std::string::npos,
            "exception becomes error");

@@ -35,8 +35,7 @@ void check_vertex_cover(Checker& c) {
 void check_conflict_detection(Checker& c) {
   std::vector<eecbs::ConflictPtr> found;
   eecbs::find_pair_conflicts(0, {0, 1, 2}, 1, {4, 1, 5}, true, found);
-  c.expect(found.size() == 1 && found[0]->cell1 == 1 && found[0]->t == 1 &&
-               !found[0]->is_edge(),
+  c.expect(found.size() == 1 && found[0]->cell1 == 1 && found[0]->t == 1 && !found[0]->is_edge(),
            "vertex conflict at cell 1, t 1");
   found.clear();
   eecbs::find_pair_conflicts(0, {0, 1, 2}, 1, {1, 0, 3}, true, found);

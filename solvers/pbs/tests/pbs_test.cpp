@@ -67,8 +67,7 @@ void check_search_rules(Checker& c) {
   c.expect(solved.status == mapf::Status::Solved, "crossing is solved");
   c.expect(solved.counters.at("high_level_expanded") == 2, "crossing: two expansions");
   c.expect(solved.counters.at("high_level_generated") == 3, "crossing: root and two children");
-  c.expect(solved.paths.size() == 2 && solved.paths[0].size() == 3 &&
-               solved.paths[1].size() == 4,
+  c.expect(solved.paths.size() == 2 && solved.paths[0].size() == 3 && solved.paths[1].size() == 4,
            "crossing: on a cost tie the second child (agent 1 yields) is explored first");
 
   // A corridor swap with a pocket: each ordering lets the high agent walk straight
