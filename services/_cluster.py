@@ -26,6 +26,9 @@ def ensure_ray(settings: Settings) -> None:
         return
     _LOG.info("starting a local Ray with %d CPUs", settings.num_cpus)
     ray.init(
+        # "local": always a new cluster of our own; without it Ray attaches to any
+        # `ray start` cluster it finds on the machine.
+        address="local",
         num_cpus=settings.num_cpus,
         include_dashboard=False,
         object_store_memory=_OBJECT_STORE_BYTES,
