@@ -1,10 +1,11 @@
 // Result output: builds the contract JSON and writes it via temp file + rename.
 #include "output.hpp"
 
+#include <unistd.h>
+
 #include <cstdio>
 #include <fstream>
 #include <stdexcept>
-#include <unistd.h>
 
 #include "json_writer.hpp"
 
@@ -40,7 +41,8 @@ void write_moves(JsonWriter& json, const Instance& instance, const Paths& paths)
   json.begin_object();
   json.key("starts").begin_array();
   for (const Path& path : paths) {
-    if (path.empty()) throw std::runtime_error("an agent has an empty path; cannot write it as moves");
+    if (path.empty())
+      throw std::runtime_error("an agent has an empty path; cannot write it as moves");
     json.begin_array().value(grid.x(path.front())).value(grid.y(path.front())).end_array();
   }
   json.end_array();
@@ -48,7 +50,8 @@ void write_moves(JsonWriter& json, const Instance& instance, const Paths& paths)
   std::string letters;
   for (const Path& path : paths) {
     letters.clear();
-    for (std::size_t t = 1; t < path.size(); ++t) letters += move_letter(grid, path[t - 1], path[t]);
+    for (std::size_t t = 1; t < path.size(); ++t)
+      letters += move_letter(grid, path[t - 1], path[t]);
     json.value(letters);
   }
   json.end_array();

@@ -5,11 +5,16 @@ namespace mapf {
 
 std::string status_name(Status status) {
   switch (status) {
-    case Status::Solved: return "solved";
-    case Status::Timeout: return "timeout";
-    case Status::NoSolution: return "no_solution";
-    case Status::MakespanLimit: return "makespan_limit";
-    case Status::Error: return "error";
+    case Status::Solved:
+      return "solved";
+    case Status::Timeout:
+      return "timeout";
+    case Status::NoSolution:
+      return "no_solution";
+    case Status::MakespanLimit:
+      return "makespan_limit";
+    case Status::Error:
+      return "error";
   }
   return "error";
 }

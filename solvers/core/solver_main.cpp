@@ -55,8 +55,8 @@ void self_validate(const Instance& instance, SolverResult& result) {
 
 }  // namespace
 
-int run_solver(int argc, char** argv, const std::string& name,
-               const FlagDeclarer& declare_flags, const SolveFunction& solve) {
+int run_solver(int argc, char** argv, const std::string& name, const FlagDeclarer& declare_flags,
+               const SolveFunction& solve) {
   ArgParser parser(name);
   parser.add_string("path-format", "xy",
                     "paths in the output: xy (readable [x, y] lists) or moves (compact)");

@@ -21,7 +21,7 @@ using SolveFunction =
 // if the solver left it unset, and writes the output JSON with paths in the form
 // --path-format asks for (xy or moves; return 0; 2 if unwritable).
 // Use as: int main(int argc, char** argv) { return mapf::run_solver(argc, argv, ...); }
-int run_solver(int argc, char** argv, const std::string& name,
-               const FlagDeclarer& declare_flags, const SolveFunction& solve);
+int run_solver(int argc, char** argv, const std::string& name, const FlagDeclarer& declare_flags,
+               const SolveFunction& solve);
 
 }  // namespace mapf
