@@ -299,10 +299,44 @@ def test_guide_paths_are_shortest_under_static_plus_dynamic_costs() -> None:
         assert ours == pytest.approx(nx.dijkstra_path_length(graph, start, goal), abs=1e-6)
 
 
+def scipy_reference_paths(planner: GuidePlanner, positions: np.ndarray, goals: np.ndarray, agents: np.ndarray) -> list:
+    """The planner the compiled one replaced, as the reference of its behaviour (ties included).
+
+    One scipy Dijkstra from all goals over a block-diagonal graph with one copy of the map
+    per agent; reversed edges (u -> v stands for the move v -> u, costing entry into u);
+    each path is read along the predecessors and cut where it first leaves the window.
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    graph, n, count = planner.graph, planner.graph.size, len(agents)
+    costs = planner.static[None, :].astype(np.float64) + planner.dynamic[agents]
+    m = len(graph.indices)
+    blocks = np.arange(count)
+    matrix = csr_matrix((costs[:, graph.edge_source].ravel(), (graph.indices[None, :] + (blocks * n)[:, None]).ravel(),
+                         np.concatenate([(graph.indptr[:-1][None, :] + (blocks * m)[:, None]).ravel(), [count * m]])),
+                        shape=(count * n, count * n))
+    sources = graph.index[goals[agents, 0], goals[agents, 1]] + blocks * n
+    distances, successor = dijkstra(matrix, directed=True, indices=sources, min_only=True, return_predecessors=True)[:2]
+    paths = []
+    for block, agent in enumerate(agents.tolist()):
+        start, offset, centre = graph.index[tuple(positions[agent])], block * n, positions[agent]
+        if not np.isfinite(distances[offset + start]):
+            paths.append(None)
+            continue
+        cells = [start]
+        while successor[offset + cells[-1]] >= 0:
+            following = int(successor[offset + cells[-1]]) - offset
+            if np.abs(graph.cells[following] - centre).max() > planner.obs_radius:
+                break
+            cells.append(following)
+        paths.append(graph.cells[cells])
+    return paths
+
+
 def test_compiled_paths_equal_the_scipy_reference_step_after_step() -> None:
-    """The compiled planner (cache, tie hand-off) against the one-call scipy Dijkstra of all agents."""
     rng = np.random.default_rng(11)
-    ties = cached = 0
+    cached = 0
     for trial in range(6):
         side = 10 if trial < 3 else 20  # small open maps are full of equal-cost detours
         obstacles = rng.random((side, side)) < (0.0 if trial % 3 == 0 else 0.2)
@@ -314,7 +348,7 @@ def test_compiled_paths_equal_the_scipy_reference_step_after_step() -> None:
         for _ in range(25):
             moving = np.flatnonzero((positions != goals).any(axis=1))
             planner.observe(positions, moving)
-            reference = planner.reference_plan(positions, moving)
+            reference = scipy_reference_paths(planner, positions, goals, moving)
             ours = planner.plan(positions, moving)
             for slot, expected in enumerate(reference):
                 got = ours.path(slot)
@@ -322,9 +356,8 @@ def test_compiled_paths_equal_the_scipy_reference_step_after_step() -> None:
                 if expected is not None:
                     np.testing.assert_array_equal(got, expected)
             positions = rule.step(positions, np.where((positions != goals).any(axis=1), rng.integers(0, 5, count), 0))
-        ties += planner.tie_steps
         cached += planner.cached
-    assert ties > 0 and cached > 0  # both hand-off paths were exercised
+    assert cached > 0  # the cache was exercised
 
 
 def test_dynamic_costs_count_other_agents_in_window_only() -> None:

@@ -9,13 +9,11 @@ Every agent replans from its cell to its goal at every step, in compiled code
 (`_search.py`): A* per agent, only for agents whose costs changed on their path since
 their last plan (the others walk on along their cached path).
 
-Ties: the reference of this package's behaviour is one scipy Dijkstra run from all the
-goals over a block-diagonal graph holding one copy of the map per agent; among equally
-cheap next hops it keeps the one its heap scanned first. The compiled search detects
-every such tie on a window path and asks that reference for exactly those agents, so
-the paths are the reference's ones in all cases. (A block's result does not depend on
-the other blocks in the call: checked on 1,198 tied plans of five benchmark runs, and
-by a test.)
+Ties: the reference of this package's behaviour is the planner it replaced, one scipy
+Dijkstra run from all the goals over a block-diagonal graph holding one copy of the map
+per agent. Among equally cheap next hops that Dijkstra keeps the first it scans, and it
+scans cells by (distance to the goal, then the highest cell number), which the compiled
+search reproduces exactly (`_search.py`; a test compares it with scipy step by step).
 
 Difference from the official planner (documented, by design): the official code runs A*
 with float32 costs, a heuristic from a Dijkstra over static costs, and the tie-breaking
@@ -28,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra, shortest_path
+from scipy.sparse.csgraph import shortest_path
 
 from ltf._search import count_sightings, plan_paths, static_from
 
@@ -216,9 +214,8 @@ class GuidePlanner:
 
     Attributes
     ----------
-    searches, cached, tie_steps : int
-        Paths searched, paths read from the cache, and plans that asked the scipy
-        reference because of a tie.
+    searches, cached : int
+        Paths searched and paths read from the cache.
     settled : int
         Cells settled by all searches (property).
     """
@@ -248,14 +245,13 @@ class GuidePlanner:
         # on a goal change never fires: counts start at zero and only grow.
         self.dynamic = np.zeros((count, n), dtype=np.float64)
         self._goal_rows = field.heuristic_rows(self._goal_ids)
-        # Per agent: its last full path (cells to the goal), each cell's place on it, a
-        # tie flag per place, the first place from which it is still the cheapest (a
-        # fresh agent has none: n), and "goal unreachable".
+        # Per agent: its last full path (cells to the goal), each cell's place on it, the
+        # first place from which it is still the cheapest (a fresh agent has none: n),
+        # and "goal unreachable".
         self._cache = (
             np.zeros((count, max(n, 1)), dtype=np.int64),
             np.zeros(count, dtype=np.int64),
             np.full((count, n), -1, dtype=np.int64),
-            np.zeros((count, max(n, 1)), dtype=np.bool_),
             np.full(count, n, dtype=np.int64),
             np.zeros(count, dtype=np.bool_),
         )
@@ -266,7 +262,7 @@ class GuidePlanner:
             np.zeros(1, dtype=np.int64),
         )
         self._window_cells = (2 * obs_radius + 1) ** 2
-        self.searches = self.cached = self.tie_steps = 0
+        self.searches = self.cached = 0
 
     @property
     def settled(self) -> int:
@@ -286,7 +282,7 @@ class GuidePlanner:
         if not self.use_dynamic_cost or len(observers) == 0:
             return
         count_sightings(np.ascontiguousarray(positions, dtype=np.int64), np.asarray(observers, dtype=np.int64),
-                        self.graph.index, self.obs_radius, self.dynamic, self._cache[2], self._cache[4])
+                        self.graph.index, self.obs_radius, self.dynamic, self._cache[2], self._cache[3])
 
     def plan(self, positions: np.ndarray, agents: np.ndarray) -> GuidePaths:
         """Guide paths of ``agents``, each cropped to the agent's observation window.
@@ -308,62 +304,8 @@ class GuidePlanner:
         if count:
             plan_paths(self.graph.indptr, self.graph.indices, self.graph.cells, self.field.static64, self.dynamic,
                        self._goal_rows, self.field.row_of, self._goal_ids, agents, starts, self.obs_radius,
-                       self._cache,
-                       self._buffers, out_cells, out_counts, flags)
-        self.cached += int((flags == 3).sum())
-        self.searches += int(((flags == 0) | (flags == 2)).sum())
-        tied = np.flatnonzero(flags == 2)
-        if len(tied):
-            self.tie_steps += 1
-            reference = self.reference_plan(positions, agents[tied])
-            for slot, path in zip(tied.tolist(), reference):
-                out_counts[slot] = len(path)
-                out_cells[slot, : len(path)] = path
+                       self._cache, self._buffers, out_cells, out_counts, flags)
+        self.cached += int((flags == 2).sum())
+        self.searches += int((flags == 0).sum())
         keep = np.arange(self._window_cells)[None, :] < out_counts[:, None]
         return GuidePaths(out_cells[keep], np.nonzero(keep)[0], flags != 1)
-
-    def reference_plan(self, positions: np.ndarray, agents: np.ndarray) -> list[np.ndarray | None]:
-        """The reference paths (scipy, one Dijkstra from all goals), as ``plan`` cut to windows."""
-        agents = np.asarray(agents, dtype=np.int64)
-        if len(agents) == 0:
-            return []
-        graph, n, count = self.graph, self.graph.size, len(agents)
-        cell_costs = self.static[None, :].astype(np.float64)
-        if self.use_dynamic_cost:
-            cell_costs = cell_costs + self.dynamic[agents]
-        # Reversed edges: searching from the goal, the edge u -> v stands for the forward
-        # move v -> u, which costs entering u, the row of the entry.
-        weights = cell_costs[:, graph.edge_source].ravel()
-        m = len(graph.indices)
-        blocks = np.arange(count, dtype=np.int64)
-        indices = (graph.indices[None, :] + (blocks * n)[:, None]).ravel()
-        indptr = np.concatenate([(graph.indptr[:-1][None, :] + (blocks * m)[:, None]).ravel(), [count * m]])
-        matrix = csr_matrix((weights, indices, indptr), shape=(count * n, count * n))
-        goals = self._goal_ids[agents] + blocks * n
-        distances, successor, _ = dijkstra(
-            matrix, directed=True, indices=goals, min_only=True, return_predecessors=True
-        )
-        positions = np.asarray(positions, dtype=np.int64)
-        starts = graph.index[positions[agents, 0], positions[agents, 1]]
-        return [
-            self._window_path(successor, distances, int(block) * n, int(start), positions[agent])
-            for block, (agent, start) in enumerate(zip(agents.tolist(), starts.tolist()))
-        ]
-
-    def _window_path(
-        self, successor: np.ndarray, distances: np.ndarray, offset: int, start: int, centre: np.ndarray
-    ) -> np.ndarray | None:
-        if not np.isfinite(distances[offset + start]):
-            return None
-        cells = self.graph.cells
-        path = [start]
-        node = start
-        while True:
-            following = successor[offset + node]
-            if following < 0:
-                break
-            node = int(following) - offset
-            if np.abs(cells[node] - centre).max() > self.obs_radius:
-                break
-            path.append(node)
-        return cells[path]

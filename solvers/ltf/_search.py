@@ -6,8 +6,8 @@ heuristic, the static cost from v to the goal, is consistent and exact where the
 has seen no one (dynamic costs are >= 0); each goal's row is computed once per map. The
 search goes on until every cell with f <= the path's cost is settled; then the cells on
 some cheapest path are marked from the goal back, and the path is read from the start
-choosing the next hop as the reference planner (a Dijkstra from the goal) would, or
-flagging a tie its heap order alone decides.
+choosing the next hop as the reference planner (scipy's Dijkstra from the goal) does,
+equal-cost alternatives included.
 
 Costs are float32 values >= 1 plus integer counts, so every sum here is a multiple of
 2^-23 below 2^29: float64 adds them exactly, in any order, and ties are exact ties.
@@ -171,24 +171,23 @@ def _mark_cheapest(indptr, indices, costs_static, dynamic_row, goal, buffers, st
 
 @numba.njit(cache=True, nogil=True)
 def _next_hop(indptr, indices, costs_static, dynamic_row, v, buffers, stamp):
-    """(the reference's next hop from cell v on a cheapest path, whether the choice is a tie).
+    """The next hop from cell v on a cheapest path, chosen as the reference Dijkstra chooses it.
 
-    The reference Dijkstra scans cells from the goal in order of their cost to it and
-    keeps, as v's next hop, the first scanned cell that reaches v at its least cost:
-    among the cheapest next hops, the one nearest the goal (the largest cost from the
-    start). Only next hops equally near the goal are left to its heap: a tie.
+    The reference (scipy's Dijkstra from the goal, a heap of (-distance, cell)) scans
+    cells nearest the goal first, the highest cell number first among equally near
+    ones, and keeps as v's next hop the first scanned cell that reaches v at its least
+    cost: of the cheapest next hops, the one nearest the goal (the largest cost from
+    the start here), then the highest numbered.
     """
     dist, _, _, settled, optimal, _, _, _ = buffers
-    best, count = -1, 0
+    best = -1
     for e in range(indptr[v], indptr[v + 1]):
         u = indices[e]
         if optimal[u] != stamp or settled[u] != stamp or not _tight(costs_static, dynamic_row, dist, v, u):
             continue
-        if best < 0 or dist[u] > dist[best] + TIE_TOLERANCE:
-            best, count = u, 1
-        elif abs(dist[u] - dist[best]) <= TIE_TOLERANCE:
-            count += 1
-    return best, count > 1
+        if best < 0 or dist[u] > dist[best] + TIE_TOLERANCE or (abs(dist[u] - dist[best]) <= TIE_TOLERANCE and u > best):
+            best = u
+    return best
 
 
 @numba.njit(cache=True, nogil=True)
@@ -197,18 +196,18 @@ def plan_paths(indptr, indices, cells, costs_static, dynamic, static_rows, row_o
     """Guide paths of ``agents`` cut at their windows; reuses each agent's cached path when valid.
 
     ``buffers`` = search scratch arrays, then (settled cells,) counters, then (stamp,).
-    ``cache`` = (path, length, path_position, tie, usable_from, unreachable) per agent;
+    ``cache`` = (path, length, path_position, usable_from, unreachable) per agent;
     ``out_cells[j]`` receives agent j's window path (``out_counts[j]`` cells, from its
     own); ``static_rows[row_of[g]]`` is the static cost from cell g to every cell, for
-    every goal g; ``out_flags[j]`` is 0 (path), 1 (no path: goal unreachable), 2 (a tie on the
-    window path: the caller resolves it), 3 (like 0, read from the cache).
+    every goal g; ``out_flags[j]`` is 0 (path searched), 1 (no path: goal unreachable)
+    or 2 (path read from the cache).
     """
-    path, length, path_position, tie, usable_from, unreachable = cache
+    path, length, path_position, usable_from, unreachable = cache
     stamps = buffers[-1]
     search_buffers = buffers[:-1]
     for j in range(agents.size):
         a, start = agents[j], starts[j]
-        flag = 3
+        flag = 2
         if unreachable[a]:
             out_counts[j] = 0
             out_flags[j] = 1
@@ -232,11 +231,10 @@ def plan_paths(indptr, indices, cells, costs_static, dynamic, static_rows, row_o
             while True:
                 path[a, i] = v
                 path_position[a, v] = i
-                tie[a, i] = False
                 i += 1
                 if v == goal:
                     break
-                v, tie[a, i - 1] = _next_hop(indptr, indices, costs_static, dynamic_row, v, search_buffers, stamp)
+                v = _next_hop(indptr, indices, costs_static, dynamic_row, v, search_buffers, stamp)
             length[a] = i
             usable_from[a] = 0
         first = path_position[a, start]
@@ -249,7 +247,5 @@ def plan_paths(indptr, indices, cells, costs_static, dynamic, static_rows, row_o
             out_cells[j, count, 0] = cells[v, 0]
             out_cells[j, count, 1] = cells[v, 1]
             count += 1
-            if tie[a, i]:
-                flag = 2
         out_counts[j] = count
         out_flags[j] = flag
