@@ -1,36 +1,188 @@
-"""Connecting to Ray: a local cluster by default, or an existing one by address."""
+"""Connecting to Ray: a local cluster bound to loopback by default, or an existing one by address.
 
+Ray 2.61 turns a node address of 127.0.0.1 into the host's own address before it
+starts or joins a node, so its servers listen on every interface. Only in its
+single-machine mode (the one it uses on macOS and Windows, environment variable
+``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0``) does it keep 127.0.0.1, and then the GCS,
+the raylet, the workers, the dashboard head and both agents bind loopback.
+:class:`LoopbackOnly` switches that mode on for the one ``ray.init`` call that needs it.
+
+The dashboard head (its minimal form: usage stats, no web UI), the dashboard agent and
+the runtime-env agent start with every Ray node whatever ``include_dashboard`` says;
+on a local Ray they listen on loopback only and ask for the token. When the raylet
+dies the two agents try to report it to the dead GCS and hang there instead of
+exiting, so :class:`LocalRay` stops them itself, and a watcher process
+(``services/_reaper.py``) stops them when the coordinator is killed with SIGKILL.
+"""
+
+import atexit
 import logging
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
 
 import ray
+from ray._private import ray_constants
 
+from services._reaper import command_line, descendants, reap, start_ticks
 from services._settings import Settings
 
 _LOG = logging.getLogger("qdmapper.cluster")
 _OBJECT_STORE_BYTES = 512 * 1024**2
+_LOOPBACK = "127.0.0.1"
+_LOOPBACK_NAMES = {"127.0.0.1", "localhost", "::1"}
+_AGENTS = {"ray::DashboardAgent", "ray::RuntimeEnvAgent"}
+_AGENT_WAIT_SECONDS = 10.0
+_REAPER = Path(__file__).with_name("_reaper.py")
+
+
+class ClusterError(RuntimeError):
+    """Ray could not be joined (a missing or wrong token, nobody at the address)."""
+
+
+class LoopbackOnly:
+    """Context manager: Ray keeps 127.0.0.1 as the node address instead of the host's.
+
+    It sets the flag that ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0`` sets at import and
+    restores it on exit, so it acts on the ``ray.init`` inside the block only.
+    """
+
+    def __enter__(self) -> "LoopbackOnly":
+        self._previous = ray_constants.ENABLE_RAY_CLUSTER
+        ray_constants.ENABLE_RAY_CLUSTER = False
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        ray_constants.ENABLE_RAY_CLUSTER = self._previous
+
+
+class LocalRay:
+    """The Ray processes this coordinator started, and how to stop every one of them.
+
+    ``ray.shutdown()`` stops what ``ray.init`` started itself (GCS, raylet, monitor,
+    dashboard head, log monitor); the raylet's children (the two agents, workers) are
+    recorded here with their start times and stopped by pid, never by name.
+    """
+
+    def __init__(self) -> None:
+        self._watched: list[tuple[int, int]] = []
+        self._reaper: subprocess.Popen | None = None
+        self._lock = threading.Lock()
+        self._stopped = False
+
+    def adopt(self) -> None:
+        """Record the local node's processes (waiting for both agents) and start the watcher."""
+        node = ray._private.worker._global_node
+        head = [info.process.pid for infos in node.all_processes.values() for info in infos]
+        raylet = node.all_processes[ray_constants.PROCESS_TYPE_RAYLET][0].process.pid
+        deadline = time.monotonic() + _AGENT_WAIT_SECONDS
+        children = descendants(raylet)
+        while not _AGENTS <= {command_line(pid) for pid in children} and time.monotonic() < deadline:
+            time.sleep(0.1)
+            children = descendants(raylet)
+        self._watch(head + children)
+        self._reaper = subprocess.Popen(
+            [sys.executable, "-I", str(_REAPER)],
+            stdin=subprocess.PIPE,
+            text=True,
+            start_new_session=True,  # a Ctrl-C or SIGTERM meant for the coordinator's group is not for it
+        )
+        self._reaper.stdin.write("".join(f"{pid} {ticks}\n" for pid, ticks in self._watched))
+        self._reaper.stdin.flush()
+        self._raylet = raylet
+
+    @property
+    def pids(self) -> list[int]:
+        """The pids of the processes this local Ray is known to have started."""
+        return [pid for pid, _ in self._watched]
+
+    def stop(self) -> None:
+        """Disconnect and stop the local Ray, its agents and workers included (idempotent)."""
+        with self._lock:
+            if self._stopped:
+                return
+            self._stopped = True
+            self._watch(descendants(self._raylet))  # workers started since adopt()
+            ray.shutdown()
+            reap(self._watched)
+            if self._reaper is not None:
+                self._reaper.stdin.close()  # the watcher sees the end of its input, finds nothing left
+                self._reaper.wait(timeout=30)
+
+    def _watch(self, pids: list[int]) -> None:
+        known = {pid for pid, _ in self._watched}
+        for pid in pids:
+            ticks = start_ticks(pid)
+            if ticks is not None and pid not in known:
+                self._watched.append((pid, ticks))
 
 
 def ensure_ray(settings: Settings) -> None:
     """Start or join Ray once per process.
 
-    Ray's token authentication stays as Ray sets it: a new local cluster makes a token
+    A local Ray (no ``settings.ray_address``) listens on 127.0.0.1 only and is stopped,
+    agents included, when this process exits (normal exit or SIGTERM). Ray's token
+    authentication stays as Ray sets it: a new local cluster makes a token
     (``~/.ray/auth_token``) that its own workers share; joining a cluster needs that
     cluster's token (``RAY_AUTH_TOKEN_PATH`` or ``~/.ray/auth_token``). A user who sets
     ``RAY_AUTH_MODE`` sets it for Ray itself; nothing here changes it.
+
+    Raises
+    ------
+    ClusterError
+        When the cluster at ``settings.ray_address`` refuses this process (its token is
+        missing or wrong) or cannot be reached.
     """
     if ray.is_initialized():
         return
     if settings.ray_address:
-        _LOG.info("joining Ray cluster at %s", settings.ray_address)
-        ray.init(address=settings.ray_address, include_dashboard=False, log_to_driver=False)
-        return
-    _LOG.info("starting a local Ray with %d CPUs", settings.num_cpus)
-    ray.init(
-        # "local": always a new cluster of our own; without it Ray attaches to any
-        # `ray start` cluster it finds on the machine.
-        address="local",
-        num_cpus=settings.num_cpus,
-        include_dashboard=False,
-        object_store_memory=_OBJECT_STORE_BYTES,
-        log_to_driver=False,
-    )
+        join_ray(settings.ray_address)
+    else:
+        start_local_ray(settings.num_cpus)
+
+
+def join_ray(address: str) -> None:
+    """Join the Ray cluster at ``address`` (``HOST:PORT``), or raise :class:`ClusterError`."""
+    _LOG.info("joining Ray cluster at %s", address)
+    host = address.rsplit(":", 1)[0].strip("[]")
+    try:
+        if host in _LOOPBACK_NAMES:
+            # A cluster on this machine bound to loopback is reached on loopback.
+            with LoopbackOnly():
+                ray.init(address=address, include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    except ray.exceptions.AuthenticationError as error:
+        raise ClusterError(
+            f"the Ray cluster at {address} refused this coordinator ({_first_sentence(error)}) "
+            "Copy the cluster's token (`ray get-auth-token` on its head) to ~/.ray/auth_token "
+            "here, or to a file named by RAY_AUTH_TOKEN_PATH."
+        ) from error
+    except (ConnectionError, TimeoutError, ValueError) as error:
+        raise ClusterError(f"cannot join the Ray cluster at {address}: {_first_sentence(error)}") from error
+
+
+def start_local_ray(num_cpus: int) -> LocalRay:
+    """Start a Ray of ``num_cpus`` CPUs on 127.0.0.1, stopped when this process exits."""
+    _LOG.info("starting a local Ray with %d CPUs on %s", num_cpus, _LOOPBACK)
+    with LoopbackOnly():
+        ray.init(
+            num_cpus=num_cpus,
+            include_dashboard=False,
+            object_store_memory=_OBJECT_STORE_BYTES,
+            log_to_driver=False,
+            _node_ip_address=_LOOPBACK,
+        )
+    local = LocalRay()
+    local.adopt()
+    # SIGTERM ends the process through atexit too: in the main thread ray.init sets a
+    # handler that exits; the server's uvicorn exits normally on it.
+    atexit.register(local.stop)  # runs before Ray's own atexit shutdown (registered at import)
+    return local
+
+
+def _first_sentence(error: BaseException) -> str:
+    text = str(error).strip() or type(error).__name__
+    return text.split(". ")[0].rstrip(".") + "."
