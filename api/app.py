@@ -1,12 +1,75 @@
-"""The FastAPI coordinator app: routers plus a lifespan that owns the job queue."""
+"""The FastAPI coordinator app: routers, a request-body limit, error handlers and a lifespan that owns the job queue."""
 
 from contextlib import asynccontextmanager
 
-from fastapi import FastAPI, Request, status
+from fastapi import FastAPI, HTTPException, Request, status
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from api.routers import algorithms, dashboard, experiments, figures, validations
 from services import ConfigProblem, Coordinator, NotFoundError, Settings
+
+MAX_BODY_BYTES = 4 * 2**20  # the largest request: a validation carrying ~200 maps of 128x128 as text
+_MAX_ERRORS = 50  # a 422 lists at most this many problems
+_MAX_TEXT = 300  # characters of a message or location part echoed in an error
+
+
+class RequestBodyLimit:
+    """ASGI middleware: a request body beyond ``max_bytes`` is answered 413 before it is parsed.
+
+    A declared Content-Length over the limit is refused without reading the body; a body
+    streamed without one is counted as it arrives and refused once it passes the limit.
+
+    Parameters
+    ----------
+    app : ASGIApp
+        The application behind the limit.
+    max_bytes : int
+        The largest body accepted.
+    """
+
+    def __init__(self, app: ASGIApp, max_bytes: int) -> None:
+        self.app = app
+        self.max_bytes = max_bytes
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        declared = dict(scope["headers"]).get(b"content-length", b"")
+        if declared.isdigit() and int(declared) > self.max_bytes:
+            await self._too_large()(scope, receive, send)
+            return
+        received = 0
+
+        async def counted() -> Message:
+            nonlocal received
+            message = await receive()
+            received += len(message.get("body", b""))
+            if received > self.max_bytes:
+                # An HTTPException passes FastAPI's body parsing unchanged and becomes the answer.
+                raise HTTPException(status.HTTP_413_CONTENT_TOO_LARGE, self._reason())
+            return message
+
+        await self.app(scope, counted, send)
+
+    def _reason(self) -> str:
+        return f"the request body is larger than {self.max_bytes} bytes"
+
+    def _too_large(self) -> JSONResponse:
+        return JSONResponse({"detail": self._reason()}, status_code=status.HTTP_413_CONTENT_TOO_LARGE)
+
+
+def _short(text: str) -> str:
+    """Text cut to what an error answer may echo."""
+    return text if len(text) <= _MAX_TEXT else text[:_MAX_TEXT] + "..."
+
+
+def _error(location: list, message: str, kind: str) -> dict:
+    """One problem of a 422: where, why and its pydantic type, never the input (it may be huge or not JSON)."""
+    where = [part if isinstance(part, int) else _short(str(part)) for part in location]
+    return {"loc": where, "msg": _short(message), "type": kind}
 
 
 def create_app(settings: Settings | None = None, run_queue: bool = True) -> FastAPI:
@@ -36,16 +99,28 @@ def create_app(settings: Settings | None = None, run_queue: bool = True) -> Fast
         lifespan=lifespan,
     )
     app.state.coordinator = coordinator
+    app.add_middleware(RequestBodyLimit, max_bytes=MAX_BODY_BYTES)
+
+    @app.exception_handler(RequestValidationError)
+    async def invalid_request(_request: Request, error: RequestValidationError) -> JSONResponse:
+        problems = error.errors()
+        if problems and all(problem["loc"][0] == "path" for problem in problems):
+            # A path whose id is no storable integer names nothing: not found, like any absent id.
+            names = ", ".join(sorted({str(problem["loc"][-1]) for problem in problems}))
+            return JSONResponse({"detail": f"not found: no resource has that {names}"}, status_code=status.HTTP_404_NOT_FOUND)
+        detail = [_error(problem["loc"], problem["msg"], problem["type"]) for problem in problems[:_MAX_ERRORS]]
+        return JSONResponse({"detail": detail}, status_code=status.HTTP_422_UNPROCESSABLE_CONTENT)
 
     @app.exception_handler(ConfigProblem)
     async def config_problem(_request: Request, problem: ConfigProblem) -> JSONResponse:
         # Same shape as pydantic's 422s: the field's location and the reason.
-        detail = [{"loc": ["body", *problem.location], "msg": problem.reason, "type": "value_error"}]
+        detail = [_error(["body", *problem.location], problem.reason, "value_error")]
         return JSONResponse({"detail": detail}, status_code=status.HTTP_422_UNPROCESSABLE_CONTENT)
 
     @app.exception_handler(NotFoundError)
     async def not_found(_request: Request, error: NotFoundError) -> JSONResponse:
         return JSONResponse({"detail": str(error)}, status_code=status.HTTP_404_NOT_FOUND)
+
     app.include_router(experiments.router)
     app.include_router(validations.router)
     app.include_router(algorithms.router)

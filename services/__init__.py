@@ -2,11 +2,11 @@
 
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmInfo, AlgorithmRegistry
 from services._cluster import ensure_ray
-from services._config import ExperimentConfig, load_config
+from services._config import SQLITE_INTEGER_MAX, ExperimentConfig, load_config
 from services._export import BenchmarkExporter
 from services._figures import ExperimentFigures
 from services._map_measures import MapMeasurement, MapMeasurer, measure_maps
-from services._queue import ExperimentQueue
+from services._queue import ClusterLoad, ExperimentQueue
 from services._runner import ExperimentRunner, build_evaluation_spec
 from services._search import ArchiveStats, ClippingSummary, MapSearch, archive_cells, clipping_summary
 from services._service import ConfigProblem, Coordinator, NotFoundError
@@ -33,6 +33,7 @@ __all__ = [
     "Coordinator",
     "ExperimentConfig",
     "ExperimentFigures",
+    "ClusterLoad",
     "ExperimentQueue",
     "ExperimentRunner",
     "ExperimentStatus",
@@ -41,6 +42,7 @@ __all__ = [
     "MapSearch",
     "MapSource",
     "NotFoundError",
+    "SQLITE_INTEGER_MAX",
     "Settings",
     "Store",
     "ValidationRequest",

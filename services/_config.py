@@ -1,13 +1,16 @@
 """Experiment configuration: the pydantic models a YAML config or a POST body becomes."""
 
+from math import prod
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
+from services.generator import NCAGenerator
 from workers import REALIZATIONS, Direction, Metric, Realization
+from workers.measures import TileReferenceName
 
 
 def field_error(location: tuple, message: str, value) -> ValidationError:
@@ -17,7 +20,31 @@ def field_error(location: tuple, message: str, value) -> ValidationError:
     """
     detail = InitErrorDetails(type=PydanticCustomError("value_error", message), loc=location, input=value)
     return ValidationError.from_exception_data("ExperimentConfig", [detail])
-from workers.measures import TileReferenceName
+
+
+# Server-side limits. Each keeps the paper's full-size runs expressible (64x64 maps, 150
+# agents, T = 20 s, 10,000 evaluations, 5 x 20 batches, 80 x 80 archives) and bounds what
+# one request can make a 2-core, 24 GiB coordinator or worker hold or do.
+MAX_MAP_SIDE = 128  # all-pairs measures hold (free cells)^2 entries: 16,384^2 is 3 GiB per worker
+MAX_AGENTS = 2048  # per-agent distance tables of a run: agents x cells
+MAX_INSTANCES = 100  # N_e per map (paper 5)
+MAX_PAIRS_PER_MAP = 20_000  # instances x agents: the start/goal text stored with every evaluation
+MAX_TIME_LIMIT = 600.0  # T in CPU seconds per run (paper 20)
+MAX_MAP_CPU_SECONDS = 3600.0  # instances x sum of T: how long one map's task may hold a core
+MAX_MAKESPAN = 10_000  # timesteps a path may reach (the solvers take a 32-bit integer; paths grow with it)
+MAX_WORK = 10**15  # the 'work' cap stays an exact float
+MAX_EVALUATIONS = 100_000  # maps per experiment (paper 10,000): stored evaluations
+MAX_EMITTERS = 20
+MAX_BATCH = 200
+MAX_MAPS_PER_ITERATION = 1000  # emitters x batch: NCA tensors and Ray tasks in flight at once
+MAX_HIDDEN_CHANNELS = 64  # NCA width: the solution dimension (5,506 at 64)
+MAX_ARCHIVE_CELLS = 65_536  # product of the bins (paper 6,400)
+MAX_ARCHIVE_BYTES = 4 * 2**30  # cells x dimension x 8 B x 2 archives (pyribs stores every elite's solution)
+MAX_COVARIANCE_BYTES = 2 * 2**30  # full CMA-ES: emitters x dimension^2 x 8 B
+MAX_MEASURE_MAGNITUDE = 1e9  # measure ranges and thresholds stay finite when subtracted
+MAX_ALGORITHMS = 8
+MAX_NAME_LENGTH = 200
+SQLITE_INTEGER_MAX = 2**63 - 1  # ids beyond it cannot be stored, so they name nothing
 
 MapMeasureName = Literal[
     "obstacles", "tile_kl", "tile_entropy", "tile_kl_padded", "betweenness_std", "penultimate_count_std",
@@ -29,31 +56,42 @@ MeasureName = Literal[MapMeasureName, "agents"]
 class _Strict(BaseModel):
     """Base for config sections: unknown keys are errors, not silently ignored."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+_Cells = Annotated[int, Field(ge=0, le=MAX_MAP_SIDE**2, strict=True)]
+_Agents = Annotated[int, Field(ge=1, le=MAX_AGENTS, strict=True)]
+_Float = Annotated[float, Field(strict=True)]  # strict: an int is a float, a string or a bool is not
 
 
 class MapSpec(_Strict):
     """Size of the generated maps and the obstacle-count bounds the repair enforces."""
 
-    height: int = Field(32, ge=4, le=256)
-    width: int = Field(32, ge=4, le=256)
-    obstacle_bounds: tuple[int, int] = Field((307, 717), description="[O_lb, O_ub] obstacles after repair")
+    height: int = Field(32, ge=4, le=MAX_MAP_SIDE, strict=True)
+    width: int = Field(32, ge=4, le=MAX_MAP_SIDE, strict=True)
+    obstacle_bounds: tuple[_Cells, _Cells] = Field((307, 717), description="[O_lb, O_ub] obstacles after repair")
 
     @model_validator(mode="after")
     def _bounds_fit(self) -> "MapSpec":
         low, high = self.obstacle_bounds
-        if not 0 <= low <= high:
-            raise ValueError("obstacle_bounds must satisfy 0 <= low <= high")
+        if not low <= high:
+            raise field_error(("obstacle_bounds",), "obstacle_bounds must satisfy low <= high", list(self.obstacle_bounds))
         if high > self.height * self.width - 2:
-            raise ValueError(f"obstacle_bounds upper {high} leaves fewer than 2 free cells on a {self.height}x{self.width} map")
+            message = f"obstacle_bounds upper {high} leaves fewer than 2 free cells on a {self.height}x{self.width} map"
+            raise field_error(("obstacle_bounds",), message, list(self.obstacle_bounds))
         return self
 
 
 class GeneratorSpec(_Strict):
     """The NCA generator."""
 
-    iterations: int = Field(50, ge=1, le=1000, description="NCA steps C")
-    hidden_channels: int = Field(32, ge=1, le=256)
+    iterations: int = Field(50, ge=1, le=1000, strict=True, description="NCA steps C")
+    hidden_channels: int = Field(32, ge=1, le=MAX_HIDDEN_CHANNELS, strict=True)
+
+    @property
+    def solution_dim(self) -> int:
+        """Length of the NCA parameter vector CMA-MAE searches."""
+        return NCAGenerator(self.iterations, self.hidden_channels).num_params
 
 
 class SearchSpec(_Strict):
@@ -70,20 +108,24 @@ class SearchSpec(_Strict):
     """
 
     algorithm: Literal["cma-mae", "cma-me"] = "cma-mae"
-    evaluations: int = Field(10_000, ge=1, description="total maps to evaluate")
-    emitters: int = Field(5, ge=1, le=100)
-    batch_size: int = Field(10, ge=2, le=1000)
-    sigma0: float = Field(0.2, gt=0)
+    evaluations: int = Field(10_000, ge=1, le=MAX_EVALUATIONS, strict=True, description="total maps to evaluate")
+    emitters: int = Field(5, ge=1, le=MAX_EMITTERS, strict=True)
+    batch_size: int = Field(10, ge=2, le=MAX_BATCH, strict=True)
+    sigma0: _Float = Field(0.2, gt=0, le=100)
     es: Literal["sep_cma_es", "lm_ma_es", "cma_es"] = "sep_cma_es"
-    learning_rate: float = Field(0.01, gt=0, le=1, description="cma-mae only")
-    threshold_min: float = Field(0.0, description="cma-mae only")
+    learning_rate: _Float = Field(0.01, gt=0, le=1, description="cma-mae only")
+    threshold_min: _Float = Field(0.0, ge=-MAX_MEASURE_MAGNITUDE, le=MAX_MEASURE_MAGNITUDE, description="cma-mae only")
 
     @model_validator(mode="after")
     def _settings_of_the_algorithm(self) -> "SearchSpec":
         if self.algorithm == "cma-me":
             given = sorted({"learning_rate", "threshold_min"} & self.model_fields_set)
             if given:
-                raise ValueError(f"{', '.join(given)} apply to cma-mae only (cma-me keeps a plain elitist archive)")
+                message = f"{', '.join(given)} apply to cma-mae only (cma-me keeps a plain elitist archive)"
+                raise field_error((given[0],), message, getattr(self, given[0]))
+        if self.maps_per_iteration > MAX_MAPS_PER_ITERATION:
+            message = f"emitters x batch_size = {self.maps_per_iteration} maps per iteration; at most {MAX_MAPS_PER_ITERATION}"
+            raise field_error(("batch_size",), message, self.batch_size)
         return self
 
     @property
@@ -104,14 +146,17 @@ class InstanceSpec(_Strict):
     ``agents_range``; ``agents`` is then ignored.
     """
 
-    count: int = Field(5, ge=1, le=1000, description="N_e instances per map")
-    agents: int = Field(150, ge=1, le=10_000)
-    agents_range: tuple[int, int] | None = Field(None, description="[min, max] agents when 'agents' is a measure")
+    count: int = Field(5, ge=1, le=MAX_INSTANCES, strict=True, description="N_e instances per map")
+    agents: _Agents = 150
+    agents_range: tuple[_Agents, _Agents] | None = Field(None, description="[min, max] agents when 'agents' is a measure")
 
     @model_validator(mode="after")
     def _range(self) -> "InstanceSpec":
-        if self.agents_range is not None and not 1 <= self.agents_range[0] <= self.agents_range[1]:
-            raise ValueError("agents_range must satisfy 1 <= min <= max")
+        if self.agents_range is not None and not self.agents_range[0] <= self.agents_range[1]:
+            raise field_error(("agents_range",), "agents_range must satisfy min <= max", list(self.agents_range))
+        if self.count * self.max_agents > MAX_PAIRS_PER_MAP:
+            message = f"count x agents = {self.count * self.max_agents} start/goal pairs per map; at most {MAX_PAIRS_PER_MAP}"
+            raise field_error(("count",), message, self.count)
         return self
 
     @property
@@ -123,10 +168,12 @@ class InstanceSpec(_Strict):
 class AlgorithmSpec(_Strict):
     """One MAPF algorithm run on every instance."""
 
-    name: str = Field(description="a registered algorithm: see GET /algorithms")
-    time_limit: float = Field(20.0, gt=0, le=3600, description="CPU seconds per run (T)")
-    makespan_limit: int | None = Field(None, ge=1, description="default: the algorithm's (PIBT 1000, LTF 512)")
-    work_limit: int | None = Field(None, ge=1, description="cap of the 'work' metric (expansions); needed for it")
+    name: str = Field(min_length=1, max_length=MAX_NAME_LENGTH, description="a registered algorithm: see GET /algorithms")
+    time_limit: _Float = Field(20.0, gt=0, le=MAX_TIME_LIMIT, description="CPU seconds per run (T)")
+    makespan_limit: int | None = Field(None, ge=1, le=MAX_MAKESPAN, strict=True,
+                                       description="default: the algorithm's (PIBT 1000, LTF 512)")  # fmt: skip
+    work_limit: int | None = Field(None, ge=1, le=MAX_WORK, strict=True,
+                                   description="cap of the 'work' metric (expansions); needed for it")  # fmt: skip
 
 
 class ObjectiveSpec(_Strict):
@@ -146,7 +193,7 @@ class ObjectiveSpec(_Strict):
     realization: Realization = "single"
     metric: Metric | None = Field(None, description="default: the algorithms' own (runtime or rsr)")
     direction: Direction = "hard"
-    target: str | None = Field(None, description="rank realization: the algorithm whose weak maps are sought")
+    target: str | None = Field(None, max_length=MAX_NAME_LENGTH, description="rank realization: the algorithm whose weak maps are sought")
 
 
 class MeasureSpec(_Strict):
@@ -160,36 +207,36 @@ class MeasureSpec(_Strict):
     """
 
     name: MeasureName
-    low: float
-    high: float
-    bins: int = Field(ge=1, le=1000)
+    low: _Float = Field(ge=-MAX_MEASURE_MAGNITUDE, le=MAX_MEASURE_MAGNITUDE)
+    high: _Float = Field(ge=-MAX_MEASURE_MAGNITUDE, le=MAX_MEASURE_MAGNITUDE)
+    bins: int = Field(ge=1, le=1000, strict=True)
     reference: TileReferenceName | None = Field(None, description="tile_kl only: maze (default) or all-mapf")
 
     @model_validator(mode="after")
     def _range(self) -> "MeasureSpec":
         if not self.low < self.high:
-            raise ValueError("low must be below high")
+            raise field_error(("high",), "low must be below high", self.high)
         if self.reference is not None and self.name != "tile_kl":
-            raise ValueError(f"reference applies to tile_kl only, not {self.name}")
+            raise field_error(("reference",), f"reference applies to tile_kl only, not {self.name}", self.reference)
         return self
 
 
 class RepairSpec(_Strict):
     """The map repair."""
 
-    time_limit: float = Field(10.0, gt=0, le=600, description="CP-SAT seconds per map")
+    time_limit: _Float = Field(10.0, gt=0, le=600, description="CP-SAT seconds per map")
 
 
 class ExperimentConfig(_Strict):
     """A whole QD-MAPPER experiment."""
 
-    name: str = Field(min_length=1, max_length=200)
-    seed: int = Field(0, ge=0, le=2**31 - 1)
+    name: str = Field(min_length=1, max_length=MAX_NAME_LENGTH)
+    seed: int = Field(0, ge=0, le=2**31 - 1, strict=True)
     map: MapSpec = MapSpec()
     generator: GeneratorSpec = GeneratorSpec()
     search: SearchSpec = SearchSpec()
     instances: InstanceSpec = InstanceSpec()
-    algorithms: list[AlgorithmSpec] = Field(min_length=1)
+    algorithms: list[AlgorithmSpec] = Field(min_length=1, max_length=MAX_ALGORITHMS)
     objective: ObjectiveSpec = ObjectiveSpec()
     measures: list[MeasureSpec] = Field(min_length=1, max_length=4)
     repair: RepairSpec = RepairSpec()
@@ -223,7 +270,30 @@ class ExperimentConfig(_Strict):
         if has_agents != (self.instances.agents_range is not None):
             raise field_error(("instances", "agents_range"), "an 'agents' measure and instances.agents_range go together",
                               self.instances.agents_range)  # fmt: skip
+        self._check_budgets()
         return self
+
+    def _check_budgets(self) -> None:
+        """Refuse configs whose per-map CPU time, archives or covariance matrices would not fit the limits."""
+        map_seconds = self.instances.count * sum(a.time_limit for a in self.algorithms)
+        if map_seconds > MAX_MAP_CPU_SECONDS:
+            message = f"instances.count x the algorithms' time limits = {map_seconds:g} CPU s per map; at most {MAX_MAP_CPU_SECONDS:g}"
+            raise field_error(("algorithms",), message, map_seconds)
+        cells = prod(m.bins for m in self.measures)
+        if cells > MAX_ARCHIVE_CELLS:
+            raise field_error(("measures",), f"the bins make {cells} archive cells; at most {MAX_ARCHIVE_CELLS}", cells)
+        dimension = self.generator.solution_dim
+        archive_bytes = 2 * cells * dimension * 8
+        if archive_bytes > MAX_ARCHIVE_BYTES:
+            message = (f"{cells} cells x {dimension} NCA parameters need {archive_bytes / 2**30:.1f} GiB of archives; "
+                       f"at most {MAX_ARCHIVE_BYTES / 2**30:g} (fewer bins or generator.hidden_channels)")  # fmt: skip
+            raise field_error(("measures",), message, cells)
+        covariance_bytes = self.search.emitters * dimension**2 * 8
+        if self.search.es == "cma_es" and covariance_bytes > MAX_COVARIANCE_BYTES:
+            message = (f"{self.search.emitters} full CMA-ES emitters at {dimension} parameters need "
+                       f"{covariance_bytes / 2**30:.1f} GiB of covariance; at most {MAX_COVARIANCE_BYTES / 2**30:g} "
+                       "(sep_cma_es or lm_ma_es, fewer emitters or hidden_channels)")  # fmt: skip
+            raise field_error(("search", "es"), message, self.search.es)
 
 
 def load_config(path: str | Path) -> ExperimentConfig:

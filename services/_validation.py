@@ -10,12 +10,20 @@ from pathlib import Path
 
 import numpy as np
 import ray
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, model_validator
 
 from mapf import format_map, format_scen, is_connected, parse_map
 from services._algorithms import AlgorithmRegistry
 from services._cluster import ensure_ray
-from services._config import AlgorithmSpec
+from services._config import (
+    MAX_AGENTS,
+    MAX_ALGORITHMS,
+    MAX_MAP_SIDE,
+    MAX_NAME_LENGTH,
+    SQLITE_INTEGER_MAX,
+    AlgorithmSpec,
+    field_error,
+)
 from services._settings import Settings
 from services._storage import JobStatus
 from workers import MapJob, RunResult, SolverCommand, run_map_job, runtime_value
@@ -23,38 +31,80 @@ from workers.instances import generate_even_instances, instance_to_scen_entries
 
 _LOG = logging.getLogger("qdmapper.validation")
 _run_remote = ray.remote(num_cpus=1, max_retries=1)(run_map_job)
+MAX_MAP_TEXT = 40_000  # characters of a map given as text: a 128x128 map with its header and CRLFs is ~17,000
+MAX_VALIDATION_RUNS = 40_000  # maps x instances x algorithms (the paper's Table 3: 12 x 200 x 1)
+MAX_VALIDATION_PAIRS = 4_000_000  # maps x instances x agents: the instances held in Ray's object store at once
 
 
 class MapSource(BaseModel):
     """A map to validate: an archive cell of an experiment, or a map given as MovingAI text."""
 
-    model_config = ConfigDict(extra="forbid")
-    experiment_id: int | None = None
-    cell: int | None = None
-    name: str | None = Field(None, max_length=200)
-    map: str | None = Field(None, description="MovingAI .map text")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    experiment_id: int | None = Field(None, ge=1, le=SQLITE_INTEGER_MAX, strict=True)
+    cell: int | None = Field(None, ge=0, le=SQLITE_INTEGER_MAX, strict=True)
+    name: str | None = Field(None, max_length=MAX_NAME_LENGTH)
+    map: str | None = Field(None, max_length=MAX_MAP_TEXT, description="MovingAI .map text")
+    _free_cells: int | None = PrivateAttr(None)
 
     @model_validator(mode="after")
     def _one_source(self) -> "MapSource":
         from_archive = self.experiment_id is not None and self.cell is not None
         if from_archive == (self.map is not None):
-            raise ValueError("give either experiment_id and cell, or map (MovingAI text)")
+            location = "map" if self.map is not None else ("cell" if self.experiment_id is not None else "experiment_id")
+            raise field_error((location,), "give either experiment_id and cell, or map (MovingAI text)", None)
         if self.map is not None:
-            obstacles = parse_map(self.map)
-            if not is_connected(obstacles):
-                raise ValueError("the map's free cells are not one 4-connected component")
+            self._free_cells = int((~_checked_map(self.map)).sum())
         return self
+
+    @property
+    def free_cells(self) -> int | None:
+        """Free cells of a map given as text (None for an archive cell)."""
+        return self._free_cells
+
+
+def _checked_map(text: str) -> np.ndarray:
+    """The obstacles of a map given as text; a ``map`` field error when it cannot be validated on."""
+    try:
+        obstacles = parse_map(text)
+    except ValueError as error:
+        raise field_error(("map",), str(error), None) from error
+    if max(obstacles.shape) > MAX_MAP_SIDE:
+        raise field_error(("map",), f"the map is {obstacles.shape[0]}x{obstacles.shape[1]}; at most {MAX_MAP_SIDE} a side", None)
+    if (~obstacles).sum() < 2:
+        raise field_error(("map",), "the map has fewer than 2 free cells", None)
+    if not is_connected(obstacles):
+        raise field_error(("map",), "the map's free cells are not one 4-connected component", None)
+    return obstacles
 
 
 class ValidationRequest(BaseModel):
     """Run algorithms on K fresh even instances of each map."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     maps: list[MapSource] = Field(min_length=1, max_length=1000)
-    algorithms: list[AlgorithmSpec] = Field(min_length=1)
-    instances: int = Field(200, ge=1, le=10_000, description="K instances per map")
-    agents: int = Field(ge=1, le=10_000)
-    seed: int = Field(0, ge=0, le=2**31 - 1)
+    algorithms: list[AlgorithmSpec] = Field(min_length=1, max_length=MAX_ALGORITHMS)
+    instances: int = Field(200, ge=1, le=1000, strict=True, description="K instances per map")
+    agents: int = Field(ge=1, le=MAX_AGENTS, strict=True)
+    seed: int = Field(0, ge=0, le=2**31 - 1, strict=True)
+
+    @model_validator(mode="after")
+    def _fits(self) -> "ValidationRequest":
+        names = [a.name for a in self.algorithms]
+        if len(set(names)) != len(names):
+            raise field_error(("algorithms",), f"algorithms repeat a name: {names}", names)
+        for index, source in enumerate(self.maps):
+            if source.free_cells is not None and self.agents > source.free_cells:
+                message = f"{self.agents} agents do not fit in the {source.free_cells} free cells of maps[{index}]"
+                raise field_error(("agents",), message, self.agents)
+        runs = len(self.maps) * self.instances * len(self.algorithms)
+        if runs > MAX_VALIDATION_RUNS:
+            message = f"maps x instances x algorithms = {runs} runs; at most {MAX_VALIDATION_RUNS}"
+            raise field_error(("instances",), message, self.instances)
+        pairs = len(self.maps) * self.instances * self.agents
+        if pairs > MAX_VALIDATION_PAIRS:
+            message = f"maps x instances x agents = {pairs} start/goal pairs; at most {MAX_VALIDATION_PAIRS}"
+            raise field_error(("instances",), message, self.instances)
+        return self
 
 
 @dataclass(frozen=True)

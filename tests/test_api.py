@@ -45,7 +45,7 @@ def _error_locations(response):
         ({"algorithms": [{"name": "no-such-solver"}]}, ("body", "algorithms", 0, "name")),
         ({"measures": [{"name": "obstacles", "low": 0, "high": 1, "bins": 0}]}, ("body", "measures", 0, "bins")),
         ({"measures": [{"name": "curvature", "low": 0, "high": 1, "bins": 3}]}, ("body", "measures", 0, "name")),
-        ({"map": {"height": 16, "width": 16, "obstacle_bounds": [77, 300]}}, ("body", "map")),
+        ({"map": {"height": 16, "width": 16, "obstacle_bounds": [77, 300]}}, ("body", "map", "obstacle_bounds")),
         ({"instances": {"count": 2, "agents": 200}}, ("body", "instances", "agents")),
         ({"surprise": 1}, ("body", "surprise")),
     ],

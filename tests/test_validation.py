@@ -67,8 +67,8 @@ def test_validation_job_reports_per_map_and_algorithm(client):
     [
         ({"algorithms": [{"name": "nope"}]}, ["body", "algorithms", 0, "name"]),
         ({"maps": [{"experiment_id": 77, "cell": 3}]}, ["body", "maps", 0]),
-        ({"maps": [{"map": format_map(np.array([[False, True, False]]))}]}, ["body", "maps", 0]),
-        ({"maps": [{"experiment_id": 1}]}, ["body", "maps", 0]),
+        ({"maps": [{"map": format_map(np.array([[False, True, False]]))}]}, ["body", "maps", 0, "map"]),
+        ({"maps": [{"experiment_id": 1}]}, ["body", "maps", 0, "cell"]),
         ({"instances": 0}, ["body", "instances"]),
     ],
 )

@@ -3,7 +3,7 @@
 from fastapi import APIRouter, Response, status
 
 from api._dependencies import CoordinatorDep
-from api.schemas import SubmitResponse, ValidationOut
+from api.schemas import SubmitResponse, ValidationId, ValidationOut
 from services import Coordinator, ValidationRequest, report_csv, report_text
 
 router = APIRouter(prefix="/validations", tags=["validations"])
@@ -27,18 +27,18 @@ def submit(body: ValidationRequest, coordinator: CoordinatorDep) -> SubmitRespon
 
 
 @router.get("/{job_id}", response_model=ValidationOut)
-def get_validation(job_id: int, coordinator: CoordinatorDep) -> ValidationOut:
+def get_validation(job_id: ValidationId, coordinator: CoordinatorDep) -> ValidationOut:
     """Status, progress and the report (success rate and mean runtime per map and algorithm)."""
     return _view(coordinator, job_id)
 
 
 @router.get("/{job_id}/report.csv", response_class=Response, responses={200: {"content": {"text/csv": {}}}})
-def report_as_csv(job_id: int, coordinator: CoordinatorDep) -> Response:
+def report_as_csv(job_id: ValidationId, coordinator: CoordinatorDep) -> Response:
     """The report as CSV."""
     return Response(report_csv(coordinator.validation_rows(coordinator.validation(job_id))), media_type="text/csv")
 
 
 @router.get("/{job_id}/report.txt", response_class=Response, responses={200: {"content": {"text/plain": {}}}})
-def report_as_text(job_id: int, coordinator: CoordinatorDep) -> Response:
+def report_as_text(job_id: ValidationId, coordinator: CoordinatorDep) -> Response:
     """The report as an aligned text table."""
     return Response(report_text(coordinator.validation_rows(coordinator.validation(job_id))), media_type="text/plain")

@@ -1,0 +1,248 @@
+"""Server-side limits over the real HTTP app: 422 naming the field, 404 for unstorable ids, 413 for big bodies."""
+
+import json
+import sqlite3
+
+import numpy as np
+import pytest
+import yaml
+from fastapi.testclient import TestClient
+
+from api import create_app
+from api.app import MAX_BODY_BYTES
+from conftest import REPO, SOLVER_DIR
+from mapf import format_map
+from services import Settings
+from tiny_config import tiny_config
+
+TABLES = ("experiments", "evaluations", "runs", "archive_cells", "validations")
+PIBT = [{"name": "pibt", "time_limit": 5}]
+
+
+@pytest.fixture(scope="module")
+def client(tmp_path_factory):
+    # No queue: nothing runs, so every row a test finds was stored by the request itself.
+    settings = Settings(data_dir=tmp_path_factory.mktemp("limits"), solver_dir=SOLVER_DIR, num_cpus=1)
+    with TestClient(create_app(settings, run_queue=False)) as test_client:
+        yield test_client
+
+
+def row_counts(client) -> dict[str, int]:
+    """Rows in every table of the client's SQLite file."""
+    database = client.app.state.coordinator.settings.data_dir / "qdmapper.db"
+    with sqlite3.connect(database) as connection:
+        return {table: connection.execute(f"select count(*) from {table}").fetchone()[0] for table in TABLES}
+
+
+def post_raw(client, path: str, text: str):
+    """POST a JSON text as it is (NaN, Infinity and 1e400 are not expressible through json=)."""
+    return client.post(path, content=text.encode(), headers={"content-type": "application/json"})
+
+
+def assert_refused(response, location: tuple) -> None:
+    """A 422 that names ``location`` and echoes no input."""
+    assert response.status_code == 422, response.text
+    errors = response.json()["detail"]
+    assert location in [tuple(error["loc"]) for error in errors], errors
+    for error in errors:
+        assert set(error) == {"loc", "msg", "type"} and error["msg"], error
+    assert len(response.content) < 4000
+
+
+def with_section(section: str, **changes) -> dict:
+    """The tiny config with some fields of one section changed."""
+    config = tiny_config()
+    config[section] = {**config[section], **changes}
+    return config
+
+
+def archive_sources(count: int) -> list[dict]:
+    return [{"experiment_id": 1, "cell": index} for index in range(count)]
+
+
+def big_measures(bins: int) -> list[dict]:
+    return [{"name": "obstacles", "low": 76.8, "high": 179.2, "bins": bins}, {"name": "tile_kl", "low": 0.0, "high": 6.0, "bins": bins}]
+
+
+def text_map(height: int, width: int) -> str:
+    return format_map(np.zeros((height, width), dtype=bool))
+
+
+EXPERIMENT_LIMITS = [
+    # what is too big (and what it protects)
+    (with_section("map", height=3000, width=3000), ("body", "map", "height")),  # all-pairs measures, repair
+    (with_section("search", evaluations=10**9), ("body", "search", "evaluations")),  # stored evaluations
+    (with_section("search", evaluations=2**62), ("body", "search", "evaluations")),
+    (with_section("search", emitters=100, batch_size=200), ("body", "search", "emitters")),
+    (with_section("search", emitters=20, batch_size=100), ("body", "search", "batch_size")),  # maps per iteration
+    (tiny_config(measures=big_measures(300)), ("body", "measures")),  # 90,000 archive cells
+    ({**tiny_config(measures=big_measures(250)), "generator": {"hidden_channels": 64}}, ("body", "measures")),  # archive bytes
+    ({**with_section("search", es="cma_es", emitters=20), "generator": {"hidden_channels": 64}}, ("body", "search", "es")),
+    (with_section("generator", hidden_channels=256), ("body", "generator", "hidden_channels")),
+    (with_section("instances", count=1000), ("body", "instances", "count")),
+    (with_section("instances", count=100, agents=300), ("body", "instances", "count")),  # start/goal pairs per map
+    (with_section("instances", agents=100_000), ("body", "instances", "agents")),
+    (with_section("instances", count=2, agents=200), ("body", "instances", "agents")),  # more agents than free cells
+    (tiny_config(algorithms=[{"name": "pibt", "time_limit": 1e6}]), ("body", "algorithms", 0, "time_limit")),
+    (tiny_config(algorithms=[{"name": "pibt", "makespan_limit": 10**18}]), ("body", "algorithms", 0, "makespan_limit")),
+    ({**with_section("instances", count=10), "algorithms": [{"name": "pibt", "time_limit": 600}]}, ("body", "algorithms")),
+    (tiny_config(algorithms=[{"name": "pibt"}] * 9), ("body", "algorithms")),
+    (tiny_config(name="x" * 300), ("body", "name")),
+    (tiny_config(seed=2**64), ("body", "seed")),
+    # whole-model checks name their field
+    (with_section("map", obstacle_bounds=[150, 100]), ("body", "map", "obstacle_bounds")),
+    (with_section("map", obstacle_bounds=[77, 300]), ("body", "map", "obstacle_bounds")),
+    (tiny_config(measures=[{"name": "obstacles", "low": 5, "high": 5, "bins": 3}]), ("body", "measures", 0, "high")),
+    (tiny_config(measures=[{"name": "obstacles", "low": 0, "high": 5, "bins": 3, "reference": "maze"}]),
+     ("body", "measures", 0, "reference")),
+    (with_section("search", algorithm="cma-me", learning_rate=0.5), ("body", "search", "learning_rate")),
+    # no coercion of seeds, counts or numbers
+    (tiny_config(seed="1"), ("body", "seed")),
+    (tiny_config(seed=True), ("body", "seed")),
+    (with_section("search", evaluations=20.0), ("body", "search", "evaluations")),
+    (with_section("instances", count="2"), ("body", "instances", "count")),
+    (with_section("search", sigma0="0.2"), ("body", "search", "sigma0")),
+    (with_section("map", obstacle_bounds=[77, True]), ("body", "map", "obstacle_bounds", 1)),
+]
+
+
+@pytest.mark.parametrize(("config", "location"), EXPERIMENT_LIMITS)
+def test_experiment_limits_are_422_naming_the_field(client, config, location):
+    before = row_counts(client)
+    assert_refused(client.post("/experiments", json=config), location)
+    assert row_counts(client) == before
+
+
+@pytest.mark.parametrize(
+    ("section", "field", "literal"),
+    [
+        ("search", "sigma0", "NaN"),
+        ("search", "sigma0", "Infinity"),
+        ("search", "learning_rate", "NaN"),
+        ("search", "threshold_min", "NaN"),
+        ("search", "threshold_min", "-Infinity"),
+        ("repair", "time_limit", "Infinity"),
+        ("map", "width", "1e400"),
+        ("search", "evaluations", "NaN"),
+    ],
+)
+def test_non_finite_numbers_are_422_without_the_input(client, section, field, literal):
+    config = with_section(section, **{field: "@@"})
+    text = json.dumps(config).replace('"@@"', literal)
+    before = row_counts(client)
+    response = post_raw(client, "/experiments", text)
+    assert_refused(response, ("body", section, field))
+    assert literal.lstrip("-") not in response.text and "inf" not in response.text.lower()
+    assert row_counts(client) == before
+
+
+def test_non_finite_measure_ranges_and_algorithm_limits_are_422(client):
+    config = tiny_config(measures=[{"name": "obstacles", "low": "@low", "high": "@high", "bins": 3}])
+    text = json.dumps(config).replace('"@low"', "-Infinity").replace('"@high"', "Infinity")
+    response = post_raw(client, "/experiments", text)
+    assert_refused(response, ("body", "measures", 0, "low"))
+    assert_refused(response, ("body", "measures", 0, "high"))
+    text = json.dumps(tiny_config(algorithms=[{"name": "pibt", "time_limit": "@"}])).replace('"@"', "NaN")
+    assert_refused(post_raw(client, "/experiments", text), ("body", "algorithms", 0, "time_limit"))
+
+
+VALIDATION_LIMITS = [
+    ({"maps": archive_sources(1), "algorithms": PIBT * 2, "agents": 5}, ("body", "algorithms")),
+    ({"maps": [{"map": text_map(4, 4)}], "algorithms": PIBT, "agents": 17}, ("body", "agents")),  # 16 free cells
+    ({"maps": archive_sources(50), "algorithms": PIBT, "instances": 1000, "agents": 5}, ("body", "instances")),  # runs
+    ({"maps": archive_sources(10), "algorithms": PIBT, "instances": 1000, "agents": 1000}, ("body", "instances")),  # pairs
+    ({"maps": archive_sources(1), "algorithms": PIBT, "instances": 10_000, "agents": 5}, ("body", "instances")),
+    ({"maps": archive_sources(1001), "algorithms": PIBT, "agents": 5}, ("body", "maps")),
+    ({"maps": [{"map": text_map(130, 130)}], "algorithms": PIBT, "agents": 5}, ("body", "maps", 0, "map")),  # side
+    ({"maps": [{"map": text_map(200, 200)}], "algorithms": PIBT, "agents": 5}, ("body", "maps", 0, "map")),  # text
+    ({"maps": [{"map": "type octile\nheight 1\nwidth 1\nmap\n.\n"}], "algorithms": PIBT, "agents": 1}, ("body", "maps", 0, "map")),
+    ({"maps": [{"experiment_id": 2**63, "cell": 0}], "algorithms": PIBT, "agents": 5}, ("body", "maps", 0, "experiment_id")),
+    ({"maps": [{"experiment_id": 1, "cell": -1}], "algorithms": PIBT, "agents": 5}, ("body", "maps", 0, "cell")),
+    ({"maps": [{"experiment_id": "1", "cell": 0}], "algorithms": PIBT, "agents": 5}, ("body", "maps", 0, "experiment_id")),
+    ({"maps": archive_sources(1), "algorithms": PIBT, "agents": 5.0}, ("body", "agents")),
+    ({"maps": archive_sources(1), "algorithms": PIBT, "agents": 5, "seed": True}, ("body", "seed")),
+]
+
+
+@pytest.mark.parametrize(("request_body", "location"), VALIDATION_LIMITS)
+def test_validation_limits_are_422_naming_the_field(client, request_body, location):
+    before = row_counts(client)
+    assert_refused(client.post("/validations", json=request_body), location)
+    assert row_counts(client) == before
+
+
+@pytest.mark.parametrize(
+    "path",
+    [
+        f"/experiments/{2**63}",
+        f"/experiments/{2**64}/config",
+        f"/experiments/{2**63}/archive",
+        f"/experiments/1/archive/{2**63}",
+        f"/experiments/1/archive/0/scen/{2**70}",
+        f"/experiments/{2**63}/heatmap.png",
+        f"/experiments/{2**63}/figures/cells.json",
+        f"/validations/{2**63}",
+        f"/validations/{2**63}/report.csv",
+        "/experiments/0",
+        "/experiments/-1",
+        "/experiments/abc",
+        "/validations/1e3",
+    ],
+)
+def test_ids_that_cannot_be_stored_are_404(client, path):
+    response = client.get(path)
+    assert response.status_code == 404, response.text
+    assert response.json()["detail"]
+
+
+def test_cancel_of_an_unstorable_id_is_404(client):
+    assert client.post(f"/experiments/{2**63}/cancel").status_code == 404
+
+
+def test_a_50_mb_body_is_413_and_not_echoed(client):
+    before = row_counts(client)
+    body = json.dumps(tiny_config(name="x" * (50 * 2**20)))
+    response = post_raw(client, "/experiments", body)
+    assert response.status_code == 413, response.text[:200]
+    assert len(response.content) < 200 and str(MAX_BODY_BYTES) in response.json()["detail"]
+    assert row_counts(client) == before
+
+
+def test_a_streamed_body_without_length_is_cut_at_the_limit(client):
+    chunk = b" " * 2**20
+
+    def chunks():
+        yield b'{"name": "streamed", '
+        for _ in range(MAX_BODY_BYTES // len(chunk) + 2):
+            yield chunk
+        yield b"}"
+
+    response = client.post("/experiments", content=chunks(), headers={"content-type": "application/json"})
+    assert "content-length" not in {key.lower() for key in response.request.headers}
+    assert response.status_code == 413, response.text[:200]
+
+
+def test_a_body_under_the_limit_is_parsed(client):
+    # A 3 MB name is inside the body limit but beyond the name's: a short 422, not an echo.
+    response = client.post("/experiments", json=tiny_config(name="y" * (3 * 2**20)))
+    assert_refused(response, ("body", "name"))
+    assert "yyyy" not in response.text
+
+
+def test_every_paper_config_is_accepted_over_the_api(client):
+    # The limits must leave the paper's full-size experiments expressible; only algorithms
+    # that cannot run on this machine (e.g. LTF without weights) may be refused, by name.
+    for path in sorted((REPO / "configs" / "paper").glob("*.yaml")):
+        response = client.post("/experiments", json=yaml.safe_load(path.read_text()))
+        if response.status_code != 201:
+            locations = [tuple(error["loc"][:2]) for error in response.json()["detail"]]
+            assert response.status_code == 422 and locations == [("body", "algorithms")], (path.name, response.text)
+
+
+def test_the_tiny_config_itself_is_accepted(client):
+    before = row_counts(client)
+    response = client.post("/experiments", json=tiny_config(name="accepted"))
+    assert response.status_code == 201, response.text
+    assert row_counts(client)["experiments"] == before["experiments"] + 1
+    stored = client.get(response.json()["url"] + "/config").json()
+    assert stored["search"]["evaluations"] == 16 and stored["seed"] == 3
