@@ -243,7 +243,8 @@ class GuidePlanner:
         self.static = field.static
         # Goals never change in classical MAPF, so the official reset of the dynamic costs
         # on a goal change never fires: counts start at zero and only grow.
-        self.dynamic = np.zeros((count, n), dtype=np.float64)
+        # Sighting counts; int32 keeps the per-step updates within cache (sums stay exact).
+        self.dynamic = np.zeros((count, n), dtype=np.int32)
         self._goal_rows = field.heuristic_rows(self._goal_ids)
         # Per agent: its last full path (cells to the goal), each cell's place on it, the
         # first place from which it is still the cheapest (a fresh agent has none: n),
@@ -251,7 +252,7 @@ class GuidePlanner:
         self._cache = (
             np.zeros((count, max(n, 1)), dtype=np.int64),
             np.zeros(count, dtype=np.int64),
-            np.full((count, n), -1, dtype=np.int64),
+            np.full((count, n), -1, dtype=np.int32),
             np.full(count, n, dtype=np.int64),
             np.zeros(count, dtype=np.bool_),
         )
@@ -298,14 +299,15 @@ class GuidePlanner:
         positions = np.asarray(positions, dtype=np.int64)
         count = len(agents)
         starts = self.graph.index[positions[agents, 0], positions[agents, 1]] if count else agents
-        out_cells = np.empty((count, self._window_cells, 2), dtype=np.int64)
-        out_counts = np.empty(count, dtype=np.int64)
+        out_cells = np.empty((count * self._window_cells, 2), dtype=np.int64)
+        out_slots = np.empty(count * self._window_cells, dtype=np.int64)
         flags = np.empty(count, dtype=np.int64)
+        written = 0
         if count:
-            plan_paths(self.graph.indptr, self.graph.indices, self.graph.cells, self.field.static64, self.dynamic,
-                       self._goal_rows, self.field.row_of, self._goal_ids, agents, starts, self.obs_radius,
-                       self._cache, self._buffers, out_cells, out_counts, flags)
-        self.cached += int((flags == 2).sum())
-        self.searches += int((flags == 0).sum())
-        keep = np.arange(self._window_cells)[None, :] < out_counts[:, None]
-        return GuidePaths(out_cells[keep], np.nonzero(keep)[0], flags != 1)
+            written = plan_paths(self.graph.indptr, self.graph.indices, self.graph.cells, self.field.static64,
+                                 self.dynamic, self._goal_rows, self.field.row_of, self._goal_ids, agents, starts,
+                                 self.obs_radius, self._cache, self._buffers, out_cells, out_slots, flags)
+        cached = int(np.count_nonzero(flags == 2))
+        self.cached += cached
+        self.searches += count - cached - int(np.count_nonzero(flags == 1))
+        return GuidePaths(out_cells[:written], out_slots[:written], flags != 1)

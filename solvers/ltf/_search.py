@@ -37,7 +37,7 @@ def count_sightings(positions, observers, cell_index, radius, dynamic, path_posi
             if b == a or abs(positions[b, 0] - row) > radius or abs(positions[b, 1] - col) > radius:
                 continue
             cell = cell_index[positions[b, 0], positions[b, 1]]
-            dynamic[a, cell] += 1.0
+            dynamic[a, cell] += 1
             usable_from[a] = max(usable_from[a], path_position[a, cell])
 
 
@@ -192,24 +192,24 @@ def _next_hop(indptr, indices, costs_static, dynamic_row, v, buffers, stamp):
 
 @numba.njit(cache=True, nogil=True)
 def plan_paths(indptr, indices, cells, costs_static, dynamic, static_rows, row_of, goal_ids, agents, starts,
-               radius, cache, buffers, out_cells, out_counts, out_flags):
+               radius, cache, buffers, out_cells, out_slots, out_flags):
     """Guide paths of ``agents`` cut at their windows; reuses each agent's cached path when valid.
 
     ``buffers`` = search scratch arrays, then (settled cells,) counters, then (stamp,).
     ``cache`` = (path, length, path_position, usable_from, unreachable) per agent;
-    ``out_cells[j]`` receives agent j's window path (``out_counts[j]`` cells, from its
-    own); ``static_rows[row_of[g]]`` is the static cost from cell g to every cell, for
+    the window paths (each from the agent's own cell on) go one after the other into
+    ``out_cells``, with the agent's batch position in ``out_slots``; returns their total; ``static_rows[row_of[g]]`` is the static cost from cell g to every cell, for
     every goal g; ``out_flags[j]`` is 0 (path searched), 1 (no path: goal unreachable)
     or 2 (path read from the cache).
     """
     path, length, path_position, usable_from, unreachable = cache
     stamps = buffers[-1]
     search_buffers = buffers[:-1]
+    written = 0
     for j in range(agents.size):
         a, start = agents[j], starts[j]
         flag = 2
         if unreachable[a]:
-            out_counts[j] = 0
             out_flags[j] = 1
             continue
         if path_position[a, start] < usable_from[a] or path_position[a, start] < 0:
@@ -221,7 +221,6 @@ def plan_paths(indptr, indices, cells, costs_static, dynamic, static_rows, row_o
             if _search(indptr, indices, costs_static, dynamic_row, static_rows[row_of[goal]], goal, start,
                        search_buffers, stamp) < 0.0:
                 unreachable[a] = True
-                out_counts[j] = 0
                 out_flags[j] = 1
                 continue
             for i in range(length[a]):
@@ -239,13 +238,13 @@ def plan_paths(indptr, indices, cells, costs_static, dynamic, static_rows, row_o
             usable_from[a] = 0
         first = path_position[a, start]
         row, col = cells[start, 0], cells[start, 1]
-        count = 0
         for i in range(first, length[a]):
             v = path[a, i]
             if abs(cells[v, 0] - row) > radius or abs(cells[v, 1] - col) > radius:
                 break
-            out_cells[j, count, 0] = cells[v, 0]
-            out_cells[j, count, 1] = cells[v, 1]
-            count += 1
-        out_counts[j] = count
+            out_cells[written, 0] = cells[v, 0]
+            out_cells[written, 1] = cells[v, 1]
+            out_slots[written] = j
+            written += 1
         out_flags[j] = flag
+    return written
