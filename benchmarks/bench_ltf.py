@@ -67,13 +67,15 @@ def baseline_module(name: str):
 
 
 class BaselinePipeline:
-    """The planner, observation builder and network class of BASELINE_COMMIT (None parts without git)."""
+    """The planner, observation builder, collision rule and network class of BASELINE_COMMIT (None without git)."""
 
     def __init__(self) -> None:
-        guide, observation, network = (baseline_module(n) for n in ("_guide", "_observation", "_network"))
-        self.available = None not in (guide, observation, network)
+        modules = [baseline_module(n) for n in ("_guide", "_observation", "_collisions", "_network")]
+        guide, observation, collisions, network = modules
+        self.available = None not in modules
         self.planner = guide.GuidePlanner if self.available else None
         self.builder = observation.ObservationBuilder if self.available else None
+        self.rule = collisions.SoftCollisionRule if self.available else None
         self._network = network
 
     def network(self, current: "ltf.FollowerNetwork") -> "ltf.FollowerNetwork":
@@ -161,7 +163,8 @@ class StepTiming:
 
 
 def timed_steps(network: ltf.FollowerNetwork, obstacles: np.ndarray, starts: np.ndarray, goals: np.ndarray,
-                steps: int, seed: int, planner_class=GuidePlanner, builder_class=ObservationBuilder) -> StepTiming:
+                steps: int, seed: int, planner_class=GuidePlanner, builder_class=ObservationBuilder,
+                rule_class=SoftCollisionRule) -> StepTiming:
     """The loop of FollowerSolver.solve with a CPU timer around each phase."""
     FollowerSolver(network).warm_up()  # compiled kernels: start-up, not steps
     timing = StepTiming()
@@ -170,7 +173,7 @@ def timed_steps(network: ltf.FollowerNetwork, obstacles: np.ndarray, starts: np.
     config = network.config
     planner = planner_class(obstacles, goals, config.obs_radius, config.use_static_cost, config.use_dynamic_cost)
     builder = builder_class(obstacles, config.obs_radius, config.network_input_radius)
-    rule = SoftCollisionRule(obstacles)
+    rule = rule_class(obstacles)
     sampler = ltf.ActionSampler(seed)
     hidden = network.initial_hidden(len(starts))
     timing.setup = clock() - begin
@@ -291,7 +294,8 @@ def main() -> None:
     for name, network in (("FollowerLite", lite), ("Follower", full)):
         if baseline.available:
             timings[f"{name} before"] = timed_steps(baseline.network(network), obstacles, starts, goals,
-                                                    args.timing_steps, args.seed, baseline.planner, baseline.builder)
+                                                    args.timing_steps, args.seed, baseline.planner, baseline.builder,
+                                                    baseline.rule)
             columns.append(f"{name} before")
         timings[f"{name} after"] = timed_steps(network, obstacles, starts, goals, args.timing_steps, args.seed)
         columns.append(f"{name} after")

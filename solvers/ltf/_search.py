@@ -27,14 +27,27 @@ def count_sightings(positions, observers, cell_index, radius, dynamic, path_posi
     """Add one sighting per other agent within each observer's window; mark cached paths dearer.
 
     ``path_position[a, c]`` is the place of cell c on agent a's cached path (-1 if off
-    it); the path can be followed from places >= ``usable_from[a]`` only.
+    it); the path can be followed from places >= ``usable_from[a]`` only. Agents are
+    bucketed by row, so an observer only looks at the 2r+1 rows of its window.
     """
     count = positions.shape[0]
+    height = cell_index.shape[0]
+    first = np.zeros(height + 1, dtype=np.int64)
+    for b in range(count):
+        first[positions[b, 0] + 1] += 1
+    for row in range(height):
+        first[row + 1] += first[row]
+    by_row = np.empty(count, dtype=np.int64)
+    filled = first[:-1].copy()
+    for b in range(count):
+        by_row[filled[positions[b, 0]]] = b
+        filled[positions[b, 0]] += 1
     for k in range(observers.size):
         a = observers[k]
         row, col = positions[a, 0], positions[a, 1]
-        for b in range(count):
-            if b == a or abs(positions[b, 0] - row) > radius or abs(positions[b, 1] - col) > radius:
+        for i in range(first[max(row - radius, 0)], first[min(row + radius + 1, height)]):
+            b = by_row[i]
+            if b == a or abs(positions[b, 1] - col) > radius:
                 continue
             cell = cell_index[positions[b, 0], positions[b, 1]]
             dynamic[a, cell] += 1
