@@ -1,7 +1,5 @@
 """Experiments: submit, list, inspect, cancel, archive cells, map files and figures."""
 
-import json
-
 from fastapi import APIRouter, Response, status
 
 from api._dependencies import CoordinatorDep
