@@ -3,15 +3,21 @@
 Map families (all seeded):
   blobby32  smoothed noise thresholded at a random 30-70 % quantile (NCA-like blobs),
             32x32, bounds [307, 717];
-  noise32   independent per-cell noise at 30-70 % (many tiny regions: the hard case),
-            32x32, bounds [307, 717];
+  noise32   independent per-cell noise at 30-70 % (many tiny regions), 32x32;
   released  the paper's released 32x32 maps with 3 % of cells flipped, bounds [307, 717]
             (skipped when ../shared/data is absent);
-  blobby64  as blobby32 at 64x64, bounds [1229, 2867] (30-70 %).
+  blobby64  as blobby32 at 64x64, bounds [1229, 2867] (30-70 %);
+  nca<N>-s<sigma>  outputs of the project's NCA generator (50 steps, 32 hidden channels,
+            the fixed seed map) for parameter vectors drawn as CMA-MAE's first
+            iteration draws them (x0 = 0, step size sigma: N(0, sigma^2 I)), sigma 0.2
+            and 0.5 as in the paper and quick configs, at 32x32 and 64x64. Many such
+            maps are all free or all obstacles: the "non-trivial" line of a family keeps
+            only the maps whose repair needs more than the count bounds' trivial bound.
 The baseline is the greedy repair alone (same process, same maps).
 
 Run from the repository root:
-  python benchmarks/bench_repair.py [--n32 50] [--noise 20] [--n64 5] [--time-limit 10]
+  python benchmarks/bench_repair.py [--n32 50] [--noise 20] [--n64 5] [--nca 100]
+                                    [--time-limit 1]
 """
 from __future__ import annotations
 
@@ -27,14 +33,18 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "benchmarks"))
 
+from _machine import cpu_model  # noqa: E402
+from services.generator import NCAGenerator, seed_map  # noqa: E402
 from workers.repair import repair_map  # noqa: E402
 from workers.repair._greedy import greedy_choice  # noqa: E402
 from workers.repair._problem import ContractedGraph, count_bounds, realize  # noqa: E402
 
-RELEASED = Path(__file__).resolve().parents[2] / "shared" / "data" / "qdmapper-released"
-OUT = Path(__file__).resolve().parent / "results" / "repair.md"
+RELEASED = REPO.parent / "shared" / "data" / "qdmapper-released"
+OUT = REPO / "benchmarks" / "results" / "repair.md"
 
 
 def blobby(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -55,6 +65,21 @@ def released(rng: np.random.Generator) -> list[np.ndarray]:
     return maps
 
 
+def nca_maps(rng: np.random.Generator, n: int, sigma: float, count: int) -> list[np.ndarray]:
+    """NCA outputs for N(0, sigma^2 I) parameter vectors (CMA-MAE's first draws)."""
+    generator = NCAGenerator(iterations=50, hidden_channels=32)
+    params = rng.normal(0.0, sigma, (count, generator.num_params))
+    maps: list[np.ndarray] = []
+    for lo in range(0, count, 50):
+        maps.extend(generator.generate(params[lo:lo + 50], seed_map(n, n)))
+    return maps
+
+
+def bounds_for(n: int) -> tuple[int, int]:
+    """The paper's 30-70 % obstacle bounds ([307, 717] on 32x32)."""
+    return (307, 717) if n == 32 else (int(0.3 * n * n), int(0.7 * n * n))
+
+
 def greedy_baseline(obst: np.ndarray, bounds: tuple[int, int]) -> tuple[int, float]:
     start = time.perf_counter()
     graph = ContractedGraph(obst)
@@ -63,8 +88,15 @@ def greedy_baseline(obst: np.ndarray, bounds: tuple[int, int]) -> tuple[int, flo
     return int((repaired != obst).sum()), time.perf_counter() - start
 
 
+def trivial_bound(obst: np.ndarray, bounds: tuple[int, int]) -> int:
+    """The count bounds' bound: cells that must flip to bring the free count in range."""
+    limits = count_bounds(obst.size, bounds)
+    free = int((~obst).sum())
+    return max(limits.free_lo - free, free - limits.free_hi, 0)
+
+
 def run_family(name: str, maps: list[np.ndarray], bounds: tuple[int, int],
-               time_limit: float) -> dict:
+               time_limit: float) -> list[dict]:
     rows = []
     for i, obst in enumerate(maps):
         g_ham, g_sec = greedy_baseline(obst, bounds)
@@ -72,10 +104,11 @@ def run_family(name: str, maps: list[np.ndarray], bounds: tuple[int, int],
         _, regions = ndimage.label(~obst)
         rows.append(dict(regions=regions, hamming=res.hamming, lb=res.lower_bound,
                          optimal=res.optimal, seconds=res.seconds, method=res.method,
-                         greedy=g_ham, greedy_seconds=g_sec))
+                         greedy=g_ham, greedy_seconds=g_sec,
+                         trivial=res.hamming == trivial_bound(obst, bounds)))
         print(f"{name} {i}: regions {regions} {res.method} hamming {res.hamming} "
-              f"lb {res.lower_bound} greedy {g_ham} {res.seconds:.2f}s", flush=True)
-    return summarize(name, rows, bounds)
+              f"lb {res.lower_bound} greedy {g_ham} {res.seconds:.3f}s", flush=True)
+    return rows
 
 
 def summarize(name: str, rows: list[dict], bounds: tuple[int, int]) -> dict:
@@ -90,52 +123,51 @@ def summarize(name: str, rows: list[dict], bounds: tuple[int, int]) -> dict:
     return dict(
         family=name, maps=len(rows), bounds=bounds,
         regions=f"{int(np.median(reg))} (max {int(reg.max())})",
-        median=float(np.median(sec)), p90=float(np.quantile(sec, 0.9)), max=float(sec.max()),
+        median=float(np.median(sec)), p90=float(np.quantile(sec, 0.9)),
+        p99=float(np.quantile(sec, 0.99)), max=float(sec.max()), mean=float(sec.mean()),
         optimal=float(np.mean([r["optimal"] for r in rows])),
-        gap=float(np.mean(ham - lb)),
+        gap=float(np.mean(ham - lb)), max_gap=int((ham - lb).max()),
         hamming=float(ham.mean()), greedy=float(gre.mean()),
         better=int((ham < gre).sum()), equal=int((ham == gre).sum()),
         greedy_median=float(np.median([r["greedy_seconds"] for r in rows])),
         methods=", ".join(f"{k} {v}" for k, v in sorted(methods.items())))
 
 
-def write_report(summaries: list[dict], args: argparse.Namespace, total: float) -> None:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(line.split(":", 1)[1].strip() for line in f if "model name" in line)
-    except (OSError, StopIteration):
-        pass
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+def write_report(summaries: list[dict], command: str, time_limit: float,
+                 total: float) -> None:
+    load = os.getloadavg()
     lines = [
         "# Repair benchmark",
         "",
-        f"- Command: `python benchmarks/bench_repair.py --n32 {args.n32} --noise {args.noise} "
-        f"--n64 {args.n64} --time-limit {args.time_limit}`",
+        f"- Command: `{command}`",
         f"- Date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M UTC}",
-        f"- Machine: {cpu}, {os.cpu_count()} cores, load average {load:.1f} at the end "
+        f"- Machine: {cpu_model()}, {os.cpu_count()} cores, load average "
+        f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} (1 / 5 / 15 min) at the end "
         "(shared machine: times are wall-clock under that load)",
         f"- Python {platform.python_version()}, CP-SAT 1 worker, time limit "
-        f"{args.time_limit} s per map; total {total:.0f} s",
+        f"{time_limit} s per map; total {total:.0f} s",
         "",
-        "| family | maps | bounds | regions median | time median / p90 / max (s) | "
-        "proved optimal | mean gap to bound | mean hamming (greedy) | better / equal vs greedy "
-        "| greedy median (s) | methods |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| family | maps | bounds | regions median | time median / p90 / p99 / max (s) | "
+        "mean (s) | proved optimal | mean / max gap to bound | mean hamming (greedy) | "
+        "better / equal vs greedy | greedy median (s) | methods |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in summaries:
         lines.append(
             f"| {s['family']} | {s['maps']} | {list(s['bounds'])} | {s['regions']} | "
-            f"{s['median']:.3f} / {s['p90']:.3f} / {s['max']:.3f} | {s['optimal']:.0%} | "
-            f"{s['gap']:.2f} | {s['hamming']:.2f} ({s['greedy']:.2f}) | "
-            f"{s['better']} / {s['equal']} | {s['greedy_median']:.3f} | {s['methods']} |")
+            f"{s['median']:.3f} / {s['p90']:.3f} / {s['p99']:.3f} / {s['max']:.3f} | "
+            f"{s['mean']:.3f} | {s['optimal']:.0%} | {s['gap']:.2f} / {s['max_gap']} | "
+            f"{s['hamming']:.2f} ({s['greedy']:.2f}) | {s['better']} / {s['equal']} | "
+            f"{s['greedy_median']:.3f} | {s['methods']} |")
     lines += [
         "",
         "Families: blobby = smoothed noise thresholded at a random 30-70 % quantile "
-        "(NCA-like); noise = independent per-cell noise at 30-70 % (many tiny regions, the "
-        "hard case); released = the paper's released maps with 3 % of cells flipped.",
+        "(NCA-like); noise = independent per-cell noise at 30-70 % (many tiny regions); "
+        "released = the paper's released maps with 3 % of cells flipped; nca = the NCA "
+        "generator on N(0, sigma^2 I) parameters (\"non-trivial\": only maps whose optimum "
+        "is above the count bounds' trivial bound, i.e. not all-free or all-obstacle maps).",
         "A result is proved optimal when its Hamming distance equals the proven lower bound "
-        "(exact subset DP, CP-SAT bound, or the trivial bound).",
+        "(exact subset DP, CP-SAT bound, or the trivial bound); the gap is the difference.",
     ]
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text("\n".join(lines) + "\n")
@@ -147,22 +179,37 @@ def main() -> None:
     parser.add_argument("--n32", type=int, default=50)
     parser.add_argument("--noise", type=int, default=20)
     parser.add_argument("--n64", type=int, default=5)
-    parser.add_argument("--time-limit", type=float, default=10.0)
+    parser.add_argument("--nca", type=int, default=100, help="maps per NCA family")
+    parser.add_argument("--time-limit", type=float, default=1.0)
     args = parser.parse_args()
+    command = (f"python benchmarks/bench_repair.py --n32 {args.n32} --noise {args.noise} "
+               f"--n64 {args.n64} --nca {args.nca} --time-limit {args.time_limit}")
     start = time.perf_counter()
     rng = np.random.default_rng(2024)
-    summaries = [run_family("blobby32", [blobby(rng, 32) for _ in range(args.n32)],
-                            (307, 717), args.time_limit)]
+    families: list[tuple[str, list[np.ndarray], tuple[int, int]]] = [
+        ("blobby32", [blobby(rng, 32) for _ in range(args.n32)], bounds_for(32))]
     if args.noise:
-        summaries.append(run_family("noise32", [noise(rng, 32) for _ in range(args.noise)],
-                                    (307, 717), args.time_limit))
+        families.append(("noise32", [noise(rng, 32) for _ in range(args.noise)],
+                         bounds_for(32)))
     if RELEASED.is_dir():
-        summaries.append(run_family("released32+3%", released(rng), (307, 717),
-                                    args.time_limit))
+        families.append(("released32+3%", released(rng), bounds_for(32)))
     if args.n64:
-        summaries.append(run_family("blobby64", [blobby(rng, 64) for _ in range(args.n64)],
-                                    (1229, 2867), args.time_limit))
-    write_report(summaries, args, time.perf_counter() - start)
+        families.append(("blobby64", [blobby(rng, 64) for _ in range(args.n64)],
+                         bounds_for(64)))
+    if args.nca:
+        for n in (32, 64):
+            for sigma in (0.2, 0.5):
+                families.append((f"nca{n}-s{sigma}", nca_maps(rng, n, sigma, args.nca),
+                                 bounds_for(n)))
+    summaries = []
+    for name, maps, bounds in families:
+        rows = run_family(name, maps, bounds, args.time_limit)
+        summaries.append(summarize(name, rows, bounds))
+        if name.startswith("nca"):
+            hard = [r for r in rows if not r["trivial"]]
+            if hard:
+                summaries.append(summarize(f"{name} non-trivial", hard, bounds))
+    write_report(summaries, command, args.time_limit, time.perf_counter() - start)
 
 
 if __name__ == "__main__":

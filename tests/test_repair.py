@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -318,6 +319,22 @@ def test_deterministic(monkeypatch: pytest.MonkeyPatch) -> None:
         assert a.method == b.method and a.hamming == b.hamming
         assert a.lower_bound == b.lower_bound
         assert np.array_equal(a.obstacles, b.obstacles)
+
+
+def test_unproved_repair_stops_at_its_time_limit_with_its_gap() -> None:
+    """A map too hard to prove in the budget: the best repair found, on time, with a gap."""
+    repair_map(noise_map(np.random.default_rng(0), 8, 8, 0.5), paper_bounds(64))  # compile
+    rng = np.random.default_rng(31)
+    obst = noise_map(rng, 32, 32, 0.5)
+    bounds = paper_bounds(obst.size)
+    clock = time.perf_counter()
+    result = repair_map(obst, bounds, time_limit=0.5)
+    elapsed = time.perf_counter() - clock
+    assert_valid(result, obst, bounds)
+    assert elapsed < 0.5 + 1.0, elapsed  # graph building and greedy run before the check
+    assert result.gap == result.hamming - result.lower_bound
+    assert result.gap > 0 and not result.optimal, result.message
+    assert result.hamming <= greedy_hamming(obst, bounds)
 
 
 def test_int_map_accepted() -> None:

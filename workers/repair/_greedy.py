@@ -1,10 +1,14 @@
-"""Greedy repair: grow one component from a root region by cheapest tunnels, fill the rest."""
+"""Greedy repair: grow one component from a root region by cheapest tunnels, fill the rest.
+
+The growth and the pruning run in numba over the contracted graph's adjacency (a map of
+a thousand one-cell regions, e.g. an NCA checkerboard, is common).
+"""
 from __future__ import annotations
 
+import numba
 import numpy as np
 
-from ._problem import (UNREACHABLE, Choice, ContractedGraph, CountBounds, choice_cost,
-                       cost_of)
+from ._problem import Choice, ContractedGraph, CountBounds, cost_of
 
 
 def greedy_choice(graph: ContractedGraph, bounds: CountBounds, n_roots: int = 3) -> Choice:
@@ -12,14 +16,17 @@ def greedy_choice(graph: ContractedGraph, bounds: CountBounds, n_roots: int = 3)
 
     From the root, repeatedly connect the region whose cheapest tunnel (fewest obstacle
     cells from the current component, passing through other regions for free) lowers J
-    the most; stop when no region lowers J. Regions left out are filled.
+    the most; stop when no region lowers J. Then drop kept regions that do not pay for
+    their tunnels (``_prune``). Regions left out are filled.
     """
     if graph.n_regions == 0:
         return Choice(frozenset(), frozenset())
     best: Choice | None = None
     best_cost = 0
     for root in range(min(n_roots, graph.n_regions)):
-        choice = _prune(graph, bounds, _grow(graph, bounds, root), root)
+        start = np.zeros(graph.n_nodes, dtype=np.bool_)
+        start[root] = True
+        choice = _run(graph, bounds, start, root)
         cost = cost_of(graph, bounds, choice)
         if best is None or cost < best_cost:
             best, best_cost = choice, cost
@@ -29,88 +36,194 @@ def greedy_choice(graph: ContractedGraph, bounds: CountBounds, n_roots: int = 3)
 
 def grow_from(graph: ContractedGraph, bounds: CountBounds, start: Choice) -> Choice:
     """Greedy growth and pruning from a connected start choice (e.g. a partial optimum)."""
-    root = min(start.kept)
-    return _prune(graph, bounds, _grow(graph, bounds, root, start), root)
+    chosen = np.zeros(graph.n_nodes, dtype=np.bool_)
+    chosen[list(start.kept)] = True
+    if start.tunnel:
+        chosen[list(start.tunnel)] = True
+    return _run(graph, bounds, chosen, min(start.kept))
 
 
-def _grow(graph: ContractedGraph, bounds: CountBounds, root: int,
-          start: Choice | None = None) -> Choice:
-    kept = {root} if start is None else set(start.kept)
-    tunnel: set[int] = set() if start is None else set(start.tunnel)
-    size = int(graph.region_sizes[list(kept)].sum())
-    sizes = graph.region_sizes
-    while len(kept) < graph.n_regions:
-        current = choice_cost(graph, bounds, size, len(tunnel))
-        dist, pred = graph.cheapest_paths(np.fromiter(kept | tunnel, np.int64))
-        cand = np.array([r for r in range(graph.n_regions)
-                         if r not in kept and dist[r] < UNREACHABLE], dtype=np.int64)
-        if cand.size == 0:
-            break
-        free = size + sizes[cand] + len(tunnel) + dist[cand]
-        cost = (graph.total_free - size - sizes[cand]) + len(tunnel) + dist[cand] \
-            + np.maximum(0, free - bounds.free_hi) + np.maximum(0, bounds.free_lo - free)
-        pick = int(np.argmin(cost))
-        if cost[pick] >= current:
-            break
-        node = int(cand[pick])
-        while node >= 0 and node not in kept and node not in tunnel:
-            if node < graph.n_regions:
-                kept.add(node)
-                size += int(sizes[node])
+def _run(graph: ContractedGraph, bounds: CountBounds, chosen: np.ndarray, root: int) -> Choice:
+    ptr, idx = graph.adjacency
+    sizes = np.r_[graph.region_sizes, np.zeros(graph.n_nodes - graph.n_regions, np.int64)]
+    _grow(chosen, ptr, idx, graph.weights, sizes, graph.n_regions, graph.total_free,
+          bounds.free_lo, bounds.free_hi)
+    _prune(chosen, root, ptr, idx, sizes, graph.n_regions, graph.total_free,
+           bounds.free_lo, bounds.free_hi)
+    nodes = np.flatnonzero(chosen)
+    k = graph.n_regions
+    return Choice(frozenset(int(v) for v in nodes[nodes < k]),
+                  frozenset(int(v) for v in nodes[nodes >= k]))
+
+
+@numba.njit(cache=True, nogil=True)
+def _cost(total_free, kept_size, n_tunnel, free_lo, free_hi):  # pragma: no cover - compiled
+    free = kept_size + n_tunnel
+    return (total_free - kept_size) + n_tunnel + max(0, free - free_hi) \
+        + max(0, free_lo - free)
+
+
+@numba.njit(cache=True, nogil=True)
+def _cheapest_paths(chosen, ptr, idx, w, sizes, dist, gain, pred, queue):  # pragma: no cover
+    """From the chosen nodes: fewest obstacle cells to every node and, among such paths,
+    the most region cells collected on the way (node counted); predecessors.
+
+    A 0-1 BFS (a deque as a ring) that also requeues a node when a path with as few
+    obstacle cells collects more: a cycle always enters an obstacle cell, so the
+    lexicographic order has no improving cycle and the requeueing ends.
+    """
+    cap = queue.size
+    head, tail = 0, 0
+    for v in range(chosen.size):
+        pred[v] = -1
+        if chosen[v]:
+            dist[v] = 0
+            gain[v] = 0
+            queue[tail] = v
+            tail += 1
+        else:
+            dist[v] = 1 << 40
+            gain[v] = 0
+    while head != tail:
+        v = queue[head]
+        head = (head + 1) % cap
+        for j in range(ptr[v], ptr[v + 1]):
+            u = idx[j]
+            if chosen[u]:
+                continue
+            nd = dist[v] + w[u]
+            ng = gain[v] + sizes[u]
+            if nd < dist[u] or (nd == dist[u] and ng > gain[u]):
+                dist[u] = nd
+                gain[u] = ng
+                pred[u] = v
+                if w[u] == 0:
+                    head = (head - 1) % cap
+                    queue[head] = u
+                else:
+                    queue[tail] = u
+                    tail = (tail + 1) % cap
+
+
+@numba.njit(cache=True, nogil=True)
+def _grow(chosen, ptr, idx, w, sizes, k, total_free, free_lo, free_hi):  # pragma: no cover
+    """Attach, one at a time, the region whose cheapest tunnel lowers J the most (the
+    regions a tunnel passes through are kept too and counted)."""
+    n = chosen.size
+    dist = np.empty(n, np.int64)
+    gain = np.empty(n, np.int64)
+    pred = np.empty(n, np.int64)
+    queue = np.empty(4 * idx.size + n + 8, np.int64)
+    size = 0
+    n_tunnel = 0
+    for v in range(n):
+        if chosen[v]:
+            if v < k:
+                size += sizes[v]
             else:
-                tunnel.add(node)
-            node = int(pred[node])
-    return Choice(frozenset(kept), frozenset(tunnel))
+                n_tunnel += 1
+    while True:
+        _cheapest_paths(chosen, ptr, idx, w, sizes, dist, gain, pred, queue)
+        current = _cost(total_free, size, n_tunnel, free_lo, free_hi)
+        pick = -1
+        pick_cost = current
+        for r in range(k):
+            if chosen[r] or dist[r] >= 1 << 40:
+                continue
+            c = _cost(total_free, size + gain[r], n_tunnel + dist[r], free_lo, free_hi)
+            if c < pick_cost:
+                pick, pick_cost = r, c
+        if pick < 0:
+            return
+        node = pick
+        while node >= 0 and not chosen[node]:
+            chosen[node] = True
+            if node < k:
+                size += sizes[node]
+            else:
+                n_tunnel += 1
+            node = pred[node]
 
 
-def _prune(graph: ContractedGraph, bounds: CountBounds, choice: Choice, root: int) -> Choice:
+@numba.njit(cache=True, nogil=True)
+def _prune(chosen, root, ptr, idx, sizes, k, total_free, free_lo, free_hi):  # pragma: no cover
     """Drop kept regions (with the tunnel cells only they needed) while that lowers J.
 
     Growth decides one region at a time; a region connected early can turn out not to
     pay for its tunnel once later tunnels are in place (or the reverse), so try every
     removal, smallest regions first, until none helps.
     """
-    kept, tunnel = set(choice.kept), set(choice.tunnel)
-    current = cost_of(graph, bounds, choice)
+    n = chosen.size
+    stack = np.empty(n, np.int64)
+    seen = np.zeros(n, np.bool_)
+    size = 0
+    n_tunnel = 0
+    for v in range(n):
+        if chosen[v]:
+            if v < k:
+                size += sizes[v]
+            else:
+                n_tunnel += 1
+    current = _cost(total_free, size, n_tunnel, free_lo, free_hi)
+    order = np.argsort(sizes[:k], kind="mergesort")  # smallest first, then index
     improved = True
     while improved:
         improved = False
-        for region in sorted(kept - {root}, key=lambda r: (graph.region_sizes[r], r)):
-            trial_kept = kept - {region}
-            trial_tunnel = _strip_dead_ends(graph, trial_kept, set(tunnel))
-            if not _connected(graph, trial_kept | trial_tunnel, root):
+        for region in order:
+            if region == root or not chosen[region]:
                 continue
-            trial = Choice(frozenset(trial_kept), frozenset(trial_tunnel))
-            cost = cost_of(graph, bounds, trial)
+            trial = chosen.copy()
+            trial[region] = False
+            # Opened cells left with at most one chosen neighbour, repeatedly.
+            top = 0
+            for v in range(k, n):
+                if trial[v]:
+                    stack[top] = v
+                    top += 1
+            while top > 0:
+                top -= 1
+                v = stack[top]
+                if not trial[v]:
+                    continue
+                count = 0
+                for j in range(ptr[v], ptr[v + 1]):
+                    if trial[idx[j]]:
+                        count += 1
+                if count <= 1:
+                    trial[v] = False
+                    for j in range(ptr[v], ptr[v + 1]):
+                        u = idx[j]
+                        if trial[u] and u >= k:
+                            stack[top] = u
+                            top += 1
+            # Still one component holding the root?
+            seen[:] = False
+            seen[root] = True
+            stack[0] = root
+            top = 1
+            reached = 1
+            while top > 0:
+                top -= 1
+                v = stack[top]
+                for j in range(ptr[v], ptr[v + 1]):
+                    u = idx[j]
+                    if trial[u] and not seen[u]:
+                        seen[u] = True
+                        reached += 1
+                        stack[top] = u
+                        top += 1
+            t_size = 0
+            t_tunnel = 0
+            for v in range(n):
+                if trial[v]:
+                    if v < k:
+                        t_size += sizes[v]
+                    else:
+                        t_tunnel += 1
+            if reached != (trial[:k].sum() + t_tunnel):
+                continue
+            cost = _cost(total_free, t_size, t_tunnel, free_lo, free_hi)
             if cost < current:
-                kept, tunnel, current, improved = trial_kept, trial_tunnel, cost, True
-    return Choice(frozenset(kept), frozenset(tunnel))
-
-
-def _strip_dead_ends(graph: ContractedGraph, kept: set[int], tunnel: set[int]) -> set[int]:
-    """Remove opened cells with at most one chosen neighbour, repeatedly."""
-    chosen = kept | tunnel
-    stack = list(tunnel)
-    while stack:
-        v = stack.pop()
-        if v not in tunnel:
-            continue
-        around = [int(u) for u in graph.neighbours(v) if int(u) in chosen]
-        if len(around) <= 1:
-            tunnel.discard(v)
-            chosen.discard(v)
-            stack.extend(u for u in around if u in tunnel)
-    return tunnel
-
-
-def _connected(graph: ContractedGraph, nodes: set[int], root: int) -> bool:
-    seen = {root}
-    stack = [root]
-    while stack:
-        v = stack.pop()
-        for u in graph.neighbours(v):
-            u = int(u)
-            if u in nodes and u not in seen:
-                seen.add(u)
-                stack.append(u)
-    return len(seen) == len(nodes)
+                chosen[:] = trial
+                current = cost
+                improved = True

@@ -27,9 +27,9 @@ import heapq
 from collections import deque
 from dataclasses import dataclass
 
+import numba
 import numpy as np
-from scipy import ndimage, sparse
-from scipy.sparse import csgraph
+from scipy import ndimage
 
 from ._result import RepairError
 
@@ -77,11 +77,23 @@ def invalid_reason(obstacles: np.ndarray, bounds: tuple[int, int]) -> str | None
     return None
 
 
+def neighbour_lists(edges: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Neighbour lists of an undirected edge list over n nodes as CSR (pointer, index)."""
+    if edges.size == 0:
+        return np.zeros(n + 1, np.int64), np.zeros(0, np.int64)
+    u = np.r_[edges[:, 0], edges[:, 1]]
+    v = np.r_[edges[:, 1], edges[:, 0]]
+    ptr = np.zeros(n + 1, np.int64)
+    np.cumsum(np.bincount(u, minlength=n), out=ptr[1:])
+    return ptr, v[np.argsort(u, kind="stable")].astype(np.int64)
+
+
 class ContractedGraph:
     """Regions and obstacle cells of a map as one node-weighted graph.
 
     Nodes 0..k-1 are the free regions, largest first (ties by first cell); node k + j is
     the j-th obstacle cell in row-major order. Weights: 0 for regions, 1 for obstacle cells.
+    ``adjacency`` holds every node's neighbours as CSR (pointer, index) arrays.
     """
 
     def __init__(self, obstacles: np.ndarray) -> None:
@@ -107,18 +119,7 @@ class ContractedGraph:
         self.weights = np.r_[np.zeros(k, np.int64), np.ones(self.obstacle_cells.size, np.int64)]
         self.edges = self._edges()
         self.total_free = int(self.region_sizes.sum())
-        self._hop = self.n_nodes + 1
-        u, v = self.edges[:, 0], self.edges[:, 1]
-        rows, cols = np.r_[u, v], np.r_[v, u]
-        # Entering a node costs its weight; a tiny hop cost keeps zero weights explicit.
-        data = self.weights[cols] * self._hop + 1.0
-        self._matrix = sparse.csr_matrix((data, (rows, cols)),
-                                         shape=(self.n_nodes, self.n_nodes))
-
-    def neighbours(self, node: int) -> np.ndarray:
-        """Nodes adjacent to ``node``."""
-        m = self._matrix
-        return m.indices[m.indptr[node]:m.indptr[node + 1]]
+        self.adjacency = neighbour_lists(self.edges, self.n_nodes)
 
     def _edges(self) -> np.ndarray:
         """Undirected node pairs (u < v) adjacent in the grid, without duplicates."""
@@ -131,27 +132,6 @@ class ContractedGraph:
         nodes = nodes[nodes[:, 0] != nodes[:, 1]]
         nodes.sort(axis=1)
         return np.unique(nodes, axis=0) if nodes.size else np.zeros((0, 2), np.int64)
-
-    def obstacle_distances(self, sources: np.ndarray) -> np.ndarray:
-        """Obstacle cells on a cheapest path from each source to every node (target counted).
-
-        Returns an int array (len(sources), n_nodes); unreachable = a large value.
-        """
-        dist = csgraph.dijkstra(self._matrix, indices=np.asarray(sources), directed=True)
-        return self._obstacle_count(dist)
-
-    def cheapest_paths(self, sources: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """From the nearest of ``sources``: obstacle-cell counts and predecessor nodes."""
-        dist, pred, _ = csgraph.dijkstra(self._matrix, indices=np.asarray(sources),
-                                         directed=True, min_only=True,
-                                         return_predecessors=True)
-        return self._obstacle_count(dist), pred
-
-    def _obstacle_count(self, dist: np.ndarray) -> np.ndarray:
-        out = np.full(dist.shape, UNREACHABLE, dtype=np.int64)
-        finite = np.isfinite(dist)
-        out[finite] = np.floor(dist[finite] / self._hop).astype(np.int64)
-        return out
 
 
 @dataclass(frozen=True)
@@ -288,23 +268,16 @@ def candidates(graph: ContractedGraph, upper: int) -> Candidates:
     k = graph.n_regions
     obst = np.arange(k, graph.n_nodes)
     if k >= 2 and obst.size:
-        dist = graph.obstacle_distances(np.arange(k))[:, k:]
-        two = np.partition(dist, 1, axis=0)[:2]
-        keep_obst = obst[(two[0] + two[1] - 1) <= upper]
+        ptr, idx = graph.adjacency
+        two = _two_nearest_regions(ptr, idx, graph.weights, k)[k:]
+        keep_obst = obst[(two[:, 0] + two[:, 1] - 1) <= upper]
     else:
         keep_obst = obst[:0]
     keep = np.zeros(graph.n_nodes, dtype=bool)
     keep[:k] = True
     keep[keep_obst] = True
+    _peel_dead_ends(keep, *graph.adjacency, k)
     edges = graph.edges
-    while True:
-        e = edges[keep[edges[:, 0]] & keep[edges[:, 1]]]
-        degree = np.bincount(e.ravel(), minlength=graph.n_nodes)
-        drop = keep & (degree < 2)
-        drop[:k] = False
-        if not drop.any():
-            break
-        keep &= ~drop
     nodes = np.flatnonzero(keep)
     index = np.full(graph.n_nodes, -1, dtype=np.int64)
     index[nodes] = np.arange(nodes.size)
@@ -312,3 +285,71 @@ def candidates(graph: ContractedGraph, upper: int) -> Candidates:
     return Candidates(nodes=nodes, n_regions=k, weights=graph.weights[nodes],
                       edges=index[e], sizes=graph.region_sizes,
                       fixed=graph.region_sizes > upper)
+
+
+@numba.njit(cache=True, nogil=True)
+def _two_nearest_regions(ptr, idx, w, k):  # pragma: no cover - compiled
+    """Obstacle cells on a cheapest path from the nearest and the second-nearest distinct
+    region to every node (node counted), by a 0-1 BFS that settles each node at most
+    twice, once per source region. Unreached: ``UNREACHABLE``."""
+    n = ptr.size - 1
+    best = np.full((n, 2), UNREACHABLE, np.int64)
+    source = np.full((n, 2), -1, np.int64)
+    settled = np.zeros(n, np.int64)
+    cap = 2 * (idx.size + n) + 8
+    q_node = np.empty(cap, np.int64)
+    q_src = np.empty(cap, np.int64)
+    q_dist = np.empty(cap, np.int64)
+    head, tail = 0, 0
+    for r in range(k):
+        q_node[tail], q_src[tail], q_dist[tail] = r, r, 0
+        tail += 1
+    while head != tail:
+        v, src, d = q_node[head], q_src[head], q_dist[head]
+        head = (head + 1) % cap
+        if settled[v] == 2 or (settled[v] == 1 and source[v, 0] == src):
+            continue
+        best[v, settled[v]] = d
+        source[v, settled[v]] = src
+        settled[v] += 1
+        for j in range(ptr[v], ptr[v + 1]):
+            u = idx[j]
+            if settled[u] == 2 or (settled[u] == 1 and source[u, 0] == src):
+                continue
+            if w[u] == 0:
+                head = (head - 1) % cap
+                q_node[head], q_src[head], q_dist[head] = u, src, d
+            else:
+                q_node[tail], q_src[tail], q_dist[tail] = u, src, d + 1
+                tail = (tail + 1) % cap
+    return best
+
+
+@numba.njit(cache=True, nogil=True)
+def _peel_dead_ends(keep, ptr, idx, k):  # pragma: no cover - compiled
+    """Drop kept obstacle nodes (index >= k) with fewer than two kept neighbours, repeatedly."""
+    n = keep.size
+    degree = np.zeros(n, np.int64)
+    stack = np.empty(n, np.int64)
+    top = 0
+    for v in range(n):
+        if keep[v]:
+            for j in range(ptr[v], ptr[v + 1]):
+                if keep[idx[j]]:
+                    degree[v] += 1
+            if v >= k and degree[v] < 2:
+                stack[top] = v
+                top += 1
+    while top > 0:
+        top -= 1
+        v = stack[top]
+        if not keep[v]:
+            continue
+        keep[v] = False
+        for j in range(ptr[v], ptr[v + 1]):
+            u = idx[j]
+            if keep[u]:
+                degree[u] -= 1
+                if u >= k and degree[u] == 1:
+                    stack[top] = u
+                    top += 1

@@ -22,7 +22,7 @@ _DETERMINISTIC_FRACTION = 0.2
 _STEINER_RATE = 1e9
 
 
-def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float = 10.0,
+def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float = 1.0,
                seed: int = 0, num_workers: int = 1,
                max_steiner_work: float = DEFAULT_STEINER_WORK,
                deterministic: bool = True) -> RepairResult:
@@ -37,6 +37,8 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
         least two free cells.
     time_limit : float
         Wall-clock seconds for the whole repair (the CP-SAT stage gets what is left).
+        A repair not proved optimal within it is the best found; its ``gap`` says by
+        how much it may exceed the optimum.
     seed : int
         CP-SAT random seed.
     num_workers : int

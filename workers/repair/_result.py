@@ -40,3 +40,8 @@ class RepairResult:
     seconds: float
     method: str
     message: str
+
+    @property
+    def gap(self) -> int:
+        """``hamming - lower_bound``: 0 when proved optimal, else how far it may be off."""
+        return self.hamming - self.lower_bound

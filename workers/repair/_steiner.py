@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from ._problem import Candidates, Choice, CountBounds
+from ._problem import Candidates, Choice, CountBounds, neighbour_lists
 
 #: Largest DP table kept in memory (bytes); a problem above it is not run exactly.
 MAX_TABLE_BYTES = 256 << 20
@@ -75,7 +75,7 @@ def solve_steiner(cands: Candidates, bounds: CountBounds, total_free: int,
     order, n_merge = _merge_first_order(cands)
     rank = np.empty_like(order)
     rank[order] = np.arange(order.size)
-    ptr, idx = _csr(rank[cands.edges], order.size)
+    ptr, idx = neighbour_lists(rank[cands.edges], order.size)
     w = cands.weights[order].astype(np.int16)
     # Regions come first in ``order``, so region r is node r of the DP.
     term_nodes = np.arange(1 if rooted else 0, k, dtype=np.int64)
@@ -120,18 +120,6 @@ def _merge_first_order(cands: Candidates) -> tuple[np.ndarray, int]:
     branching = obst[degree[k:] >= 3]
     other = obst[degree[k:] < 3]
     return np.r_[np.arange(k), branching, other].astype(np.int64), k + branching.size
-
-
-def _csr(edges: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Neighbour lists of an undirected edge list as (pointer, index) arrays."""
-    if edges.size == 0:
-        return np.zeros(n + 1, np.int64), np.zeros(0, np.int64)
-    u = np.r_[edges[:, 0], edges[:, 1]]
-    v = np.r_[edges[:, 1], edges[:, 0]]
-    sort = np.argsort(u, kind="stable")
-    ptr = np.zeros(n + 1, np.int64)
-    np.cumsum(np.bincount(u, minlength=n), out=ptr[1:])
-    return ptr, v[sort].astype(np.int64)
 
 
 def _lowest_bit(mask: int) -> int:
