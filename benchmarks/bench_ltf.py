@@ -228,6 +228,21 @@ def solve_and_check(solver: FollowerSolver, label: str, obstacles: np.ndarray, s
     return Run(label, episode.success_rate, episode.status == "solved", episode.soc, episode.steps, cpu, ok)
 
 
+def phase_table(timings: dict[str, StepTiming], columns: list[str]) -> list[str]:
+    """Markdown rows: ms per step of each phase, totals and the outside/network ratio per column."""
+    rows = ["| phase (ms per step) | " + " | ".join(columns) + " |", "| --- |" + " --- |" * len(columns)]
+    for phase in PHASES:
+        rows.append(f"| {phase} | " + " | ".join(f"{timings[c].per_step_ms(phase):.2f}" for c in columns) + " |")
+    rows.append("| **total per step** | " + " | ".join(f"**{timings[c].per_step_ms():.2f}**" for c in columns) + " |")
+    rows.append("| outside the network / network | " + " | ".join(
+        f"{(timings[c].per_step_ms() - timings[c].per_step_ms('network')) / timings[c].per_step_ms('network'):.2f}"
+        for c in columns) + " |")
+    rows.append("| agents moving per step (mean) | " + " | ".join(
+        f"{timings[c].agent_steps / max(timings[c].steps, 1):.0f}" for c in columns) + " |")
+    rows.append("| setup per run (static costs, s) | " + " | ".join(f"{timings[c].setup:.3f}" for c in columns) + " |")
+    return rows
+
+
 def cli_batch(map_path: Path, scens: list[Path], weights: Path, threads: int, agents: int, makespan: int,
               seed: int) -> tuple[float, list[SolverResult]]:
     """One CLI process for ``scens`` (the batch contract): its OS CPU seconds and its outputs."""
@@ -287,7 +302,8 @@ def main() -> None:
            f"- machine: {machine()}",
            f"- date: {datetime.datetime.now().astimezone().isoformat(timespec='seconds')}",
            f"- torch threads: {args.threads}; CPU time from `time.process_time()` in this process; "
-           f"\"before\" = the modules of commit {BASELINE_COMMIT} (scipy planner), timed in the same process", ""]
+           f"\"before\" = the planner, observation, collision and network modules of commit {BASELINE_COMMIT} "
+           "(scipy planner), timed in the same process", ""]
 
     print("timing steps ...", flush=True)
     timings, columns = {}, []
@@ -305,16 +321,7 @@ def main() -> None:
     peak = matmul_peak_gflops()
     out += [f"## 1. Time per step, {AGENTS} agents, {TIMING_MAP} (random-1), first {args.timing_steps} steps", "",
             f"Follower: {full_source}. FollowerLite: official weights. Same instance, same process, same seed.", "",
-            "| phase (ms per step) | " + " | ".join(columns) + " |", "| --- |" + " --- |" * len(columns)]
-    for phase in PHASES:
-        out.append(f"| {phase} | " + " | ".join(f"{timings[c].per_step_ms(phase):.2f}" for c in columns) + " |")
-    out.append("| **total per step** | " + " | ".join(f"**{timings[c].per_step_ms():.2f}**" for c in columns) + " |")
-    out.append("| outside the network / network | " + " | ".join(
-        f"{(timings[c].per_step_ms() - timings[c].per_step_ms('network')) / timings[c].per_step_ms('network'):.2f}"
-        for c in columns) + " |")
-    out.append("| agents moving per step (mean) | " + " | ".join(
-        f"{timings[c].agent_steps / max(timings[c].steps, 1):.0f}" for c in columns) + " |")
-    out.append("| setup per run (static costs, s) | " + " | ".join(f"{timings[c].setup:.3f}" for c in columns) + " |")
+            *phase_table(timings, columns)]
     if same:
         out += ["", "Same trajectories before and after: " + ", ".join(
             f"{name} {'yes' if ok else 'NO'}" for name, ok in same.items()) + "."]
@@ -330,6 +337,24 @@ def main() -> None:
         before_ms = timings["Follower before"].per_step_ms("network")
         out.append(f"Before (contiguous layout): {before_ms:.1f} ms, {peak / (flops * moving / (before_ms / 1000) / 1e9):.2f}x.")
     out.append("")
+
+    print("timing a hard map ...", flush=True)
+    hard = args.data / "qdmapper-released" / "LTF" / "0_52.json"
+    if hard.is_file():
+        hard_obstacles, hard_instances = released_instances(hard)
+        hard_starts, hard_goals = hard_instances[0]
+        hard_timings = {"FollowerLite after": timed_steps(lite, hard_obstacles, hard_starts, hard_goals, MAKESPAN,
+                                                          args.seed)}
+        hard_columns = ["FollowerLite after"]
+        if baseline.available:
+            hard_timings["FollowerLite before"] = timed_steps(baseline.network(lite), hard_obstacles, hard_starts,
+                                                              hard_goals, MAKESPAN, args.seed, baseline.planner,
+                                                              baseline.builder, baseline.rule)
+            hard_columns.insert(0, "FollowerLite before")
+        out += [f"### 1b. The same split over a whole run on a hard map: released LTF map 0_52, instance 0, "
+                f"{MAKESPAN} steps", "",
+                "Most agents stay jammed, so sightings make most cached paths dearer every step and nearly every "
+                "moving agent searches anew, over a wider region.", "", *phase_table(hard_timings, hard_columns), ""]
 
     print("start-up ...", flush=True)
     scens = []

@@ -1,4 +1,4 @@
-"""Compiled kernels of the guide planner: sightings, A* towards each agent, cached paths.
+"""Compiled kernels of the guide planner: sightings, A* from each agent to its goal, cached paths.
 
 Every agent's guide path is the shortest path from its cell to its goal under the cost
 of entering a cell, static(c) + dynamic_a(c), searched by A* from the agent's cell. Its
@@ -209,11 +209,12 @@ def plan_paths(indptr, indices, cells, costs_static, dynamic, static_rows, row_o
     """Guide paths of ``agents`` cut at their windows; reuses each agent's cached path when valid.
 
     ``buffers`` = search scratch arrays, then (settled cells,) counters, then (stamp,).
-    ``cache`` = (path, length, path_position, usable_from, unreachable) per agent;
-    the window paths (each from the agent's own cell on) go one after the other into
-    ``out_cells``, with the agent's batch position in ``out_slots``; returns their total; ``static_rows[row_of[g]]`` is the static cost from cell g to every cell, for
-    every goal g; ``out_flags[j]`` is 0 (path searched), 1 (no path: goal unreachable)
-    or 2 (path read from the cache).
+    ``cache`` = (path, length, path_position, usable_from, unreachable) per agent.
+    ``static_rows[row_of[g]]`` is the static cost from cell g to every cell, for every
+    goal g. The window paths (each from the agent's own cell on) go one after the other
+    into ``out_cells``, with the agent's batch position in ``out_slots``; returns their
+    total. ``out_flags[j]`` is 0 (path searched), 1 (no path: goal unreachable) or 2
+    (path read from the cache).
     """
     path, length, path_position, usable_from, unreachable = cache
     stamps = buffers[-1]
