@@ -2,7 +2,7 @@
 
 from typing import Annotated
 
-from fastapi import Path
+from fastapi import Path, Query
 from pydantic import BaseModel, Field
 
 from services import SQLITE_INTEGER_MAX, ValidationRow
@@ -12,6 +12,9 @@ ExperimentId = Annotated[int, Path(ge=1, le=SQLITE_INTEGER_MAX, description="an 
 ValidationId = Annotated[int, Path(ge=1, le=SQLITE_INTEGER_MAX, description="a validation job's id")]
 CellIndex = Annotated[int, Path(ge=0, le=SQLITE_INTEGER_MAX, description="an archive cell's flat index")]
 InstanceIndex = Annotated[int, Path(ge=0, le=SQLITE_INTEGER_MAX, description="an instance's number, from 0")]
+# The same bounds on optional query numbers; out of range there is a 422 naming the parameter.
+CellQuery = Annotated[int | None, Query(ge=0, le=SQLITE_INTEGER_MAX, description="an archive cell's flat index")]
+InstanceQuery = Annotated[int | None, Query(ge=0, le=SQLITE_INTEGER_MAX, description="an instance's number, from 0")]
 
 
 class SubmitResponse(BaseModel):

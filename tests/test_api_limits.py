@@ -195,6 +195,18 @@ def test_ids_that_cannot_be_stored_are_404(client, path):
     assert response.json()["detail"]
 
 
+@pytest.mark.parametrize(
+    ("path", "location"),
+    [
+        (f"/experiments/1/figures/growth.png?cell={2**63}", ("query", "cell")),
+        ("/experiments/1/figures/growth.png?cell=-1", ("query", "cell")),
+        (f"/experiments/1/archive/0/png?instance={2**63}", ("query", "instance")),
+    ],
+)
+def test_query_numbers_beyond_sqlite_are_422(client, path, location):
+    assert_refused(client.get(path), location)
+
+
 def test_cancel_of_an_unstorable_id_is_404(client):
     assert client.post(f"/experiments/{2**63}/cancel").status_code == 404
 

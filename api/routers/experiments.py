@@ -3,7 +3,17 @@
 from fastapi import APIRouter, Response, status
 
 from api._dependencies import CoordinatorDep
-from api.schemas import CellIndex, CellOut, EliteOut, ExperimentId, ExperimentOut, InstanceIndex, RunOut, SubmitResponse
+from api.schemas import (
+    CellIndex,
+    CellOut,
+    EliteOut,
+    ExperimentId,
+    ExperimentOut,
+    InstanceIndex,
+    InstanceQuery,
+    RunOut,
+    SubmitResponse,
+)
 from services import ExperimentConfig
 
 router = APIRouter(prefix="/experiments", tags=["experiments"])
@@ -102,7 +112,7 @@ def elite_scen(experiment_id: ExperimentId, cell_index: CellIndex, instance: Ins
 
 
 @router.get("/{experiment_id}/archive/{cell_index}/png", response_class=Response, responses={200: {"content": {_PNG: {}}}})
-def elite_png(experiment_id: ExperimentId, cell_index: CellIndex, coordinator: CoordinatorDep, instance: int | None = None) -> Response:
+def elite_png(experiment_id: ExperimentId, cell_index: CellIndex, coordinator: CoordinatorDep, instance: InstanceQuery = None) -> Response:
     """A PNG render of the elite's map (with one instance's starts and goals if asked)."""
     _, evaluation = coordinator.elite(experiment_id, cell_index)
     return Response(coordinator.map_png(evaluation, instance), media_type=_PNG)

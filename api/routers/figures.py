@@ -3,7 +3,7 @@
 from fastapi import APIRouter, Query, Response
 
 from api._dependencies import CoordinatorDep
-from api.schemas import ExperimentId
+from api.schemas import CellQuery, ExperimentId
 from services import ExperimentFigures
 
 router = APIRouter(prefix="/experiments/{experiment_id}/figures", tags=["figures"])
@@ -46,7 +46,7 @@ def maps(experiment_id: ExperimentId, coordinator: CoordinatorDep, cells: list[i
 
 
 @router.get("/growth.png", response_class=Response, responses=_PNG_RESPONSE)
-def growth(experiment_id: ExperimentId, coordinator: CoordinatorDep, cell: int | None = None) -> Response:
+def growth(experiment_id: ExperimentId, coordinator: CoordinatorDep, cell: CellQuery = None) -> Response:
     """The NCA growth of one elite's map (steps 0, 10, 20, 30, 50; default: the best elite)."""
     return Response(ExperimentFigures(coordinator).growth_png(experiment_id, cell), media_type=_PNG)
 
