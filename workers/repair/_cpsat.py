@@ -4,7 +4,7 @@ One Boolean per candidate node (region kept / obstacle cell opened). A root regi
 one unit of flow to every other chosen node along arcs between chosen nodes. The root is
 the largest region that every optimum keeps when there is one (``Candidates.fixed``);
 otherwise a root variable per region, with the root the lowest-index chosen region
-(symmetry breaking). Opened cells need two chosen neighbours (inner nodes of a minimal
+(symmetry breaking, through a chain of "a lower region is chosen" literals). Opened cells need two chosen neighbours (inner nodes of a minimal
 tree). The objective is J (``_problem``). The greedy choice is given as a complete hint.
 """
 from __future__ import annotations
@@ -97,13 +97,18 @@ def _build(cands: Candidates, bounds: CountBounds, total_free: int) -> _Model:
     roots: dict[int, cp_model.IntVar] = {}
     supply: dict[int, cp_model.IntVar] = {}
     if root is None:
+        # earlier[r]: some region below r is chosen (a chain, so O(k) constraints).
+        earlier = [m.NewBoolVar(f"earlier{r}") for r in range(k)]
+        m.Add(earlier[0] == 0)
         for r in range(k):
             roots[r] = m.NewBoolVar(f"root{r}")
             supply[r] = m.NewIntVar(0, n, f"supply{r}")
             m.AddImplication(roots[r], chosen[r])
+            m.AddImplication(roots[r], earlier[r].Not())
             m.Add(supply[r] == 0).OnlyEnforceIf(roots[r].Not())
-            for q in range(r):
-                m.AddImplication(roots[r], chosen[q].Not())
+            if r + 1 < k:
+                m.AddImplication(earlier[r], earlier[r + 1])
+                m.AddImplication(chosen[r], earlier[r + 1])
         m.AddExactlyOne(roots.values())
     inflow: list[list] = [[] for _ in range(n)]
     outflow: list[list] = [[] for _ in range(n)]

@@ -17,6 +17,12 @@ DEFAULT_STEINER_WORK = 1.5e9
 #: Deterministic CP-SAT budget per remaining wall second. Measured: one deterministic
 #: unit took about 4 wall seconds on the shared 2-core machine under load 8.
 _DETERMINISTIC_FRACTION = 0.2
+#: CP-SAT model building and hinting cost (measured 100-135 us per candidate edge) and
+#: the least search time worth starting it for. Measured: with 1 worker and 0.3 s of
+#: search it finds no solution at all on candidate graphs of 1,500-8,000 edges, so it
+#: only runs when the time left is at least this minimum plus four times the build.
+_CPSAT_BUILD_SECONDS_PER_EDGE = 1.2e-4
+_CPSAT_MIN_SEARCH = 0.2
 #: DP throughput (element operations per second, one core) for the time check: measured
 #: 1.2e9-2e9 on 12-16 region blobby maps (numba kernels), rounded down for load.
 _STEINER_RATE = 1e9
@@ -105,7 +111,10 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                 if seeded_cost < upper:
                     incumbent, upper, method = seeded, seeded_cost, "steiner"
             remaining = time_limit - (time.perf_counter() - start)
-            if upper > lower and remaining > 0.05:
+            build = _CPSAT_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0]
+            if upper > lower and remaining < _CPSAT_MIN_SEARCH + 4 * build:
+                detail += f"; cpsat skipped ({remaining:.2f} s left, model build ~{build:.2f} s)"
+            elif upper > lower:
                 cp = solve_cpsat(cands, limits, graph.total_free, incumbent,
                                  start + time_limit, seed, num_workers,
                                  _DETERMINISTIC_FRACTION * remaining if deterministic else None)
