@@ -134,11 +134,15 @@ def _report(view: dict, url: str | None) -> int:
 
 def cmd_run(args) -> int:
     """Run a config in this process (no HTTP), with progress log lines."""
-    from services import ConfigProblem, Coordinator, Settings
+    from services import ClusterError, ConfigProblem, Coordinator, Settings, ensure_ray
 
     config = _read_config(args.config)
     coordinator = Coordinator(Settings.from_env(data_dir=args.data_dir))
-
+    if coordinator.settings.ray_address:
+        try:
+            ensure_ray(coordinator.settings)  # a cluster that refuses us is the user's to fix: exit 2
+        except ClusterError as error:
+            raise UsageError(str(error)) from error
     try:
         row = coordinator.run_in_process(config)
     except ConfigProblem as problem:

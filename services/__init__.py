@@ -1,7 +1,7 @@
 """Coordinator logic: configs, CMA-MAE search, map evaluation, storage, the job queue."""
 
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmInfo, AlgorithmRegistry
-from services._cluster import ensure_ray
+from services._cluster import ClusterError, ensure_ray
 from services._config import SQLITE_INTEGER_MAX, ExperimentConfig, load_config
 from services._export import BenchmarkExporter
 from services._figures import ExperimentFigures
@@ -29,6 +29,7 @@ __all__ = [
     "BenchmarkExporter",
     "ArchiveStats",
     "ClippingSummary",
+    "ClusterError",
     "ConfigProblem",
     "Coordinator",
     "ExperimentConfig",

@@ -5,7 +5,7 @@ starts or joins a node, so its servers listen on every interface. Only in its
 single-machine mode (the one it uses on macOS and Windows, environment variable
 ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0``) does it keep 127.0.0.1, and then the GCS,
 the raylet, the workers, the dashboard head and both agents bind loopback.
-:class:`LoopbackOnly` switches that mode on for the one ``ray.init`` call that needs it.
+:class:`DriverFlags` switches that mode on for the one ``ray.init`` call that needs it.
 
 The dashboard head (its minimal form: usage stats, no web UI), the dashboard agent and
 the runtime-env agent start with every Ray node whatever ``include_dashboard`` says;
@@ -42,20 +42,32 @@ class ClusterError(RuntimeError):
     """Ray could not be joined (a missing or wrong token, nobody at the address)."""
 
 
-class LoopbackOnly:
-    """Context manager: Ray keeps 127.0.0.1 as the node address instead of the host's.
+class DriverFlags:
+    """Context manager: how the ``ray.init`` inside it sets this process up; restored on exit.
 
-    It sets the flag that ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0`` sets at import and
-    restores it on exit, so it acts on the ``ray.init`` inside the block only.
+    Parameters
+    ----------
+    loopback : bool
+        Keep 127.0.0.1 as the node address instead of the host's: the flag that
+        ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0`` sets at import.
+
+    Ray's C++ failure-signal handler (``RAY_DISABLE_FAILURE_SIGNAL_HANDLER``) is left
+    out of this process: it takes SIGTERM over from Python and aborts, so neither the
+    server's graceful shutdown nor the atexit hook that stops the local Ray would run.
     """
 
-    def __enter__(self) -> "LoopbackOnly":
-        self._previous = ray_constants.ENABLE_RAY_CLUSTER
-        ray_constants.ENABLE_RAY_CLUSTER = False
+    def __init__(self, loopback: bool) -> None:
+        self.loopback = loopback
+
+    def __enter__(self) -> "DriverFlags":
+        self._previous = (ray_constants.ENABLE_RAY_CLUSTER, ray_constants.RAY_DISABLE_FAILURE_SIGNAL_HANDLER)
+        if self.loopback:
+            ray_constants.ENABLE_RAY_CLUSTER = False
+        ray_constants.RAY_DISABLE_FAILURE_SIGNAL_HANDLER = True
         return self
 
     def __exit__(self, *exc_info) -> None:
-        ray_constants.ENABLE_RAY_CLUSTER = self._previous
+        ray_constants.ENABLE_RAY_CLUSTER, ray_constants.RAY_DISABLE_FAILURE_SIGNAL_HANDLER = self._previous
 
 
 class LocalRay:
@@ -148,11 +160,8 @@ def join_ray(address: str) -> None:
     _LOG.info("joining Ray cluster at %s", address)
     host = address.rsplit(":", 1)[0].strip("[]")
     try:
-        if host in _LOOPBACK_NAMES:
-            # A cluster on this machine bound to loopback is reached on loopback.
-            with LoopbackOnly():
-                ray.init(address=address, include_dashboard=False, log_to_driver=False)
-        else:
+        # A cluster on this machine bound to loopback is reached on loopback.
+        with DriverFlags(loopback=host in _LOOPBACK_NAMES):
             ray.init(address=address, include_dashboard=False, log_to_driver=False)
     except ray.exceptions.AuthenticationError as error:
         raise ClusterError(
@@ -167,7 +176,7 @@ def join_ray(address: str) -> None:
 def start_local_ray(num_cpus: int) -> LocalRay:
     """Start a Ray of ``num_cpus`` CPUs on 127.0.0.1, stopped when this process exits."""
     _LOG.info("starting a local Ray with %d CPUs on %s", num_cpus, _LOOPBACK)
-    with LoopbackOnly():
+    with DriverFlags(loopback=True):
         ray.init(
             num_cpus=num_cpus,
             include_dashboard=False,
@@ -178,7 +187,7 @@ def start_local_ray(num_cpus: int) -> LocalRay:
     local = LocalRay()
     local.adopt()
     # SIGTERM ends the process through atexit too: in the main thread ray.init sets a
-    # handler that exits; the server's uvicorn exits normally on it.
+    # handler that exits; the server's uvicorn exits normally on it (see DriverFlags).
     atexit.register(local.stop)  # runs before Ray's own atexit shutdown (registered at import)
     return local
 

@@ -1,0 +1,290 @@
+"""Ray closed to strangers and a real two-node run: loopback binds, token refusals, a node killed mid-run.
+
+Every Ray here runs in its own process with a fresh HOME (so no developer's token
+leaks in) and is stopped by the pids it started, never by `ray stop`.
+"""
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+import yaml
+
+from conftest import REPO
+from services import Store
+from services._reaper import descendants, reap, start_ticks
+from tiny_config import tiny_config
+
+# A two-node cluster on this machine: head and worker node of 1 CPU each, bound to
+# loopback (Ray's single-machine mode), token authentication on. Commands on stdin:
+# "kill-worker" waits until the worker node runs an evaluation, then SIGKILLs it.
+CLUSTER_HOST = r"""
+import json, os, sys, time
+from ray.cluster_utils import Cluster
+from services._reaper import command_line, descendants, start_ticks
+
+def tree():
+    return [[pid, start_ticks(pid)] for pid in descendants(os.getpid()) if start_ticks(pid) is not None]
+
+cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False})
+worker = cluster.add_node(num_cpus=1)
+cluster.wait_for_nodes()
+raylet = worker.all_processes["raylet"][0].process.pid
+time.sleep(2)  # the agents start after the nodes register
+print(json.dumps({"address": cluster.address, "head": cluster.head_node.node_id, "worker": worker.node_id,
+                  "pids": tree()}), flush=True)
+for line in sys.stdin:
+    if line.strip() == "kill-worker":
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            running = [p for p in descendants(raylet) if "evaluate_map_on_node" in command_line(p)]
+            if running:
+                break
+            time.sleep(0.05)
+        pids = tree()
+        cluster.remove_node(worker, allow_graceful=False)
+        print(json.dumps({"killed": worker.node_id, "running": len(running), "pids": pids}), flush=True)
+print(json.dumps({"pids": tree()}), flush=True)
+cluster.shutdown()
+"""
+
+# A coordinator-side local Ray as ensure_ray starts it: reports its pids and the GCS address.
+LOCAL_RAY = r"""
+import json, os, sys
+import ray
+from services._cluster import start_local_ray
+local = start_local_ray(1)
+node = ray.get(ray.remote(lambda: ray.get_runtime_context().get_node_id()).remote())
+print(json.dumps({"pids": local.pids, "gcs": ray.get_runtime_context().gcs_address, "node": node}), flush=True)
+sys.stdin.read()
+"""
+
+JOIN = r"""
+import sys
+from services import ClusterError
+from services._cluster import join_ray
+try:
+    join_ray(sys.argv[1])
+except ClusterError as error:
+    print(error)
+    sys.exit(3)
+"""
+
+
+def ray_env(home: Path, **extra: str) -> dict:
+    """The environment of a process with its own HOME (its own ~/.ray/auth_token)."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("RAY_", "QDMAPPER_"))}
+    env.update(HOME=str(home), PYTHONPATH=str(REPO), **extra)
+    return env
+
+
+def listening_sockets(pids: set[int]) -> list[str]:
+    """Local addresses ("ip:port") of the TCP sockets that these processes listen on."""
+    inodes = {}
+    for pid in pids:
+        try:
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                target = os.readlink(f"/proc/{pid}/fd/{fd}")
+                if target.startswith("socket:["):
+                    inodes[target[8:-1]] = pid
+        except OSError:
+            continue
+    found = []
+    for table, width in (("tcp", 8), ("tcp6", 32)):
+        for row in Path(f"/proc/net/{table}").read_text().splitlines()[1:]:
+            fields = row.split()
+            if fields[3] == "0A" and fields[9] in inodes:  # 0A: LISTEN
+                address, port = fields[1].split(":")
+                found.append(f"{decode_ip(address, width)}:{int(port, 16)}")
+    return found
+
+
+def decode_ip(hex_address: str, width: int) -> str:
+    """An address of /proc/net/tcp{,6} as text (IPv4-mapped IPv6 shown as its IPv4)."""
+    raw = bytes.fromhex(hex_address)
+    words = b"".join(raw[i : i + 4][::-1] for i in range(0, len(raw), 4))
+    if width == 8:
+        return socket.inet_ntop(socket.AF_INET, words)
+    if words[:12] == b"\0" * 10 + b"\xff\xff":
+        return socket.inet_ntop(socket.AF_INET, words[12:])
+    return socket.inet_ntop(socket.AF_INET6, words)
+
+
+def alive(watched: list[tuple[int, int]]) -> list[int]:
+    """The watched processes still running (same pid and start time)."""
+    return [pid for pid, ticks in watched if start_ticks(pid) == ticks]
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+class ClusterHost:
+    """The two-node cluster process; remembers every pid it reported, to reap them all."""
+
+    def __init__(self, home: Path) -> None:
+        env = ray_env(home, RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER="0")
+        self.process = subprocess.Popen([sys.executable, "-c", CLUSTER_HOST], env=env, cwd=REPO, text=True,
+                                        stdin=subprocess.PIPE, stdout=subprocess.PIPE)  # fmt: skip
+        self.watched: list[tuple[int, int]] = [(self.process.pid, start_ticks(self.process.pid))]
+        self.info = self.read()
+
+    def read(self) -> dict:
+        line = self.process.stdout.readline()
+        assert line, f"the cluster host ended (exit code {self.process.poll()})"
+        message = json.loads(line)
+        self.watched += [tuple(pair) for pair in message.get("pids", [])]
+        return message
+
+    def kill_worker(self) -> dict:
+        self.process.stdin.write("kill-worker\n")
+        self.process.stdin.flush()
+        return self.read()
+
+    def stop(self) -> None:
+        self.process.stdin.close()
+        try:
+            self.read()
+            self.process.wait(timeout=60)
+        except (AssertionError, subprocess.TimeoutExpired):
+            pass
+        reap(self.watched)  # the agents of killed nodes hang instead of exiting (see services/_cluster.py)
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    home = tmp_path_factory.mktemp("cluster-home")
+    host = ClusterHost(home)
+    host.home = home
+    yield host
+    host.stop()
+    assert not alive(host.watched), "the cluster's processes outlived it"
+
+
+class Server:
+    """`qdmapper serve` in its own process, with its own HOME and data directory."""
+
+    def __init__(self, home: Path, data_dir: Path, ray_address: str) -> None:
+        self.port = free_port()
+        env = ray_env(home, QDMAPPER_RAY_ADDRESS=ray_address)
+        command = [sys.executable, "-m", "api.cli", "serve", "--port", str(self.port), "--data-dir", str(data_dir)]
+        self.log = data_dir.parent / f"serve-{self.port}.log"  # a file: a full pipe would block the server
+        with self.log.open("wb") as log:
+            self.process = subprocess.Popen(command, env=env, cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
+        self.client = httpx.Client(base_url=f"http://127.0.0.1:{self.port}", timeout=10)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            try:
+                self.client.get("/health").raise_for_status()
+                return
+            except httpx.TransportError:
+                assert self.process.poll() is None, self.log.read_text()[-2000:]
+                time.sleep(0.2)
+        raise AssertionError("the coordinator did not start")
+
+    def wait(self, experiment_id: int, until, seconds: float) -> dict:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            view = self.client.get(f"/experiments/{experiment_id}").json()
+            if until(view):
+                return view
+            time.sleep(0.1)
+        raise AssertionError(f"experiment {experiment_id} stuck: {view}")
+
+    def stop(self) -> None:
+        """SIGTERM: uvicorn shuts the app down, then ends by the same signal (exit code -15)."""
+        self.process.send_signal(signal.SIGTERM)
+        code = self.process.wait(timeout=60)
+        assert code in (0, -signal.SIGTERM), self.log.read_text()[-2000:]
+
+
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGKILL], ids=["sigterm", "sigkill"])
+def test_a_local_ray_listens_on_loopback_asks_for_its_token_and_stops_with_the_coordinator(tmp_path, stop):
+    home, stranger = tmp_path / "home", tmp_path / "stranger"
+    home.mkdir(), stranger.mkdir()
+    coordinator = subprocess.Popen([sys.executable, "-c", LOCAL_RAY], env=ray_env(home), cwd=REPO, text=True,
+                                   stdin=subprocess.PIPE, stdout=subprocess.PIPE)  # fmt: skip
+    try:
+        info = json.loads(coordinator.stdout.readline())
+        watched = [(pid, start_ticks(pid)) for pid in info["pids"]]
+        tree = {coordinator.pid, *info["pids"], *descendants(coordinator.pid)}
+        sockets = listening_sockets(tree)
+        assert len(sockets) >= 5, sockets  # GCS, raylet (2), driver, worker, agents, metrics
+        assert all(address.startswith("127.0.0.1:") for address in sockets), sockets
+        assert info["gcs"].startswith("127.0.0.1:")
+        assert (home / ".ray" / "auth_token").is_file()  # Ray made the token: authentication is on
+
+        refused = subprocess.run([sys.executable, "-c", JOIN, info["gcs"]], env=ray_env(stranger), cwd=REPO,
+                                 capture_output=True, text=True, timeout=120)  # fmt: skip
+        assert refused.returncode == 3, refused.stderr[-2000:]
+        assert "refused this coordinator" in refused.stdout and "token" in refused.stdout
+        assert "Traceback" not in refused.stdout + refused.stderr
+    finally:
+        coordinator.send_signal(stop)
+        coordinator.wait(timeout=60)
+    deadline = time.monotonic() + 20
+    while alive(watched) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    left = alive(watched)
+    reap(watched)
+    assert not left, f"left behind after {stop.name}: {left}"
+
+
+def test_joining_without_the_token_is_a_clear_error_over_http_and_on_the_command_line(cluster, tmp_path):
+    stranger = tmp_path / "stranger"
+    stranger.mkdir()
+    address = cluster.info["address"]
+    server = Server(stranger, tmp_path / "data", address)
+    try:
+        response = server.client.post("/experiments", json=tiny_config("refused"))
+        assert response.status_code == 201, response.text
+        view = server.wait(response.json()["id"], lambda v: v["status"] in ("failed", "done"), 120)
+        assert view["status"] == "failed"
+        assert "refused this coordinator" in view["error"] and "RAY_AUTH_TOKEN_PATH" in view["error"]
+    finally:
+        server.stop()
+
+    config = tmp_path / "tiny.yaml"
+    config.write_text(yaml.safe_dump(tiny_config("refused-cli")))
+    run = subprocess.run([sys.executable, "-m", "api.cli", "run", str(config), "--data-dir", str(tmp_path / "cli")],
+                         env=ray_env(stranger, QDMAPPER_RAY_ADDRESS=address), cwd=REPO,
+                         capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert run.returncode == 2, run.stderr[-2000:]
+    assert "refused this coordinator" in run.stderr and "Traceback" not in run.stderr
+
+
+def test_an_experiment_runs_on_both_nodes_and_survives_losing_one(cluster, tmp_path):
+    head, worker = cluster.info["head"], cluster.info["worker"]
+    data_dir = tmp_path / "data"
+    server = Server(cluster.home, data_dir, cluster.info["address"])
+    try:
+        config = tiny_config("two-nodes", evaluations=32)
+        response = server.client.post("/experiments", json=config)
+        assert response.status_code == 201, response.text
+        experiment_id = response.json()["id"]
+        server.wait(experiment_id, lambda v: v["evaluations_done"] >= 4 or v["status"] not in ("queued", "running"), 120)
+        killed = cluster.kill_worker()
+        assert killed["running"] >= 1  # the worker node was evaluating a map when it died
+        before = server.client.get(f"/experiments/{experiment_id}").json()
+        assert before["evaluations_done"] < before["evaluations_total"], "killed too late: the run was over"
+        view = server.wait(experiment_id, lambda v: v["status"] not in ("queued", "running"), 180)
+        assert view["status"] == "done", view
+        cells = server.client.get(f"/experiments/{experiment_id}/archive").json()
+    finally:
+        server.stop()
+
+    evaluations = Store(f"sqlite:///{data_dir / 'qdmapper.db'}").evaluations(experiment_id)
+    assert len(evaluations) == view["evaluations_total"] == 32
+    assert len({(e.iteration, e.batch_index) for e in evaluations}) == 32  # no map twice
+    assert {e.node for e in evaluations} == {head, worker}
+    assert not [e.failure_reason for e in evaluations if "worker error" in (e.failure_reason or "")]
+    assert cells and {cell["node"] for cell in cells} <= {head, worker}
