@@ -19,4 +19,6 @@ ENV RAY_AUTH_TOKEN_PATH=/run/secrets/ray_token QDMAPPER_DATA_DIR=/data QDMAPPER_
     QDMAPPER_SOLVER_DIR=/opt/qdmapper/solvers/build/bin
 VOLUME /data
 EXPOSE 8000 6379
-CMD ["sh", "-c", "ray start --head --port=6379 --num-cpus=${NUM_CPUS:-2} --include-dashboard=false --disable-usage-stats && qdmapper serve --host 0.0.0.0 --port 8000"]
+# Every port Ray opens is fixed (GCS 6379 on the head; 6380-6385 and workers 10002-10199 on each node),
+# so a firewall can let the cluster's own nodes, and nobody else, reach them (see README).
+CMD ["sh", "-c", "ray start --head --port=6379 --node-manager-port=6380 --object-manager-port=6381 --dashboard-agent-grpc-port=6382 --dashboard-agent-listen-port=6383 --runtime-env-agent-port=6384 --metrics-export-port=6385 --min-worker-port=10002 --max-worker-port=10199 --num-cpus=${NUM_CPUS:-2} --include-dashboard=false --disable-usage-stats && qdmapper serve --host 0.0.0.0 --port 8000"]

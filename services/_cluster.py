@@ -81,6 +81,7 @@ class LocalRay:
     def __init__(self) -> None:
         self._watched: list[tuple[int, int]] = []
         self._reaper: subprocess.Popen | None = None
+        self._raylet: int | None = None
         self._lock = threading.Lock()
         self._stopped = False
 
@@ -88,7 +89,7 @@ class LocalRay:
         """Record the local node's processes (waiting for both agents) and start the watcher."""
         node = ray._private.worker._global_node
         head = [info.process.pid for infos in node.all_processes.values() for info in infos]
-        raylet = node.all_processes[ray_constants.PROCESS_TYPE_RAYLET][0].process.pid
+        raylet = self._raylet = node.all_processes[ray_constants.PROCESS_TYPE_RAYLET][0].process.pid
         deadline = time.monotonic() + _AGENT_WAIT_SECONDS
         children = descendants(raylet)
         while not _AGENTS <= {command_line(pid) for pid in children} and time.monotonic() < deadline:
@@ -103,7 +104,6 @@ class LocalRay:
         )
         self._reaper.stdin.write("".join(f"{pid} {ticks}\n" for pid, ticks in self._watched))
         self._reaper.stdin.flush()
-        self._raylet = raylet
 
     @property
     def pids(self) -> list[int]:
@@ -116,7 +116,8 @@ class LocalRay:
             if self._stopped:
                 return
             self._stopped = True
-            self._watch(descendants(self._raylet))  # workers started since adopt()
+            if self._raylet is not None:
+                self._watch(descendants(self._raylet))  # workers started since adopt()
             ray.shutdown()
             reap(self._watched)
             if self._reaper is not None:
