@@ -1,6 +1,7 @@
-"""Shared test fixtures: paths, benchmark files, real solver binaries, one local Ray."""
+"""Shared test fixtures: paths, benchmark files, real solver binaries, stored row counts, one local Ray."""
 
 import os
+import sqlite3
 import zipfile
 from pathlib import Path
 
@@ -9,6 +10,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 SOLVER_DIR = REPO / "solvers" / "build" / "bin"
 SHARED = REPO.parent / "shared"
+TABLES = ("experiments", "evaluations", "runs", "archive_cells", "validations")
 BUILD_HINT = "build the solvers first: cmake -S solvers -B solvers/build && cmake --build solvers/build -j2 (or `make solvers`)"
 
 
@@ -53,6 +55,13 @@ def write_instance(directory: Path, rows: list[str], pairs: list[tuple[tuple[int
     scen_path = directory / f"{name}.scen"
     scen_path.write_text("\n".join(lines) + "\n")
     return map_path, scen_path
+
+
+def row_counts(app) -> dict[str, int]:
+    """Rows in every table of an app's SQLite file (a refused request must leave them as they were)."""
+    database = app.state.coordinator.settings.data_dir / "qdmapper.db"
+    with sqlite3.connect(database) as connection:
+        return {table: connection.execute(f"select count(*) from {table}").fetchone()[0] for table in TABLES}
 
 
 @pytest.fixture(scope="session")

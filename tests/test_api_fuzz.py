@@ -1,17 +1,14 @@
 """Property-based fuzz of the HTTP API from its OpenAPI schema (schemathesis): no 500, nothing stored for a non-2xx."""
 
-import sqlite3
-
 import pytest
 import schemathesis
 from hypothesis import HealthCheck, settings
 
 from api import create_app
-from conftest import SOLVER_DIR
+from conftest import SOLVER_DIR, row_counts
 from services import ExperimentConfig, Settings
 from tiny_config import tiny_config
 
-TABLES = ("experiments", "evaluations", "runs", "archive_cells", "validations")
 EXAMPLES_PER_OPERATION = 30  # x about 25 operations: under a minute on 2 cores
 
 
@@ -34,12 +31,6 @@ def api_schema(app):
         deterministic=True,
     )
     return loaded
-
-
-def row_counts(app) -> dict[str, int]:
-    database = app.state.coordinator.settings.data_dir / "qdmapper.db"
-    with sqlite3.connect(database) as connection:
-        return {table: connection.execute(f"select count(*) from {table}").fetchone()[0] for table in TABLES}
 
 
 schema = schemathesis.pytest.from_fixture("api_schema")

@@ -1,7 +1,6 @@
 """Server-side limits over the real HTTP app: 422 naming the field, 404 for unstorable ids, 413 for big bodies."""
 
 import json
-import sqlite3
 
 import numpy as np
 import pytest
@@ -10,12 +9,11 @@ from fastapi.testclient import TestClient
 
 from api import create_app
 from api.app import MAX_BODY_BYTES
-from conftest import REPO, SOLVER_DIR
+from conftest import REPO, SOLVER_DIR, row_counts
 from mapf import format_map
 from services import Settings
 from tiny_config import tiny_config
 
-TABLES = ("experiments", "evaluations", "runs", "archive_cells", "validations")
 PIBT = [{"name": "pibt", "time_limit": 5}]
 
 
@@ -25,13 +23,6 @@ def client(tmp_path_factory):
     settings = Settings(data_dir=tmp_path_factory.mktemp("limits"), solver_dir=SOLVER_DIR, num_cpus=1)
     with TestClient(create_app(settings, run_queue=False)) as test_client:
         yield test_client
-
-
-def row_counts(client) -> dict[str, int]:
-    """Rows in every table of the client's SQLite file."""
-    database = client.app.state.coordinator.settings.data_dir / "qdmapper.db"
-    with sqlite3.connect(database) as connection:
-        return {table: connection.execute(f"select count(*) from {table}").fetchone()[0] for table in TABLES}
 
 
 def post_raw(client, path: str, text: str):
@@ -106,13 +97,6 @@ EXPERIMENT_LIMITS = [
 ]
 
 
-@pytest.mark.parametrize(("config", "location"), EXPERIMENT_LIMITS)
-def test_experiment_limits_are_422_naming_the_field(client, config, location):
-    before = row_counts(client)
-    assert_refused(client.post("/experiments", json=config), location)
-    assert row_counts(client) == before
-
-
 @pytest.mark.parametrize(
     ("section", "field", "literal"),
     [
@@ -129,11 +113,11 @@ def test_experiment_limits_are_422_naming_the_field(client, config, location):
 def test_non_finite_numbers_are_422_without_the_input(client, section, field, literal):
     config = with_section(section, **{field: "@@"})
     text = json.dumps(config).replace('"@@"', literal)
-    before = row_counts(client)
+    before = row_counts(client.app)
     response = post_raw(client, "/experiments", text)
     assert_refused(response, ("body", section, field))
     assert literal.lstrip("-") not in response.text and "inf" not in response.text.lower()
-    assert row_counts(client) == before
+    assert row_counts(client.app) == before
 
 
 def test_non_finite_measure_ranges_and_algorithm_limits_are_422(client):
@@ -164,11 +148,15 @@ VALIDATION_LIMITS = [
 ]
 
 
-@pytest.mark.parametrize(("request_body", "location"), VALIDATION_LIMITS)
-def test_validation_limits_are_422_naming_the_field(client, request_body, location):
-    before = row_counts(client)
-    assert_refused(client.post("/validations", json=request_body), location)
-    assert row_counts(client) == before
+@pytest.mark.parametrize(
+    ("path", "body", "location"),
+    [("/experiments", config, location) for config, location in EXPERIMENT_LIMITS]
+    + [("/validations", body, location) for body, location in VALIDATION_LIMITS],
+)
+def test_limits_are_422_naming_the_field_and_store_nothing(client, path, body, location):
+    before = row_counts(client.app)
+    assert_refused(client.post(path, json=body), location)
+    assert row_counts(client.app) == before
 
 
 @pytest.mark.parametrize(
@@ -212,12 +200,12 @@ def test_cancel_of_an_unstorable_id_is_404(client):
 
 
 def test_a_50_mb_body_is_413_and_not_echoed(client):
-    before = row_counts(client)
+    before = row_counts(client.app)
     body = json.dumps(tiny_config(name="x" * (50 * 2**20)))
     response = post_raw(client, "/experiments", body)
     assert response.status_code == 413, response.text[:200]
     assert len(response.content) < 200 and str(MAX_BODY_BYTES) in response.json()["detail"]
-    assert row_counts(client) == before
+    assert row_counts(client.app) == before
 
 
 def test_a_streamed_body_without_length_is_cut_at_the_limit(client):
@@ -252,9 +240,9 @@ def test_every_paper_config_is_accepted_over_the_api(client):
 
 
 def test_the_tiny_config_itself_is_accepted(client):
-    before = row_counts(client)
+    before = row_counts(client.app)
     response = client.post("/experiments", json=tiny_config(name="accepted"))
     assert response.status_code == 201, response.text
-    assert row_counts(client)["experiments"] == before["experiments"] + 1
+    assert row_counts(client.app)["experiments"] == before["experiments"] + 1
     stored = client.get(response.json()["url"] + "/config").json()
     assert stored["search"]["evaluations"] == 16 and stored["seed"] == 3
