@@ -115,6 +115,11 @@ class FreeCellGraph:
         """Number of free cells."""
         return int(self.cells.shape[0])
 
+    @property
+    def edge_source(self) -> np.ndarray:
+        """(m,) the source cell ``u`` of each CSR entry (the row of ``indices[k]``)."""
+        return np.repeat(np.arange(self.size, dtype=np.int64), np.diff(self.indptr))
+
     def adjacency(self, weights: np.ndarray | None = None):
         """The graph as a scipy CSR matrix (n x n); ``weights`` per CSR entry (default 1)."""
         from scipy.sparse import csr_matrix  # imported here, as in free_components

@@ -25,7 +25,7 @@ from ltf import (
     load_weights,
     static_costs,
 )
-from mapf import ScenarioEntry, SolverResult, read_map, read_scen, validate_paths, write_map, write_scen
+from mapf import FreeCellGraph, ScenarioEntry, SolverResult, read_map, read_scen, validate_paths, write_map, write_scen
 
 WAIT, UP, DOWN, LEFT, RIGHT = range(5)
 
@@ -260,7 +260,7 @@ def test_path_drawn_in_the_large_window_reappears_after_cropping() -> None:
 
 def test_static_costs_follow_average_distance_ratio() -> None:
     corridor = np.zeros((1, 3), dtype=bool)  # averages: ends (1+2)/2 = 1.5, middle 1
-    costs = static_costs(ltf.FreeCellGraph(corridor))
+    costs = static_costs(FreeCellGraph(corridor))
     np.testing.assert_allclose(costs, [1.0, 1.5, 1.0])
     assert costs.dtype == np.float32
 

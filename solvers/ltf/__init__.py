@@ -13,7 +13,7 @@ from ltf._checkpoint import (
 )
 from ltf._collisions import MOVES, SoftCollisionRule
 from ltf._environment import EpisodeResult, FollowerSolver
-from ltf._guide import FreeCellGraph, GuidePaths, GuidePlanner, StaticField, static_costs
+from ltf._guide import GuidePaths, GuidePlanner, StaticField, static_costs
 from ltf._network import NUM_ACTIONS, ActionSampler, FollowerNetwork, build_network, load_network
 from ltf._observation import ObservationBuilder
 
@@ -27,7 +27,6 @@ __all__ = [
     "FollowerNetwork",
     "FollowerSolver",
     "FollowerWeights",
-    "FreeCellGraph",
     "GuidePaths",
     "GuidePlanner",
     "ObservationBuilder",

@@ -25,60 +25,12 @@ among equally cheap paths the chosen one may differ.
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import shortest_path
 
 from ltf._search import count_sightings, plan_paths, static_from
+from mapf import FreeCellGraph
 
-_NEIGHBOUR_STEPS = ((0, 1), (1, 0), (-1, 0), (0, -1))
 _BFS_CHUNK = 128
-
-
-class FreeCellGraph:
-    """The 4-connected graph of a map's free cells, numbered in row-major order.
-
-    Attributes
-    ----------
-    cells : np.ndarray
-        (n, 2) int (row, col) of each free cell.
-    index : np.ndarray
-        (height, width) int, the free-cell number of each cell, -1 on obstacles.
-    indptr, indices : np.ndarray
-        CSR adjacency: the neighbours of cell u are indices[indptr[u]:indptr[u + 1]].
-    edge_source : np.ndarray
-        (m,) the row u of each CSR entry.
-    """
-
-    def __init__(self, obstacles: np.ndarray) -> None:
-        obstacles = np.asarray(obstacles, dtype=bool)
-        height, width = obstacles.shape
-        self.cells = np.argwhere(~obstacles)
-        self.index = np.full(obstacles.shape, -1, dtype=np.int64)
-        self.index[self.cells[:, 0], self.cells[:, 1]] = np.arange(len(self.cells))
-        sources, targets = [], []
-        for d_row, d_col in _NEIGHBOUR_STEPS:
-            rows, cols = self.cells[:, 0] + d_row, self.cells[:, 1] + d_col
-            inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
-            neighbour = np.full(len(self.cells), -1, dtype=np.int64)
-            neighbour[inside] = self.index[rows[inside], cols[inside]]
-            keep = neighbour >= 0
-            sources.append(np.flatnonzero(keep))
-            targets.append(neighbour[keep])
-        source, target = np.concatenate(sources), np.concatenate(targets)
-        order = np.lexsort((target, source))
-        self.edge_source = source[order]
-        self.indices = target[order]
-        self.indptr = np.searchsorted(self.edge_source, np.arange(len(self.cells) + 1))
-
-    @property
-    def size(self) -> int:
-        """Number of free cells."""
-        return len(self.cells)
-
-    def adjacency(self, weights: np.ndarray | None = None) -> csr_matrix:
-        """The graph as a sparse matrix; ``weights`` per CSR entry (default 1)."""
-        data = np.ones(len(self.indices)) if weights is None else weights
-        return csr_matrix((data, self.indices, self.indptr), shape=(self.size, self.size))
 
 
 def static_costs(graph: FreeCellGraph) -> np.ndarray:
