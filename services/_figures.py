@@ -70,7 +70,8 @@ def archive_heatmap_png(config: ExperimentConfig, measures: np.ndarray, values: 
         or a diverging one ("coolwarm") for signed differences, centred on zero.
     """
     specs = config.measures[:2]
-    measures = np.asarray(measures, dtype=np.float64).reshape(len(values), -1)[:, : len(specs)]
+    # (0, k) for an empty archive: reshape cannot infer k from no values.
+    measures = np.asarray(measures, dtype=np.float64).reshape(len(values), len(config.measures))[:, : len(specs)]
     archive = GridArchive(
         solution_dim=1,
         dims=[m.bins for m in specs],

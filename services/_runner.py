@@ -2,12 +2,15 @@
 
 import hashlib
 import logging
-import time
+import os
+import pickle
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import ray
+from sqlalchemy import func, select
 
 from mapf import format_map
 from services._algorithms import AlgorithmRegistry
@@ -116,8 +119,61 @@ class SolutionDecoder:
         return int(round(low + share * (high - low)))
 
 
+@dataclass(frozen=True)
+class StoredResult:
+    """What the search is told about one stored evaluation."""
+
+    evaluation_id: int
+    success: bool
+    objective: float | None
+    measures: list[float]
+
+
+@dataclass
+class EmitterBatch:
+    """One emitter's asked batch of one round: its maps, and their results as they are stored.
+
+    Map ``j`` of emitter ``e`` is stored as (iteration ``round``, batch index
+    ``e * batch_size + j``), the position it has in the round's concatenated ask.
+    """
+
+    emitter: int
+    round: int
+    first_index: int
+    solutions: np.ndarray
+    maps: np.ndarray
+    agents: list[int]
+    results: dict[int, StoredResult] = field(default_factory=dict)
+
+    @property
+    def complete(self) -> bool:
+        """True when every map of the batch is stored."""
+        return len(self.results) == len(self.solutions)
+
+    def params(self, j: int) -> bytes:
+        """Map ``j``'s parameter vector as stored."""
+        return np.asarray(self.solutions[j], dtype=np.float32).tobytes()
+
+
+class ResumeConflict(RuntimeError):
+    """The database holds an evaluation the search, replayed from the database, does not ask."""
+
+
+class SystemFailures(RuntimeError):
+    """Too many maps of one round failed for the system's reasons: the experiment is not a result."""
+
+
 class ExperimentRunner:
-    """Runs experiments stored in a :class:`Store`, one at a time, resumable.
+    """Runs experiments stored in a :class:`Store`, resumable, one call per experiment.
+
+    Each emitter's batch is shipped as soon as it is asked and told as soon as its maps
+    and every batch before it in the search's fixed tell order are in
+    (:meth:`MapSearch.next_to_tell`), so one slow map stalls the others by at most one
+    round and the archive does not depend on timing or the number of workers. A map
+    whose evaluation failed for the system's reasons (solver missing or refusing its
+    command line, lost task) is evaluated again up to ``system_retries`` times; stored
+    as such a failure it is never a result, and more than ``system_failure_share`` of a
+    round's maps failing so ends the experiment ``failed``.
 
     Parameters
     ----------
@@ -127,15 +183,22 @@ class ExperimentRunner:
         Data directory, Ray address.
     registry : AlgorithmRegistry
         The algorithms this coordinator can run.
+    system_retries : int
+        Further attempts at a map after a system failure.
+    system_failure_share : float
+        Share of a round's maps that may fail for the system's reasons.
     """
 
-    def __init__(self, store: Store, settings: Settings, registry: AlgorithmRegistry) -> None:
+    def __init__(self, store: Store, settings: Settings, registry: AlgorithmRegistry,
+                 system_retries: int = 2, system_failure_share: float = 0.2) -> None:
         self.store = store
         self.settings = settings
         self.registry = registry
+        self.system_retries = system_retries
+        self.system_failure_share = system_failure_share
 
     def checkpoint_path(self, experiment_id: int) -> Path:
-        """Where the scheduler of an experiment is saved after each iteration."""
+        """Where the search of an experiment is saved after each round."""
         return self.settings.checkpoint_dir / f"experiment-{experiment_id}.pkl"
 
     def run(
@@ -143,15 +206,17 @@ class ExperimentRunner:
         experiment_id: int,
         should_stop: Callable[[], bool] = lambda: False,
         finalize: Callable[[int], None] | None = None,
+        report_load: Callable[[int], None] = lambda in_flight: None,
     ) -> ExperimentStatus:
         """Run (or resume) an experiment until done, cancelled, failed or asked to stop.
 
         On ``should_stop`` the experiment goes back to the queue, to be resumed later.
         ``finalize`` (e.g. exporting result files) runs before a done or cancelled
         experiment is marked so, so whoever sees the final status also sees its files.
+        ``report_load`` is told how many maps are under way whenever that changes.
         """
         try:
-            status = self._run(experiment_id, should_stop)
+            status = self._run(experiment_id, should_stop, report_load)
             if finalize is not None and status in (ExperimentStatus.DONE, ExperimentStatus.CANCELLED):
                 finalize(experiment_id)
         except Exception as error:  # noqa: BLE001 - any failure is recorded, the service lives on
@@ -160,13 +225,15 @@ class ExperimentRunner:
                 experiment_id, status=ExperimentStatus.FAILED, error=f"{type(error).__name__}: {error}", finished_at=utcnow()
             )
             return ExperimentStatus.FAILED
+        finally:
+            report_load(0)
         values = {"status": status}
         if status is not ExperimentStatus.QUEUED:
             values["finished_at"] = utcnow()
         self.store.update_experiment(experiment_id, **values)
         return status
 
-    def _run(self, experiment_id: int, should_stop: Callable[[], bool]) -> ExperimentStatus:
+    def _run(self, experiment_id: int, should_stop: Callable[[], bool], report_load: Callable[[int], None]) -> ExperimentStatus:
         row = self.store.experiment(experiment_id)
         config = ExperimentConfig.model_validate(row.config)
         generator = NCAGenerator(config.generator.iterations, config.generator.hidden_channels)
@@ -174,69 +241,122 @@ class ExperimentRunner:
         checkpoint = self.checkpoint_path(experiment_id)
         checkpoint.parent.mkdir(parents=True, exist_ok=True)
         decoder = SolutionDecoder(config, generator.num_params)
-        search = MapSearch.load(checkpoint) if checkpoint.exists() else MapSearch(config, decoder.solution_dim)
-        if search.iteration:
-            _LOG.info("experiment %d: resuming at iteration %d", experiment_id, search.iteration)
+        search = self._load_search(experiment_id, config, decoder.solution_dim, checkpoint)
         ensure_ray(self.settings)
         spec_ref = ray.put(build_evaluation_spec(config, self.registry, self.settings))
-        total_iterations = config.search.iterations
-        while search.iteration < total_iterations:
-            if self._cancel_requested(experiment_id):
-                return ExperimentStatus.CANCELLED
-            if should_stop():
-                return ExperimentStatus.QUEUED
-            solutions = search.ask()
-            maps = generator.generate(decoder.nca(solutions), seed)
-            agents = [decoder.agents(solution) for solution in solutions]
-            result = self._evaluate_batch(experiment_id, config, search.iteration, solutions, maps, agents, spec_ref, should_stop)
-            if result is not None:
-                return result
-            self._tell(experiment_id, search, solutions, checkpoint)
-            self._log_progress(experiment_id, search, total_iterations)
-        return ExperimentStatus.DONE
+        rounds = config.search.iterations
+        failures = SystemFailureCount(self.store, experiment_id, config.search.maps_per_iteration, self.system_failure_share)
+        batches: dict[int, EmitterBatch] = {}
+        pending: dict[ray.ObjectRef, tuple[EmitterBatch, int, int]] = {}
 
-    def _evaluate_batch(self, experiment_id, config, iteration, solutions, maps, agents, spec_ref, should_stop):
-        """Evaluate the maps of one iteration, storing each as it finishes.
+        def open_batch(emitter: int) -> None:
+            solutions = search.pending(emitter)
+            if solutions is None:
+                solutions = search.ask_emitter(emitter)
+            batch = EmitterBatch(
+                emitter=emitter,
+                round=search.batches_told(emitter),
+                first_index=emitter * config.search.batch_size,
+                solutions=solutions,
+                maps=generator.generate(decoder.nca(solutions), seed),
+                agents=[decoder.agents(solution) for solution in solutions],
+            )
+            batches[emitter] = batch
+            stored = self.store.evaluations_of_iteration(experiment_id, batch.round)
+            for j in range(len(solutions)):
+                row = stored.get(batch.first_index + j)
+                if row is None:
+                    pending[self._submit(batch, j, spec_ref, config.seed)] = (batch, j, 0)
+                elif row.params != batch.params(j):
+                    raise ResumeConflict(
+                        f"the database's evaluation {row.id} (iteration {batch.round}, map {batch.first_index + j}) was "
+                        "made from other parameters than the search, replayed from the database, asks for: it comes "
+                        "from another config or code version; start the experiment anew"
+                    )
+                else:
+                    batch.results[j] = StoredResult(row.id, row.success, row.objective, row.measures)
 
-        Maps of this iteration already stored (a resumed run) are not evaluated again.
-        Returns a final status when cancelled or stopped, else None.
-        """
-        done = self.store.evaluations_of_iteration(experiment_id, iteration)
-        pending = {}
-        for index, raw in enumerate(maps):
-            if index in done and done[index].params == solutions[index].astype(np.float32).tobytes():
-                continue
-            map_seed = evaluation_seed(config.seed, iteration, index)
-            pending[_evaluate_remote.remote(raw, spec_ref, map_seed, agents[index])] = (index, map_seed)
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1, timeout=_WAIT_SECONDS)
-            for ref in ready:
-                index, map_seed = pending.pop(ref)
-                try:
-                    outcome = ray.get(ref)
-                except Exception as error:  # noqa: BLE001 - a lost or crashed task is a failed evaluation
-                    outcome = EvaluationOutcome(maps[index], agents[index], failure_reason=f"worker error: {error}"[:2000])
-                self._store_outcome(experiment_id, iteration, index, solutions[index], map_seed, outcome)
-            stopping = self._cancel_requested(experiment_id) or should_stop()
-            if stopping:
+        for emitter in range(len(search.emitters)):
+            if search.batches_told(emitter) < rounds:
+                open_batch(emitter)
+        while True:
+            while (batch := batches.get(search.next_to_tell())) is not None and batch.complete:
+                self._tell(experiment_id, search, batch)
+                del batches[batch.emitter]
+                if search.batches_told(batch.emitter) < rounds:
+                    open_batch(batch.emitter)
+                if batch.emitter == len(search.emitters) - 1:
+                    # A round boundary: no batch of the next round is told yet, so the
+                    # saved search (its asked batches with it) is the same however the
+                    # evaluations interleaved.
+                    search.save(checkpoint)
+                    self._log_progress(experiment_id, search, rounds)
+            report_load(len(pending))
+            if not batches:
+                return ExperimentStatus.DONE
+            if self._cancel_requested(experiment_id) or should_stop():
                 for ref in pending:
                     # Not force: the task is interrupted and kills its solver's process group.
                     ray.cancel(ref)
                 return ExperimentStatus.CANCELLED if self._cancel_requested(experiment_id) else ExperimentStatus.QUEUED
-        return None
+            for ref, outcome in _finished(list(pending)):
+                batch, j, attempt = pending.pop(ref)
+                if isinstance(outcome, str):
+                    outcome = EvaluationOutcome(batch.maps[j], batch.agents[j], failure_reason=outcome, system_failure=True)
+                if outcome.system_failure and attempt < self.system_retries:
+                    _LOG.warning("experiment %d: map %d of iteration %d: %s; evaluating it again",
+                                 experiment_id, batch.first_index + j, batch.round, outcome.failure_reason)  # fmt: skip
+                    pending[self._submit(batch, j, spec_ref, config.seed)] = (batch, j, attempt + 1)
+                    continue
+                evaluation_id = self._store_outcome(experiment_id, batch, j, config.seed, outcome)
+                batch.results[j] = StoredResult(evaluation_id, outcome.success, outcome.objective, outcome.measures or [])
+                if outcome.system_failure:
+                    problem = failures.add(batch.round, outcome.failure_reason)
+                    if problem:
+                        for waiting in pending:
+                            ray.cancel(waiting)
+                        raise SystemFailures(problem)
 
-    def _store_outcome(self, experiment_id, iteration, index, solution, map_seed, outcome: EvaluationOutcome) -> int:
+    def _load_search(self, experiment_id: int, config: ExperimentConfig, solution_dim: int, checkpoint: Path) -> MapSearch:
+        """The saved search, or a fresh one replayed from the database when the two disagree."""
+        if not checkpoint.exists():
+            return MapSearch(config, solution_dim)
+        try:
+            search = MapSearch.load(checkpoint)
+            problem = CheckpointAudit(self.store, experiment_id, config.search.batch_size).problem(search)
+        except (OSError, EOFError, pickle.UnpicklingError, AttributeError, RuntimeError) as error:
+            problem = f"the checkpoint cannot be read ({type(error).__name__}: {error})"
+        if problem is None:
+            if search.iteration:
+                _LOG.info("experiment %d: resuming at iteration %d", experiment_id, search.iteration)
+            return search
+        stale = checkpoint.with_suffix(".stale")
+        os.replace(checkpoint, stale)
+        message = (f"resume: the checkpoint and the database disagree: {problem}; going on from the database "
+                   f"(the search is replayed from its stored evaluations; the checkpoint is kept as {stale.name})")  # fmt: skip
+        _LOG.warning("experiment %d: %s", experiment_id, message)
+        self.store.update_experiment(experiment_id, error=message)
+        return MapSearch(config, solution_dim)
+
+    def _submit(self, batch: EmitterBatch, j: int, spec_ref, experiment_seed: int) -> ray.ObjectRef:
+        map_seed = evaluation_seed(experiment_seed, batch.round, batch.first_index + j)
+        return _evaluate_remote.remote(batch.maps[j], spec_ref, map_seed, batch.agents[j])
+
+    def _store_outcome(self, experiment_id: int, batch: EmitterBatch, j: int, experiment_seed: int,
+                       outcome: EvaluationOutcome) -> int:
+        index = batch.first_index + j
         evaluation = EvaluationRow(
             experiment_id=experiment_id,
-            iteration=iteration,
+            iteration=batch.round,
             batch_index=index,
-            params=np.asarray(solution, dtype=np.float32).tobytes(),
+            params=batch.params(j),
             success=outcome.success,
-            failure_reason=outcome.failure_reason,
+            failure_reason=outcome.failure_reason[:2000],
+            system_failure=outcome.system_failure,
             raw_map=format_map(outcome.raw_map),
             repaired_map=None if outcome.repaired_map is None else format_map(outcome.repaired_map),
             repair=outcome.repair,
-            instance_seed=map_seed,
+            instance_seed=evaluation_seed(experiment_seed, batch.round, index),
             scens=list(outcome.scen_texts),
             objective=outcome.objective,
             metric=next(iter(outcome.per_algorithm.values()), {}).get("metric"),
@@ -267,18 +387,16 @@ class ExperimentRunner:
         ]
         return self.store.add_evaluation(evaluation, runs)
 
-    def _tell(self, experiment_id: int, search: MapSearch, solutions: np.ndarray, checkpoint: Path) -> None:
-        """Tell the batch's stored results to CMA-MAE, checkpoint, and publish the archive."""
-        rows = self.store.evaluations_of_iteration(experiment_id, search.iteration)
-        ordered = [rows[index] for index in range(len(solutions))]
-        succeeded = np.array([row.success for row in ordered])
-        objectives = np.array([row.objective if row.success else np.nan for row in ordered], dtype=np.float64)
+    def _tell(self, experiment_id: int, search: MapSearch, batch: EmitterBatch) -> None:
+        """Tell one emitter's stored results to the search and publish the archive."""
+        ordered = [batch.results[j] for j in range(len(batch.solutions))]
+        succeeded = np.array([result.success for result in ordered])
+        objectives = np.array([result.objective if result.success else np.nan for result in ordered], dtype=np.float64)
         dim = len(search.archive.dims)
         measures = np.array(
-            [np.asarray(row.measures, dtype=np.float64) if row.success else np.full(dim, np.nan) for row in ordered]
-        )
-        search.tell(solutions, objectives, measures, succeeded, np.array([row.id for row in ordered]))
-        search.save(checkpoint)
+            [np.asarray(r.measures, dtype=np.float64) if r.success else np.full(dim, np.nan) for r in ordered]
+        ).reshape(len(ordered), dim)
+        search.tell_emitter(batch.emitter, objectives, measures, succeeded, np.array([r.evaluation_id for r in ordered]))
         elites = search.elites()
         cells = [
             ArchiveCellRow(
@@ -317,6 +435,101 @@ class ExperimentRunner:
             experiment_id, search.iteration, total_iterations, row.evaluations_done, row.evaluations_total,
             rate or 0.0, eta, 100 * stats.coverage, stats.qd_score, stats.best_objective,
         )  # fmt: skip
+
+
+def _finished(refs: list) -> list[tuple[object, EvaluationOutcome | str]]:
+    """The tasks among ``refs`` that end within a second, with their outcomes.
+
+    A task that raised (a lost or crashed worker, a cancelled task) gives the reason
+    instead: its map was not evaluated, a system failure.
+    """
+    ready, rest = ray.wait(refs, num_returns=1, timeout=_WAIT_SECONDS)
+    if ready and rest:
+        ready += ray.wait(rest, num_returns=len(rest), timeout=0)[0]
+    finished = []
+    for ref in ready:
+        try:
+            finished.append((ref, ray.get(ref)))
+        except Exception as error:  # noqa: BLE001 - whatever Ray raised, the map is not evaluated
+            finished.append((ref, f"lost task: {type(error).__name__}: {error}"[:2000]))
+    return finished
+
+
+class SystemFailureCount:
+    """Maps of each round stored as system failures, against the share a round may have.
+
+    Parameters
+    ----------
+    store : Store
+        Where the rounds' earlier failures are read (a resumed run counts them too).
+    experiment_id : int
+        The experiment.
+    maps_per_round : int
+        Maps in one round (emitters x batch size).
+    share : float
+        The share of a round's maps that may fail so.
+    """
+
+    def __init__(self, store: Store, experiment_id: int, maps_per_round: int, share: float) -> None:
+        self.limit = share * maps_per_round
+        self.maps_per_round = maps_per_round
+        self.share = share
+        query = (
+            select(EvaluationRow.iteration, func.count())
+            .where(EvaluationRow.experiment_id == experiment_id, EvaluationRow.system_failure.is_(True))
+            .group_by(EvaluationRow.iteration)
+        )
+        with store.session() as session:
+            self.counts = {int(round_): int(count) for round_, count in session.execute(query)}
+
+    def add(self, round_: int, reason: str) -> str | None:
+        """Count one more failure in ``round_``; why the experiment must stop, or None."""
+        self.counts[round_] = self.counts.get(round_, 0) + 1
+        if self.counts[round_] <= self.limit:
+            return None
+        return (f"{self.counts[round_]} of the {self.maps_per_round} maps of iteration {round_} failed for the "
+                f"system's reasons (more than {self.share:.0%}), the last: {reason}")  # fmt: skip
+
+
+class CheckpointAudit:
+    """Checks a loaded search against the evaluations the database holds.
+
+    They agree when every batch the search was told is stored whole, every elite of
+    its result archive is a stored evaluation of the same parameters, and every stored
+    map of a batch it has asked holds that batch's parameters.
+    """
+
+    def __init__(self, store: Store, experiment_id: int, batch_size: int) -> None:
+        query = select(EvaluationRow.id, EvaluationRow.iteration, EvaluationRow.batch_index, EvaluationRow.params).where(
+            EvaluationRow.experiment_id == experiment_id
+        )
+        with store.session() as session:
+            rows = list(session.execute(query))
+        self.by_slot = {(int(r.iteration), int(r.batch_index)): r.params for r in rows}
+        self.by_id = {int(r.id): r.params for r in rows}
+        self.batch_size = batch_size
+
+    def problem(self, search: MapSearch) -> str | None:
+        """What disagrees, or None."""
+        for emitter in range(len(search.emitters)):
+            first = emitter * self.batch_size
+            for round_ in range(search.batches_told(emitter)):
+                missing = [first + j for j in range(self.batch_size) if (round_, first + j) not in self.by_slot]
+                if missing:
+                    return f"the checkpoint was told maps {missing} of iteration {round_}, which the database does not hold"
+            asked = search.pending(emitter)
+            if asked is None:
+                continue
+            round_ = search.batches_told(emitter)
+            for j, solution in enumerate(asked):
+                stored = self.by_slot.get((round_, first + j))
+                if stored is not None and stored != np.asarray(solution, dtype=np.float32).tobytes():
+                    return f"map {first + j} of iteration {round_} is stored with other parameters than the checkpoint asked"
+        elites = search.result_archive.data(["solution", "evaluation_id"])
+        for solution, evaluation_id in zip(elites["solution"], elites["evaluation_id"]):
+            if self.by_id.get(int(evaluation_id)) != np.asarray(solution, dtype=np.float32).tobytes():
+                return f"the archive's elite evaluation {int(evaluation_id)} is not in the database as the checkpoint holds it"
+        return None
 
 
 def evaluation_rate(row) -> float | None:

@@ -151,34 +151,60 @@ class MapSearch:
             )
             for index in range(search.emitters)
         ]
-        self.iteration = 0
-        self._asked: np.ndarray | None = None
+        self._pending: list[np.ndarray | None] = [None] * len(self.emitters)
+        self._told = [0] * len(self.emitters)
         self._evaluated_outside = np.zeros(len(self._measures), dtype=np.int64)
         self._evaluated_any_outside = 0
         self._evaluated = 0
 
-    def ask(self) -> np.ndarray:
-        """Parameter vectors for the next batch, shape (emitters * batch, dim).
+    @property
+    def iteration(self) -> int:
+        """Rounds told to every emitter (the batches of round ``iteration`` are under way)."""
+        return min(self._told)
 
-        Asking again before :meth:`tell` is an error (the emitters' state would move on).
+    def batches_told(self, emitter: int) -> int:
+        """How many batches ``emitter`` has been told; its asked batch has this number."""
+        return self._told[emitter]
+
+    def pending(self, emitter: int) -> np.ndarray | None:
+        """The batch ``emitter`` was asked and not yet told, or None."""
+        return self._pending[emitter]
+
+    def next_to_tell(self) -> int:
+        """The emitter whose batch must be told next.
+
+        Batches are told in one fixed order, round by round and emitter by emitter
+        within a round, so the archives and every emitter's state are the same however
+        the evaluations interleave; an emitter asks its next batch as soon as it is
+        told, so the others' slow maps stall it by at most one round.
         """
-        if self._asked is not None:
-            raise RuntimeError("ask() called twice without tell()")
-        self._asked = np.concatenate([emitter.ask() for emitter in self.emitters])
-        return self._asked
+        return sum(self._told) % len(self.emitters)
 
-    def tell(self, solutions: np.ndarray, objectives: np.ndarray, measures: np.ndarray,
-             succeeded: np.ndarray, evaluation_ids: np.ndarray) -> None:
-        """Report a batch's results; failed entries may hold NaN objective and measures.
+    def ask_emitter(self, emitter: int) -> np.ndarray:
+        """The next batch of one emitter, shape (batch_size, dim).
 
-        Measures beyond a range go to the edge cell and are stored as they are.
+        Asking again before that emitter is told is an error (its state would move on).
         """
-        if self._asked is None:
-            raise RuntimeError("tell() called without ask()")
-        solutions = np.asarray(solutions)
-        if solutions.shape != self._asked.shape:
-            raise ValueError(f"told {solutions.shape[0]} solutions, asked {self._asked.shape[0]}")
+        if self._pending[emitter] is not None:
+            raise RuntimeError(f"emitter {emitter} asked twice without a tell")
+        self._pending[emitter] = self.emitters[emitter].ask()
+        return self._pending[emitter]
+
+    def tell_emitter(self, emitter: int, objectives: np.ndarray, measures: np.ndarray, succeeded: np.ndarray,
+                     evaluation_ids: np.ndarray) -> None:
+        """Report one emitter's asked batch; failed entries may hold NaN objective and measures.
+
+        Only the emitter :meth:`next_to_tell` names may be told. Measures beyond a range
+        go to the edge cell and are stored as they are.
+        """
+        solutions = self._pending[emitter]
+        if solutions is None:
+            raise RuntimeError(f"emitter {emitter} told without an ask")
+        if emitter != self.next_to_tell():
+            raise RuntimeError(f"emitter {emitter} told out of turn: emitter {self.next_to_tell()} is next")
         succeeded = np.asarray(succeeded, dtype=bool)
+        if succeeded.shape != (len(solutions),):
+            raise ValueError(f"told {succeeded.shape[0]} results, asked {len(solutions)}")
         objectives = np.asarray(objectives, dtype=np.float64)
         measures = np.asarray(measures, dtype=np.float64)
         # Emitters check every value is finite; a failed entry's values never matter.
@@ -198,17 +224,40 @@ class MapSearch:
             )
             self._count_clipped(measures[succeeded])
         # While nothing has ever entered the archive there is nothing to learn from and
-        # no elite to restart from (pyribs would raise): the emitters draw afresh.
+        # no elite to restart from (pyribs would raise): the emitter draws afresh.
         if len(self.archive):
-            start = 0
-            for emitter in self.emitters:
-                end = start + emitter.batch_size
-                part = slice(start, end)
-                emitter.tell(solutions[part], objectives[part], measures[part],
-                             {"status": status[part], "value": value[part]})
-                start = end
-        self._asked = None
-        self.iteration += 1
+            self.emitters[emitter].tell(solutions, objectives, measures, {"status": status, "value": value})
+        self._pending[emitter] = None
+        self._told[emitter] += 1
+
+    def ask(self) -> np.ndarray:
+        """Every emitter's next batch, concatenated: shape (emitters * batch, dim)."""
+        if any(batch is not None for batch in self._pending):
+            raise RuntimeError("ask() called twice without tell()")
+        return np.concatenate([self.ask_emitter(index) for index in range(len(self.emitters))])
+
+    def tell(self, solutions: np.ndarray, objectives: np.ndarray, measures: np.ndarray,
+             succeeded: np.ndarray, evaluation_ids: np.ndarray) -> None:
+        """Report a whole :meth:`ask` batch, emitter by emitter in order."""
+        if any(batch is None for batch in self._pending):
+            raise RuntimeError("tell() called without ask()")
+        asked = np.concatenate(self._pending)
+        if np.asarray(solutions).shape != asked.shape:
+            raise ValueError(f"told {np.asarray(solutions).shape[0]} solutions, asked {asked.shape[0]}")
+        start = 0
+        for index, batch in enumerate(list(self._pending)):
+            part = slice(start, start + len(batch))
+            self.tell_emitter(index, objectives[part], measures[part], succeeded[part], np.asarray(evaluation_ids)[part])
+            start = part.stop
+
+    def __setstate__(self, state: dict) -> None:
+        # Checkpoints saved before per-emitter tells hold a round count and no asked batch.
+        if "_told" not in state and "iteration" in state:
+            rounds = state.pop("iteration")
+            state.pop("_asked", None)
+            state["_told"] = [rounds] * len(state["emitters"])
+            state["_pending"] = [None] * len(state["emitters"])
+        self.__dict__.update(state)
 
     def _count_clipped(self, measures: np.ndarray) -> None:
         outside = (measures < self._ranges[:, 0]) | (measures > self._ranges[:, 1])
@@ -242,9 +291,7 @@ class MapSearch:
         return self.result_archive.data(["index", "objective", "measures", "evaluation_id"])
 
     def save(self, path: Path) -> None:
-        """Pickle the whole search atomically (temp file, fsync, rename); only between iterations."""
-        if self._asked is not None:
-            raise RuntimeError("checkpoint after tell() only: a batch is under way")
+        """Pickle the whole search, asked batches included, atomically (temp file, fsync, rename)."""
         path = Path(path)
         temp = path.with_suffix(path.suffix + ".tmp")
         with open(temp, "wb") as stream:

@@ -238,6 +238,12 @@ class Coordinator:
             raise NotFoundError(f"no validation {job_id}")
         return row
 
+    def cancel_validation(self, job_id: int) -> ValidationJobRow:
+        """Cancel a validation job (queued or running); NotFoundError when absent."""
+        self.validation(job_id)
+        self.validations.cancel(job_id)
+        return self.validation(job_id)
+
     @staticmethod
     def validation_rows(row: ValidationJobRow) -> list[ValidationRow]:
         """The report lines of a finished validation job."""

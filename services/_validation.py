@@ -162,6 +162,9 @@ def report_text(rows: list[ValidationRow]) -> str:
 class Validator:
     """Runs validation requests on Ray, one task per (map, instance), and aggregates them.
 
+    A task Ray loses (its worker died beyond Ray's retry) gives failed runs with the
+    reason, as a crashed solver does; the validation goes on.
+
     Parameters
     ----------
     settings : Settings
@@ -174,8 +177,12 @@ class Validator:
         self.settings = settings
         self.registry = registry
 
-    def run(self, maps: list[tuple[str, np.ndarray]], request: ValidationRequest, progress=lambda done, total: None) -> list[ValidationRow]:
-        """Validate named maps; ``progress(done, total)`` is called as runs finish."""
+    def run(self, maps: list[tuple[str, np.ndarray]], request: ValidationRequest, progress=lambda done, total: None,
+            should_stop=lambda: False) -> list[ValidationRow] | None:
+        """Validate named maps; ``progress(done, total)`` is called as runs finish.
+
+        Returns None, the tasks under way cancelled, once ``should_stop()`` is true.
+        """
         ensure_ray(self.settings)
         commands = tuple(self.registry.command(spec) for spec in request.algorithms)
         pending, results = {}, {}
@@ -188,10 +195,14 @@ class Validator:
                 pending[_run_remote.remote(job)] = (map_index, number)
         total, done = len(pending) * len(commands), 0
         while pending:
+            if should_stop():
+                for ref in pending:
+                    ray.cancel(ref)
+                return None
             ready, _ = ray.wait(list(pending), num_returns=min(len(pending), 16), timeout=1.0)
             for ref in ready:
                 map_index, number = pending.pop(ref)
-                results[(map_index, number)] = ray.get(ref)
+                results[(map_index, number)] = _task_runs(ref, commands, request.agents)
                 done += len(commands)
             progress(done, total)
         rows = []
@@ -201,6 +212,19 @@ class Validator:
                 own = [run for run in runs if run.algorithm == command.algorithm]
                 rows.append(ValidationRow.from_runs(name, command, own))
         return rows
+
+
+def _task_runs(ref, commands: tuple[SolverCommand, ...], agents: int) -> list[RunResult]:
+    """The runs of one finished validation task; failed runs with the reason if Ray lost it."""
+    try:
+        return ray.get(ref)
+    except Exception as error:  # noqa: BLE001 - whatever Ray raised, the instance was not run
+        reason = f"lost task: {type(error).__name__}: {error}"[:2000]
+        return [
+            RunResult(command.algorithm, 0, "failed", reason, 0.0, 0.0, agents, 0, None, None, None, None,
+                      system_failure=True)
+            for command in commands
+        ]  # fmt: skip
 
 
 def read_map_file(path: Path) -> tuple[str, np.ndarray]:
@@ -213,12 +237,16 @@ def read_map_file(path: Path) -> tuple[str, np.ndarray]:
 
 
 class ValidationJobs:
-    """Validation requests submitted over HTTP: stored, run in a thread each, resumed at start."""
+    """Validation requests submitted over HTTP: stored, run in a thread each, resumed at start, cancellable."""
 
     def __init__(self, store, validator: Validator, resolve_map) -> None:
         self.store = store
         self.validator = validator
         self._resolve_map = resolve_map
+        # Status changes of a job and its cancellation are made under one lock, so a
+        # cancelled job is never marked running or done afterwards.
+        self._lock = threading.Lock()
+        self._cancelled: set[int] = set()
 
     def submit(self, request: ValidationRequest) -> int:
         """Store and start a validation; return its id."""
@@ -232,19 +260,37 @@ class ValidationJobs:
         for job_id in self.store.unfinished_validations():
             self._start(job_id)
 
+    def cancel(self, job_id: int) -> None:
+        """Cancel a queued or running validation (its runs under way are cancelled); a finished one stays."""
+        with self._lock:
+            if self.store.validation(job_id).status in (JobStatus.QUEUED, JobStatus.RUNNING):
+                self._cancelled.add(job_id)
+                self.store.update_validation(job_id, status=JobStatus.CANCELLED)
+
     def _start(self, job_id: int) -> None:
         thread = threading.Thread(target=self._run, args=(job_id,), name=f"validation-{job_id}", daemon=True)
         thread.start()
 
+    def _set_status(self, job_id: int, status: JobStatus, **values) -> bool:
+        """Move a job on unless it was cancelled; whether it moved."""
+        with self._lock:
+            if job_id in self._cancelled or self.store.validation(job_id).status is JobStatus.CANCELLED:
+                return False
+            self.store.update_validation(job_id, status=status, **values)
+            return True
+
     def _run(self, job_id: int) -> None:
         row = self.store.validation(job_id)
         request = ValidationRequest.model_validate(row.request)
-        self.store.update_validation(job_id, status=JobStatus.RUNNING)
+        if not self._set_status(job_id, JobStatus.RUNNING):
+            return
         try:
             maps = [self._resolve_map(source, index) for index, source in enumerate(request.maps)]
-            rows = self.validator.run(maps, request, lambda done, total: self.store.update_validation(job_id, runs_done=done))
+            rows = self.validator.run(maps, request, lambda done, total: self.store.update_validation(job_id, runs_done=done),
+                                      should_stop=lambda: job_id in self._cancelled)  # fmt: skip
         except Exception as error:  # noqa: BLE001 - recorded on the job, the service lives on
             _LOG.exception("validation %d failed", job_id)
-            self.store.update_validation(job_id, status=JobStatus.FAILED, error=f"{type(error).__name__}: {error}")
+            self._set_status(job_id, JobStatus.FAILED, error=f"{type(error).__name__}: {error}")
             return
-        self.store.update_validation(job_id, status=JobStatus.DONE, report=[asdict(r) for r in rows])
+        if rows is not None:
+            self._set_status(job_id, JobStatus.DONE, report=[asdict(r) for r in rows])

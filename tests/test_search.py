@@ -42,8 +42,9 @@ def test_ask_tell_checkpoint_round_trip_continues_identically(algorithm, tmp_pat
     assert first.shape == (8, DIM) and np.all(first[:, :] != 0)
     with pytest.raises(RuntimeError, match="twice"):
         search.ask()
-    with pytest.raises(RuntimeError, match="after tell"):
-        search.save(tmp_path / "mid.pkl")
+    # A checkpoint may hold asked batches (the runner saves between rounds, asks pending).
+    search.save(tmp_path / "mid.pkl")
+    assert np.array_equal(MapSearch.load(tmp_path / "mid.pkl").pending(0), search.pending(0))
     objectives, measures = evaluate(first)
     search.tell(first, objectives, measures, np.ones(8, bool), np.arange(8))
     for _ in range(3):

@@ -32,7 +32,12 @@ class EvaluationSpec:
 
 @dataclass
 class EvaluationOutcome:
-    """Everything learnt about one map; ``success`` False carries ``failure_reason``."""
+    """Everything learnt about one map; ``success`` False carries ``failure_reason``.
+
+    ``system_failure`` marks a failure that says nothing about the map (a solver that
+    could not start or refused its command line, a lost worker): it is not a result,
+    and the coordinator may evaluate the map again.
+    """
 
     raw_map: np.ndarray
     agents: int = 0
@@ -48,6 +53,7 @@ class EvaluationOutcome:
     measures: list[float] | None = None
     timings: dict[str, float] = field(default_factory=dict)
     node: str = ""
+    system_failure: bool = False
 
 
 def _summary(runs: list[RunResult], metric: MetricSpec) -> dict[str, float]:
@@ -65,7 +71,9 @@ def evaluate_map(raw_map: np.ndarray, spec: EvaluationSpec, seed: int, agents: i
     """Repair a generated map, make ``agents``-agent instances on it, run the solvers, score it.
 
     Never raises for a bad map or a misbehaving solver: an unrepairable map is a failed
-    evaluation and solver failures are failed runs (scored as unsolved).
+    evaluation and solver failures are failed runs (scored as unsolved). A run that
+    failed for the system's reasons makes the whole evaluation a system failure, never
+    a score.
     """
     outcome = EvaluationOutcome(raw_map=raw_map, agents=agents)
     clock = time.perf_counter()
@@ -99,6 +107,11 @@ def evaluate_map(raw_map: np.ndarray, spec: EvaluationSpec, seed: int, agents: i
     clock = time.perf_counter()
     outcome.runs = run_map_job(MapJob(format_map(repair.obstacles), outcome.scen_texts, agents, seed, spec.commands))
     outcome.timings["solve"] = time.perf_counter() - clock
+    broken = next((run for run in outcome.runs if run.system_failure), None)
+    if broken is not None:
+        outcome.system_failure = True
+        outcome.failure_reason = f"system failure ({broken.algorithm}): {broken.reason}"
+        return outcome
 
     clock = time.perf_counter()
     map_values = iter(spec.map_measures.compute(repair.obstacles))

@@ -88,7 +88,10 @@ class RunResult:
     valid, else "failed" with ``reason``. ``cpu_seconds`` is measured by the OS (in a
     batch: the instance's own report, bounded by the OS figure of the whole process);
     ``startup_cpu_seconds`` is the batch process's CPU outside every instance's report
-    (0 for one-instance runs).
+    (0 for one-instance runs). ``system_failure`` marks a failed run that says nothing
+    about the solver on this map: its program could not start, or it exited with the
+    contract's usage-error code 2 (a crash, a hang or garbage output is the solver's
+    own failure and stays an ordinary failed run).
     """
 
     algorithm: str
@@ -105,6 +108,7 @@ class RunResult:
     lower_bound: int | None
     counters: dict[str, int] = field(default_factory=dict)
     startup_cpu_seconds: float = 0.0
+    system_failure: bool = False
 
     @property
     def solved(self) -> bool:
@@ -150,11 +154,11 @@ def run_instance(
     task = _prepare(command, scen_path, agents, seed, instance)
     outcome = _launch(command, map_path, agents, [task])
     if isinstance(outcome, str):
-        return _failed(command, instance, agents, outcome, 0.0, 0.0)
+        return _failed(command, instance, agents, outcome, 0.0, 0.0, system=True)
     cpu, wall = outcome.cpu_seconds, outcome.wall_seconds
     problem = _process_problem(command, outcome, 1)
     if problem:
-        return _failed(command, instance, agents, problem, cpu, wall)
+        return _failed(command, instance, agents, problem, cpu, wall, system=_usage_error(outcome))
     result = _read_output(task.output)
     if isinstance(result, str):
         return _failed(command, instance, agents, result, cpu, wall)
@@ -180,7 +184,7 @@ def run_batch(
     tasks = [_prepare(command, path, agents, seed, index) for index, (path, seed) in enumerate(zip(scen_paths, seeds))]
     outcome = _launch(command, map_path, agents, tasks)
     if isinstance(outcome, str):
-        return [_failed(command, task.index, agents, outcome, 0.0, 0.0) for task in tasks]
+        return [_failed(command, task.index, agents, outcome, 0.0, 0.0, system=True) for task in tasks]
     problem = _process_problem(command, outcome, len(tasks))
     results = {task.index: _read_output(task.output) for task in tasks}
     reports = {index: result.cpu_seconds for index, result in results.items() if not isinstance(result, str)}
@@ -198,7 +202,8 @@ def run_batch(
         cpu = scale * reports[task.index] if task.index in reports else missing_cpu
         wall = outcome.wall_seconds * cpu / outcome.cpu_seconds if outcome.cpu_seconds > 0 else 0.0
         if isinstance(result, str):
-            run = _failed(command, task.index, agents, f"{problem}; {result}" if problem else result, cpu, wall)
+            reason = f"{problem}; {result}" if problem else result
+            run = _failed(command, task.index, agents, reason, cpu, wall, system=_usage_error(outcome))
         else:
             run = _checked(command, task, agents, result, obstacles, cpu, wall)
         runs.append(_with_startup(run, startup))
@@ -244,6 +249,11 @@ def _process_problem(command: SolverCommand, outcome: ProcessOutcome, count: int
     if outcome.returncode != 0:
         return f"exit code {outcome.returncode}: {outcome.stderr.strip()[-300:]}"
     return ""
+
+
+def _usage_error(outcome: ProcessOutcome) -> bool:
+    """True when the solver refused its command line (exit code 2 in the contract)."""
+    return not outcome.killed and outcome.returncode == 2
 
 
 def _read_output(output: Path) -> SolverResult | str:
@@ -300,8 +310,10 @@ def _checked(command, task: _Instance, agents, result: SolverResult, obstacles, 
     )
 
 
-def _failed(command: SolverCommand, instance: int, agents: int, reason: str, cpu: float, wall: float) -> RunResult:
-    return RunResult(command.algorithm, instance, "failed", reason, cpu, wall, agents, 0, None, None, None, None, {})
+def _failed(command: SolverCommand, instance: int, agents: int, reason: str, cpu: float, wall: float,
+            system: bool = False) -> RunResult:
+    return RunResult(command.algorithm, instance, "failed", reason, cpu, wall, agents, 0, None, None, None, None, {},
+                     system_failure=system)
 
 
 def _with_startup(run: RunResult, startup: float) -> RunResult:

@@ -42,3 +42,10 @@ def report_as_csv(job_id: ValidationId, coordinator: CoordinatorDep) -> Response
 def report_as_text(job_id: ValidationId, coordinator: CoordinatorDep) -> Response:
     """The report as an aligned text table."""
     return Response(report_text(coordinator.validation_rows(coordinator.validation(job_id))), media_type="text/plain")
+
+
+@router.post("/{job_id}/cancel", response_model=ValidationOut)
+def cancel(job_id: ValidationId, coordinator: CoordinatorDep) -> ValidationOut:
+    """Cancel a queued or running validation (its runs under way are stopped); a finished one is unchanged."""
+    coordinator.cancel_validation(job_id)
+    return _view(coordinator, job_id)
