@@ -179,6 +179,9 @@ def start_local_ray(num_cpus: int) -> LocalRay:
     _LOG.info("starting a local Ray with %d CPUs on %s", num_cpus, _LOOPBACK)
     with DriverFlags(loopback=True):
         ray.init(
+            # "local": a new Ray even where another was started with `ray start` on this
+            # machine (Ray would join that one and refuse num_cpus); joining is by address.
+            address="local",
             num_cpus=num_cpus,
             include_dashboard=False,
             object_store_memory=_OBJECT_STORE_BYTES,
