@@ -20,6 +20,24 @@ enable_testing()
 
 add_subdirectory(core)
 
+# qdm_solver(<name> <source>...): a solver's search as the library <name>_search (its
+# sources, on the core), the binary <name> from main.cpp and, where
+# tests/<name>_test.cpp exists, its component test (ctest; run by
+# tests/test_solver_components.py).
+function(qdm_solver name)
+  add_library(${name}_search STATIC ${ARGN})
+  target_include_directories(${name}_search PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name}_search PUBLIC mapf_core Threads::Threads)
+  add_executable(${name} main.cpp)
+  target_link_libraries(${name} PRIVATE ${name}_search)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/${name}_test.cpp)
+    add_executable(${name}_test tests/${name}_test.cpp)
+    target_include_directories(${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/core/tests)
+    target_link_libraries(${name}_test PRIVATE ${name}_search)
+    add_test(NAME ${name}_test COMMAND ${name}_test)
+  endif()
+endfunction()
+
 # Each solver lives in its own folder; adding one never requires editing this file.
 file(GLOB solver_lists RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}
      ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)
