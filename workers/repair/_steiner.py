@@ -16,8 +16,9 @@ degree >= 3 (``_merge_first_order``).
 
 When the largest region is larger than the upper bound, every optimum keeps it
 (``Candidates.fixed``); it is then the root, not a terminal: the tree of S plus the root
-is dp[S][root], and the DP runs over one terminal fewer (a third of the work). The
-optimum of the repair is min_S J(S) (see ``_problem``).
+is dp[S][root], and the DP runs over one terminal fewer (a third of the work). Without
+such a region the exact problem is split by its largest kept region (``solve_steiner``).
+The optimum of the repair is min_S J(S) (see ``_problem``).
 """
 from __future__ import annotations
 
@@ -45,13 +46,16 @@ def steiner_work(cands: Candidates, terminals: int | None = None) -> float:
 
     Infinite when the table would not fit in ``MAX_TABLE_BYTES``.
     """
-    bits = _terminal_bits(cands, cands.n_regions if terminals is None else int(terminals))
+    k = cands.n_regions if terminals is None else int(terminals)
+    split = k == cands.n_regions and k >= 2 and not cands.fixed[0]
+    bits = k - 1 if split else _terminal_bits(cands, k)
     n = cands.nodes.size
     if (1 << bits) * n * 2 > MAX_TABLE_BYTES:
         return float("inf")
     n_merge = _merge_first_order(cands)[1]
     e = 2 * cands.edges.shape[0] + n
-    return 0.5 * 3.0 ** bits * n_merge + 2.0 ** bits * e * 4
+    # A split problem runs rooted DPs over k-1, k-2, ... terminals: at most 1.5 times the first.
+    return (1.5 if split else 1.0) * (0.5 * 3.0 ** bits * n_merge + 2.0 ** bits * e * 4)
 
 
 def solve_steiner(cands: Candidates, bounds: CountBounds, total_free: int,
@@ -63,7 +67,45 @@ def solve_steiner(cands: Candidates, bounds: CountBounds, total_free: int,
     falls with the kept size and rises with the tree, and the tree of a subset costs at
     most the tree of a superset), so ``cost`` is then a lower bound on the optimum and
     ``choice`` (a tree over the chosen terminals) a starting point, not an optimum.
+
+    The exact problem without a region every optimum keeps is split by the largest kept
+    region: region i is the root and regions 0..i-1 are filled, for i = 0, 1, ... while
+    their fill alone is below the best J found. Each branch is a rooted DP over fewer
+    terminals (together at most half the work of one unrooted DP).
     """
+    k = cands.n_regions
+    if terminals is not None and int(terminals) < k or cands.fixed[0] or k < 2:
+        outcome = _solve(cands, bounds, total_free, upper, terminals)
+        if outcome is None:
+            raise ValueError(f"no repair of cost <= {upper} on the candidate graph")
+        return outcome
+    best: SteinerOutcome | None = None
+    best_cost = upper
+    for first in range(k):
+        filled = int(cands.sizes[:first].sum())
+        if filled > best_cost or (best is not None and filled >= best_cost):
+            break
+        outcome = _solve(_rooted_at(cands, first), bounds, total_free, best_cost)
+        if outcome is not None and (best is None or outcome.cost < best_cost):
+            best, best_cost = outcome, outcome.cost
+    if best is None:
+        raise ValueError(f"no repair of cost <= {upper} on the candidate graph")
+    return best
+
+
+def _rooted_at(cands: Candidates, first: int) -> Candidates:
+    """The candidate graph without regions 0..first-1, region ``first`` the root."""
+    keep = cands.edges.min(axis=1) >= first
+    fixed = np.zeros(cands.n_regions - first, dtype=bool)
+    fixed[0] = True
+    return Candidates(nodes=cands.nodes[first:], n_regions=cands.n_regions - first,
+                      weights=cands.weights[first:], edges=cands.edges[keep] - first,
+                      sizes=cands.sizes[first:], fixed=fixed)
+
+
+def _solve(cands: Candidates, bounds: CountBounds, total_free: int, upper: int,
+           terminals: int | None = None) -> SteinerOutcome | None:
+    """One DP (rooted when ``cands.fixed[0]``); None when no subset reaches ``upper``."""
     k = cands.n_regions if terminals is None else int(terminals)
     if k < 1:
         raise ValueError("the DP needs at least one region")
@@ -86,6 +128,8 @@ def solve_steiner(cands: Candidates, bounds: CountBounds, total_free: int,
     free_bonus = int(sizes[k:].sum())
     mask, cost = _best_subset(dp, term_nodes, sizes[term_nodes], bounds, total_free, cap,
                               rooted, root_size + free_bonus)
+    if cost > upper:
+        return None
     if mask == 0:
         nodes = [0]  # the root alone
     else:
