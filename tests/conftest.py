@@ -1,6 +1,5 @@
 """Shared test fixtures: paths, benchmark files, real solver binaries, stored row counts, one local Ray."""
 
-import os
 import sqlite3
 import zipfile
 from pathlib import Path
@@ -73,3 +72,16 @@ def ray_cluster():
         ray.init(address="local", num_cpus=2, include_dashboard=False, object_store_memory=256 * 1024**2, log_to_driver=False)
     yield ray
     ray.shutdown()
+
+
+@pytest.fixture(scope="session")
+def finished_tiny_experiment(tmp_path_factory, ray_cluster):
+    """A finished tiny PIBT experiment in its own data folder, for tests that only read it: (settings, id)."""
+    from services import Coordinator, ExperimentConfig, Settings
+    from tiny_config import tiny_config
+
+    solver_binary("pibt")
+    settings = Settings(data_dir=tmp_path_factory.mktemp("finished"), solver_dir=SOLVER_DIR, num_cpus=2)
+    row = Coordinator(settings).run_in_process(ExperimentConfig.model_validate(tiny_config(name="finished")), export=False)
+    assert row.status == "done", row.error
+    return settings, row.id

@@ -8,21 +8,16 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from conftest import REPO, SOLVER_DIR, solver_binary
+from conftest import REPO
 from mapf import is_connected, read_map, read_scen
-from services import BenchmarkExporter, Coordinator, ExperimentConfig, Settings
+from services import BenchmarkExporter, Coordinator
 from services._export import even_scenarios
-from tiny_config import tiny_config
 
 
 @pytest.fixture(scope="module")
-def experiment(tmp_path_factory, ray_cluster):
+def experiment(finished_tiny_experiment):
     """A finished tiny PIBT experiment: (settings, experiment id)."""
-    solver_binary("pibt")
-    settings = Settings(data_dir=tmp_path_factory.mktemp("export"), solver_dir=SOLVER_DIR, num_cpus=2)
-    row = Coordinator(settings).run_in_process(ExperimentConfig.model_validate(tiny_config(name="export me")), export=False)
-    assert row.status == "done", row.error
-    return settings, row.id
+    return finished_tiny_experiment
 
 
 def _check_even(entries, map_name, obstacles, per_bucket):
@@ -83,7 +78,7 @@ def test_cli_export(experiment, tmp_path):
     done = subprocess.run([sys.executable, "-m", "api.cli", "export", str(experiment_id), str(target), "--scens", "2",
                            "--data-dir", str(settings.data_dir)], cwd=REPO, capture_output=True, text=True, timeout=300)  # fmt: skip
     assert done.returncode == 0, done.stderr
-    assert (target / "index.csv").is_file() and list((target / "maps").glob("export-me-cell-*.map"))
+    assert (target / "index.csv").is_file() and list((target / "maps").glob("finished-cell-*.map"))
     for args, message in ((["999", str(tmp_path / "x")], "no experiment 999"),
                           ([str(experiment_id), str(tmp_path / "y"), "--scens", "0"], "need scens >= 1")):  # fmt: skip
         bad = subprocess.run([sys.executable, "-m", "api.cli", "export", *args, "--data-dir", str(settings.data_dir)],

@@ -10,9 +10,9 @@ import pytest
 from fastapi.testclient import TestClient
 
 from api import create_app
-from conftest import REPO, SOLVER_DIR, solver_binary
+from conftest import REPO
 from mapf import parse_map
-from services import Coordinator, ExperimentConfig, ExperimentFigures, Settings
+from services import Coordinator, ExperimentConfig, ExperimentFigures
 from services._figures import ArchiveFigureData, CellValue, ColourScale, archive_figure_png
 from services.generator import seed_map
 from tiny_config import tiny_config
@@ -21,13 +21,9 @@ PNG = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def experiment(tmp_path_factory, ray_cluster):
-    """A finished tiny PIBT experiment in a fresh data folder: (settings, experiment id)."""
-    solver_binary("pibt")
-    settings = Settings(data_dir=tmp_path_factory.mktemp("figures"), solver_dir=SOLVER_DIR, num_cpus=2)
-    row = Coordinator(settings).run_in_process(ExperimentConfig.model_validate(tiny_config(name="figures")), export=False)
-    assert row.status == "done", row.error
-    return settings, row.id
+def experiment(finished_tiny_experiment):
+    """A finished tiny PIBT experiment in a data folder of its own: (settings, experiment id)."""
+    return finished_tiny_experiment
 
 
 @pytest.fixture(scope="module")
