@@ -54,7 +54,7 @@ MeasureName = Literal[MapMeasureName, "agents"]
 
 
 class _Strict(BaseModel):
-    """Base for config sections: unknown keys are errors, not silently ignored."""
+    """Base for config sections: unknown keys are errors, not silently ignored; NaN and infinities too."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 

@@ -1,0 +1,221 @@
+"""Latency of the archive and cell endpoints under 50 concurrent clients while an experiment runs (real uvicorn, loopback)."""
+
+import argparse
+import asyncio
+import datetime
+import os
+import random
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+from benchmarks._machine import cpu_model  # noqa: E402
+
+RESULTS = Path(__file__).parent / "results" / "api_load.md"
+TARGET_P99_MS = 200.0
+
+
+def free_port() -> int:
+    """A TCP port free on the loopback now."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+class Coordinator:
+    """A `qdmapper serve` subprocess on the loopback, in its own process group, stopped on exit."""
+
+    def __init__(self, data_dir: Path, port: int, num_cpus: int, log: Path) -> None:
+        self.url = f"http://127.0.0.1:{port}"
+        environment = {**os.environ, "QDMAPPER_DATA_DIR": str(data_dir), "QDMAPPER_NUM_CPUS": str(num_cpus),
+                       "RAY_ADDRESS": "local"}  # its own Ray, even where a `ray start` cluster runs on the machine  # fmt: skip
+        command = [sys.executable, "-m", "api.cli", "serve", "--host", "127.0.0.1", "--port", str(port)]
+        self.log = open(log, "w")
+        self.process = subprocess.Popen(command, cwd=REPO, env=environment, stdout=self.log, stderr=subprocess.STDOUT,
+                                        start_new_session=True)  # fmt: skip
+
+    def wait_ready(self, seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            if self.process.poll() is not None:
+                raise RuntimeError(f"the coordinator exited with {self.process.returncode}; see {self.log.name}")
+            try:
+                if httpx.get(f"{self.url}/health", timeout=1.0).status_code == 200:
+                    return
+            except httpx.HTTPError:
+                pass
+            time.sleep(0.3)
+        raise RuntimeError(f"the coordinator did not answer within {seconds:g} s")
+
+    def log_tail(self, lines: int = 40) -> str:
+        """The end of the coordinator's log (to show why a run broke)."""
+        self.log.flush()
+        return "\n".join(Path(self.log.name).read_text().splitlines()[-lines:])
+
+    def stop(self) -> None:
+        """SIGTERM (the coordinator stops its queue and Ray), then SIGKILL of the group if it lingers."""
+        if self.process.poll() is None:
+            os.killpg(self.process.pid, signal.SIGTERM)
+            try:
+                self.process.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.process.pid, signal.SIGKILL)
+                self.process.wait()
+        self.log.close()
+
+
+def wait_for_cells(client: httpx.Client, experiment_id: int, cells: int, seconds: float) -> int:
+    """Wait until the running experiment's archive has ``cells`` cells; return how many it has."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        view = client.get(f"/experiments/{experiment_id}").json()
+        if view["status"] in ("done", "failed", "cancelled"):
+            raise RuntimeError(f"the experiment ended ({view['status']} {view['error']}) before the load; raise its evaluations")
+        filled = len(client.get(f"/experiments/{experiment_id}/archive").json())
+        if filled >= cells:
+            return filled
+        time.sleep(1.0)
+    raise RuntimeError(f"the archive did not reach {cells} cells within {seconds:g} s")
+
+
+async def load(url: str, experiment_id: int, cells: list[int], clients: int, requests: int) -> dict[str, list]:
+    """``requests`` GETs spread over ``clients`` concurrent connections, half archive, half one cell.
+
+    Returns the latencies in ms per endpoint, and under "errors" the requests whose connection failed.
+    """
+    latencies: dict[str, list[float]] = {"archive": [], "cell": [], "errors": []}
+    queue: asyncio.Queue = asyncio.Queue()
+    picker = random.Random(0)
+    for number in range(requests):
+        queue.put_nowait(("archive", f"/experiments/{experiment_id}/archive") if number % 2 == 0
+                         else ("cell", f"/experiments/{experiment_id}/archive/{picker.choice(cells)}"))  # fmt: skip
+    limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
+
+    async def client_loop(client: httpx.AsyncClient) -> None:
+        while not queue.empty():
+            kind, path = queue.get_nowait()
+            start = time.perf_counter()
+            try:
+                response = await client.get(path)
+            except httpx.TransportError as error:  # a dropped connection is a failed request, reported
+                latencies["errors"].append(f"GET {path}: {type(error).__name__} {error}")
+                continue
+            elapsed = (time.perf_counter() - start) * 1000
+            if response.status_code != 200:
+                raise RuntimeError(f"GET {path}: {response.status_code} {response.text[:200]}")
+            latencies[kind].append(elapsed)
+
+    async with httpx.AsyncClient(base_url=url, limits=limits, timeout=60.0) as client:
+        await asyncio.gather(*(client_loop(client) for _ in range(clients)))
+    return latencies
+
+
+def code_version() -> str:
+    """The commit measured, and whether the work tree had changes beyond it."""
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True, check=True)
+        changes = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO, capture_output=True, text=True)
+    except (OSError, subprocess.CalledProcessError):
+        return "not a git checkout"
+    return commit.stdout.strip() + (" with uncommitted changes in the work tree" if changes.stdout.strip() else "")
+
+
+def percentiles(values: list[float]) -> tuple[float, float, float]:
+    return tuple(float(np.percentile(values, q)) for q in (50, 95, 99))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--config", type=Path, default=REPO / "configs" / "quick.yaml")
+    parser.add_argument("--evaluations", type=int, default=2000, help="the experiment's budget (it must outlast the load)")
+    parser.add_argument("--clients", type=int, default=50)
+    parser.add_argument("--requests", type=int, default=3000, help="GETs under load in total")
+    parser.add_argument("--baseline-requests", type=int, default=200, help="GETs of the one-client baseline")
+    parser.add_argument("--min-cells", type=int, default=50, help="archive cells before the load starts")
+    parser.add_argument("--num-cpus", type=int, default=2, help="the coordinator's local Ray")
+    parser.add_argument("--warmup-seconds", type=float, default=900)
+    parser.add_argument("--server-log", type=Path, help="keep the coordinator's log here (default: with its data, removed)")
+    parser.add_argument("--no-write", action="store_true", help="print the report only")
+    args = parser.parse_args()
+
+    config = yaml.safe_load(args.config.read_text())
+    config["search"]["evaluations"] = args.evaluations
+    load_average = os.getloadavg()
+    with tempfile.TemporaryDirectory() as data:
+        server = Coordinator(Path(data), free_port(), args.num_cpus, args.server_log or Path(data) / "server.log")
+        try:
+            server.wait_ready(120)
+            with httpx.Client(base_url=server.url, timeout=60.0) as client:
+                submitted = client.post("/experiments", json=config)
+                submitted.raise_for_status()
+                experiment_id = submitted.json()["id"]
+                filled = wait_for_cells(client, experiment_id, args.min_cells, args.warmup_seconds)
+                cells = [cell["index"] for cell in client.get(f"/experiments/{experiment_id}/archive").json()]
+                start_view = client.get(f"/experiments/{experiment_id}").json()
+                baseline = asyncio.run(load(server.url, experiment_id, cells, 1, args.baseline_requests))
+                started = time.perf_counter()
+                loaded = asyncio.run(load(server.url, experiment_id, cells, args.clients, args.requests))
+                seconds = time.perf_counter() - started
+                end_view = client.get(f"/experiments/{experiment_id}").json()
+                filled_after = len(client.get(f"/experiments/{experiment_id}/archive").json())
+                client.post(f"/experiments/{experiment_id}/cancel")
+        except Exception:
+            print(f"--- the coordinator's log, last lines ---\n{server.log_tail()}", file=sys.stderr)
+            raise
+        finally:
+            server.stop()
+
+    rows = []
+    for kind in ("archive", "cell"):
+        one, many = percentiles(baseline[kind]), percentiles(loaded[kind])
+        rows.append(f"| {kind} | {len(loaded[kind])} | {many[0]:.1f} | {many[1]:.1f} | {many[2]:.1f} | {one[0]:.1f} | "
+                    f"{one[2]:.1f} | {many[0] / one[0]:.2f} |")  # fmt: skip
+    everything = percentiles(loaded["archive"] + loaded["cell"])
+    errors = baseline["errors"] + loaded["errors"]
+    verdict = "met" if everything[2] < TARGET_P99_MS and not errors else "NOT met"
+    command = (f"python benchmarks/bench_api_load.py --config {args.config.relative_to(REPO)} --evaluations {args.evaluations} "
+               f"--clients {args.clients} --requests {args.requests} --baseline-requests {args.baseline_requests} "
+               f"--min-cells {args.min_cells} --num-cpus {args.num_cpus}")  # fmt: skip
+    report = "\n".join([
+        "# API under load: archive and cell endpoints during a run",
+        "",
+        f"Command: `{command}`  ",
+        f"Code: {code_version()}  ",
+        f"Machine: {cpu_model()}, {os.cpu_count()} cores; load average {load_average[0]:.2f} / {load_average[1]:.2f} / "
+        f"{load_average[2]:.2f} (1/5/15 min) at start; date: {datetime.date.today()}.",
+        "",
+        f"A real coordinator (`qdmapper serve`, uvicorn on 127.0.0.1, SQLite in WAL mode, a local Ray of {args.num_cpus} CPUs) "
+        f"runs `{args.config.name}` with {args.evaluations} evaluations while the load runs. The load starts once the archive "
+        f"holds {filled} cells ({start_view['evaluations_done']} maps evaluated) and was still `{end_view['status']}` at "
+        f"its end ({end_view['evaluations_done']} maps, {filled_after} cells). {args.clients} concurrent asyncio/httpx clients "
+        f"share {args.requests} GETs, alternately the whole archive (`/experiments/{{id}}/archive`) and one random filled "
+        f"cell (`/experiments/{{id}}/archive/{{cell}}`); the baseline is {args.baseline_requests} GETs by one client just "
+        "before, in the same process, against the same server. Latencies in ms, from request to full body.",
+        "",
+        "| endpoint | requests | p50 | p95 | p99 | 1-client p50 | 1-client p99 | p50 / 1-client p50 |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        *rows,
+        "",
+        f"All {args.requests} requests: p50 {everything[0]:.1f} ms, p95 {everything[1]:.1f} ms, p99 {everything[2]:.1f} ms; "
+        f"{args.requests / seconds:.0f} requests/s over {seconds:.1f} s; {len(errors)} failed connections. "
+        f"Target p99 < {TARGET_P99_MS:g} ms: {verdict}.",
+        "",
+        *[f"- {error}" for error in errors[:10]],
+    ])  # fmt: skip
+    print(report)
+    if not args.no_write:
+        RESULTS.write_text(report)
+
+
+if __name__ == "__main__":
+    main()
