@@ -1,61 +1,122 @@
-"""Throughput of configs/quick.yaml: maps per second and per core, and the repair time distribution."""
+"""End-to-end throughput of `qdmapper run` (Ray start-up included): maps per core-second, stage shares, utilisation.
+
+Runs ``configs/quick.yaml`` and then the paper's PIBT setting (``configs/paper/pibt.yaml``
+cut to ``--paper-maps`` maps) as a user does, one ``qdmapper run`` process each, and
+reads the stored evaluations for where the workers' time went. Utilisation is the
+workers' stage time over wall time x cores; the paper's rate is 10,000 PIBT maps in
+6-7 h on 64 cores (about 0.007 maps per core-second).
+"""
 
 import argparse
 import datetime
 import json
 import os
-import platform
 import sqlite3
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from services import Coordinator, Settings, load_config  # noqa: E402
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+from benchmarks._machine import cpu_model  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "quick.md"
+STAGES = ("repair", "instances", "solve", "measures")
+PAPER_RATE = 10_000 / (6.5 * 3600 * 64)  # maps per core-second
+
+
+def run_config(config: dict, cores: int) -> dict:
+    """Run one config with `qdmapper run` in a fresh data folder; its figures."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "config.yaml"
+        path.write_text(yaml.safe_dump(config))
+        env = dict(os.environ, QDMAPPER_NUM_CPUS=str(cores))
+        start = time.perf_counter()
+        done = subprocess.run([sys.executable, "-m", "api.cli", "run", str(path), "--data-dir", folder],
+                              cwd=REPO, env=env, capture_output=True, text=True)  # fmt: skip
+        wall = time.perf_counter() - start
+        if done.returncode != 0:
+            raise SystemExit(f"qdmapper run failed ({done.returncode}): {done.stderr[-2000:]}")
+        with sqlite3.connect(Path(folder) / "qdmapper.db") as connection:
+            rows = connection.execute(
+                "select success, system_failure, json_extract(repair_json, '$.seconds'), "
+                "json_extract(repair_json, '$.optimal'), timings_json, created_at from evaluations"
+            ).fetchall()
+            status, error = connection.execute("select status, error from experiments").fetchone()
+    timings = [json.loads(row[4]) for row in rows]
+    stage = {key: float(sum(t.get(key, 0.0) for t in timings)) for key in STAGES}
+    repairs = np.array([row[2] for row in rows if row[2] is not None], dtype=np.float64)
+    stamps = sorted(datetime.datetime.fromisoformat(row[5]) for row in rows)
+    return {
+        "status": status, "error": error, "maps": len(rows), "succeeded": sum(bool(r[0]) for r in rows),
+        "system_failures": sum(bool(r[1]) for r in rows), "wall": wall, "stage": stage,
+        "evaluating": (stamps[-1] - stamps[0]).total_seconds() if len(stamps) > 1 else 0.0,
+        "repair_median": float(np.median(repairs)), "repair_p99": float(np.percentile(repairs, 99)),
+        "repair_max": float(repairs.max()), "optimal": float(np.mean([bool(r[3]) for r in rows if r[3] is not None])),
+    }  # fmt: skip
+
+
+def report(name: str, command_config: str, figures: dict, cores: int) -> list[str]:
+    """Markdown lines for one run."""
+    total = sum(figures["stage"].values())
+    rate = figures["maps"] / (figures["wall"] * cores)
+    lines = [
+        f"## {name}",
+        "",
+        f"Config: `{command_config}`; status {figures['status']}{(' (' + figures['error'] + ')') if figures['error'] else ''}.",
+        "",
+        f"- maps: {figures['maps']} ({figures['succeeded']} succeeded, {figures['system_failures']} system failures) "
+        f"in {figures['wall']:.1f} s wall, Ray start-up and interpreter included "
+        f"(first to last stored map: {figures['evaluating']:.1f} s)",
+        f"- **maps per core-second: {rate:.3f}** ({figures['maps'] / figures['wall']:.2f} maps/s on {cores} cores); "
+        f"**{rate / PAPER_RATE:.0f}x the paper's rate** ({PAPER_RATE:.4f})",
+        f"- workers' utilisation: {total / (figures['wall'] * cores):.1%} of wall x cores "
+        f"({total:.1f} of {figures['wall'] * cores:.1f} core-seconds in the stages)",
+        "- stage shares of the workers' time: "
+        + ", ".join(f"{key} {value / total:.1%} ({value / figures['maps'] * 1000:.0f} ms/map)" for key, value in figures["stage"].items()),
+        f"- repair seconds: median {figures['repair_median']:.4f}, p99 {figures['repair_p99']:.3f}, "
+        f"max {figures['repair_max']:.3f}; proved optimal {figures['optimal']:.1%}",
+        "",
+    ]
+    return lines
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--config", default="configs/quick.yaml")
+    parser.add_argument("--paper-config", default="configs/paper/pibt.yaml")
+    parser.add_argument("--paper-maps", type=int, default=1000, help="maps of the paper setting (0: skip it)")
+    parser.add_argument("--cores", type=int, default=os.cpu_count() or 1)
     args = parser.parse_args()
-    config = load_config(args.config)
-    cores = os.cpu_count() or 1
-    with tempfile.TemporaryDirectory() as data:
-        coordinator = Coordinator(Settings(data_dir=Path(data), num_cpus=cores))
-        start = time.perf_counter()
-        row = coordinator.run_in_process(config, export=False)
-        elapsed = time.perf_counter() - start
-        with sqlite3.connect(Path(data) / "qdmapper.db") as connection:
-            rows = connection.execute("select success, repair_json, timings_json from evaluations").fetchall()
-    repairs = [json.loads(r[1]) for r in rows if r[1] != "{}"]
-    seconds = np.array([r["seconds"] for r in repairs])
-    timings = [json.loads(r[2]) for r in rows]
-    stage = {key: float(np.mean([t.get(key, 0.0) for t in timings])) for key in ("repair", "instances", "solve", "measures")}
-    rate = len(rows) / elapsed
+    load_before = os.getloadavg()
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True).stdout.strip()
+    runs = [(f"`{args.config}`", args.config, yaml.safe_load((REPO / args.config).read_text()))]
+    if args.paper_maps:
+        paper = yaml.safe_load((REPO / args.paper_config).read_text())
+        paper["search"]["evaluations"] = args.paper_maps
+        runs.append((f"the paper's PIBT setting, {args.paper_maps} maps", f"{args.paper_config} with evaluations {args.paper_maps}", paper))
     lines = [
-        f"# Throughput of `{args.config}`",
+        "# End-to-end throughput (`qdmapper run`)",
         "",
-        f"Command: `python benchmarks/bench_quick.py --config {args.config}`; machine: {platform.machine()}, "
-        f"{cores} cores, load average {os.getloadavg()[0]:.1f} at the end; date: {datetime.date.today()}; "
-        f"status {row.status.value}, coverage {row.coverage:.3f}.",
+        f"Command: `python benchmarks/bench_quick.py --config {args.config} --paper-maps {args.paper_maps}`; "
+        f"commit {commit}; machine: {cpu_model()}, {args.cores} cores; date: {datetime.date.today()}; "
+        f"load average before {load_before[0]:.2f}.",
         "",
-        f"- maps evaluated: {len(rows)} ({sum(r[0] for r in rows)} succeeded) in {elapsed:.1f} s wall (Ray start-up included)",
-        f"- maps per second: {rate:.2f}; per core: {rate / cores:.2f}",
-        "- mean seconds per map by stage (inside the worker): "
-        + ", ".join(f"{key} {value:.3f}" for key, value in stage.items()),
-        f"- repair seconds: median {np.median(seconds):.3f}, p90 {np.percentile(seconds, 90):.3f}, max {seconds.max():.3f}",
-        f"- repairs proved optimal: {np.mean([r['optimal'] for r in repairs]):.1%}; methods: "
-        + ", ".join(f"{m} {sum(r['method'] == m for r in repairs)}" for m in sorted({r['method'] for r in repairs})),
-        f"- mean Hamming distance of a repair: {np.mean([r['hamming'] for r in repairs]):.1f}",
     ]
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    for name, described, config in runs:
+        figures = run_config(config, args.cores)
+        lines += report(name, described, figures, args.cores)
+        print("\n".join(lines[-9:]), flush=True)
+        # Written after each run, so a long paper run leaves the quick figures behind.
+        load = os.getloadavg()
+        RESULTS.write_text("\n".join(lines + [f"Load average after it: {load[0]:.2f} (1 min), {load[1]:.2f} (5 min)."]) + "\n")
+    print(f"written to {RESULTS}")
 
 
 if __name__ == "__main__":
