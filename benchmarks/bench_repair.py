@@ -13,22 +13,28 @@ Map families (all seeded):
             and 0.5 as in the paper and quick configs, at 32x32 and 64x64. Many such
             maps are all free or all obstacles: the "non-trivial" line of a family keeps
             only the maps whose repair needs more than the count bounds' trivial bound.
-The baseline is the greedy repair alone (same process, same maps).
+Baselines, in the same process on the same maps: the greedy repair alone, and with
+``--baseline COMMIT`` the whole repair of an earlier commit (its workers/repair read with
+``git show`` into a temporary package), given the same time limit.
 
 Run from the repository root:
   python benchmarks/bench_repair.py [--n32 50] [--noise 20] [--n64 5] [--nca 100]
-                                    [--time-limit 1]
+                                    [--time-limit 1] [--baseline COMMIT]
 """
 from __future__ import annotations
 
 import argparse
 import datetime
+import importlib.util
 import json
 import os
 import platform
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 from scipy import ndimage
@@ -45,6 +51,25 @@ from workers.repair._problem import ContractedGraph, count_bounds, realize  # no
 
 RELEASED = REPO.parent / "shared" / "data" / "qdmapper-released"
 OUT = REPO / "benchmarks" / "results" / "repair.md"
+
+
+def load_baseline(commit: str) -> Callable:
+    """``repair_map`` of workers/repair at ``commit``, imported as a separate package."""
+    folder = Path(tempfile.mkdtemp(prefix="repair-baseline-")) / "baseline_repair"
+    folder.mkdir()
+    names = subprocess.run(["git", "ls-tree", "--name-only", f"{commit}:workers/repair"],
+                           cwd=REPO, check=True, capture_output=True, text=True).stdout.split()
+    for name in names:
+        if name.endswith(".py"):
+            text = subprocess.run(["git", "show", f"{commit}:workers/repair/{name}"], cwd=REPO,
+                                  check=True, capture_output=True, text=True).stdout
+            (folder / name).write_text(text)
+    spec = importlib.util.spec_from_file_location(
+        "baseline_repair", folder / "__init__.py", submodule_search_locations=[str(folder)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["baseline_repair"] = module
+    spec.loader.exec_module(module)
+    return module.repair_map
 
 
 def blobby(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -96,16 +121,21 @@ def trivial_bound(obst: np.ndarray, bounds: tuple[int, int]) -> int:
 
 
 def run_family(name: str, maps: list[np.ndarray], bounds: tuple[int, int],
-               time_limit: float) -> list[dict]:
+               time_limit: float, baseline: Callable | None) -> list[dict]:
     rows = []
     for i, obst in enumerate(maps):
         g_ham, g_sec = greedy_baseline(obst, bounds)
         res = repair_map(obst, bounds, time_limit=time_limit, seed=0)
         _, regions = ndimage.label(~obst)
-        rows.append(dict(regions=regions, hamming=res.hamming, lb=res.lower_bound,
-                         optimal=res.optimal, seconds=res.seconds, method=res.method,
-                         greedy=g_ham, greedy_seconds=g_sec,
-                         trivial=res.hamming == trivial_bound(obst, bounds)))
+        row = dict(regions=regions, hamming=res.hamming, lb=res.lower_bound,
+                   optimal=res.optimal, seconds=res.seconds, method=res.method,
+                   greedy=g_ham, greedy_seconds=g_sec,
+                   trivial=res.hamming == trivial_bound(obst, bounds))
+        if baseline is not None:
+            base = baseline(obst, bounds, time_limit=time_limit, seed=0)
+            row.update(base_seconds=base.seconds, base_optimal=base.optimal,
+                       base_hamming=base.hamming)
+        rows.append(row)
         print(f"{name} {i}: regions {regions} {res.method} hamming {res.hamming} "
               f"lb {res.lower_bound} greedy {g_ham} {res.seconds:.3f}s", flush=True)
     return rows
@@ -130,11 +160,22 @@ def summarize(name: str, rows: list[dict], bounds: tuple[int, int]) -> dict:
         hamming=float(ham.mean()), greedy=float(gre.mean()),
         better=int((ham < gre).sum()), equal=int((ham == gre).sum()),
         greedy_median=float(np.median([r["greedy_seconds"] for r in rows])),
-        methods=", ".join(f"{k} {v}" for k, v in sorted(methods.items())))
+        methods=", ".join(f"{k} {v}" for k, v in sorted(methods.items())),
+        baseline=_baseline_summary(rows, sec, ham) if "base_seconds" in rows[0] else None)
+
+
+def _baseline_summary(rows: list[dict], sec: np.ndarray, ham: np.ndarray) -> dict:
+    base = np.array([r["base_seconds"] for r in rows])
+    return dict(median=float(np.median(base)), p99=float(np.quantile(base, 0.99)),
+                max=float(base.max()), ratio=float(base.sum() / sec.sum()),
+                optimal=float(np.mean([r["base_optimal"] for r in rows])),
+                hamming=float(np.mean([r["base_hamming"] for r in rows])),
+                better=int((ham < np.array([r["base_hamming"] for r in rows])).sum()),
+                worse=int((ham > np.array([r["base_hamming"] for r in rows])).sum()))
 
 
 def write_report(summaries: list[dict], command: str, time_limit: float,
-                 total: float) -> None:
+                 total: float, baseline: str | None) -> None:
     load = os.getloadavg()
     lines = [
         "# Repair benchmark",
@@ -159,6 +200,23 @@ def write_report(summaries: list[dict], command: str, time_limit: float,
             f"{s['mean']:.3f} | {s['optimal']:.0%} | {s['gap']:.2f} / {s['max_gap']} | "
             f"{s['hamming']:.2f} ({s['greedy']:.2f}) | {s['better']} / {s['equal']} | "
             f"{s['greedy_median']:.3f} | {s['methods']} |")
+    if baseline is not None:
+        lines += [
+            "",
+            f"Baseline: workers/repair at commit {baseline}, same maps, same time limit, "
+            "same process (run right after each map of this version).",
+            "",
+            "| family | baseline time median / p99 / max (s) | baseline total / this total "
+            "| baseline proved optimal | this proved optimal | baseline mean hamming | "
+            "this better / worse |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for s in summaries:
+            b = s["baseline"]
+            lines.append(
+                f"| {s['family']} | {b['median']:.3f} / {b['p99']:.3f} / {b['max']:.3f} | "
+                f"{b['ratio']:.1f}x | {b['optimal']:.0%} | {s['optimal']:.0%} | "
+                f"{b['hamming']:.2f} | {b['better']} / {b['worse']} |")
     lines += [
         "",
         "Families: blobby = smoothed noise thresholded at a random 30-70 % quantile "
@@ -181,9 +239,16 @@ def main() -> None:
     parser.add_argument("--n64", type=int, default=5)
     parser.add_argument("--nca", type=int, default=100, help="maps per NCA family")
     parser.add_argument("--time-limit", type=float, default=1.0)
+    parser.add_argument("--baseline", help="also run workers/repair of this commit")
     args = parser.parse_args()
     command = (f"python benchmarks/bench_repair.py --n32 {args.n32} --noise {args.noise} "
                f"--n64 {args.n64} --nca {args.nca} --time-limit {args.time_limit}")
+    baseline = None
+    if args.baseline:
+        args.baseline = subprocess.run(["git", "rev-parse", "--short", args.baseline], cwd=REPO,
+                                       check=True, capture_output=True, text=True).stdout.strip()
+        command += f" --baseline {args.baseline}"
+        baseline = load_baseline(args.baseline)
     start = time.perf_counter()
     rng = np.random.default_rng(2024)
     families: list[tuple[str, list[np.ndarray], tuple[int, int]]] = [
@@ -203,13 +268,14 @@ def main() -> None:
                                  bounds_for(n)))
     summaries = []
     for name, maps, bounds in families:
-        rows = run_family(name, maps, bounds, args.time_limit)
+        rows = run_family(name, maps, bounds, args.time_limit, baseline)
         summaries.append(summarize(name, rows, bounds))
         if name.startswith("nca"):
             hard = [r for r in rows if not r["trivial"]]
             if hard:
                 summaries.append(summarize(f"{name} non-trivial", hard, bounds))
-    write_report(summaries, command, args.time_limit, time.perf_counter() - start)
+    write_report(summaries, command, args.time_limit, time.perf_counter() - start,
+                 args.baseline)
 
 
 if __name__ == "__main__":

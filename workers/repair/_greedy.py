@@ -8,7 +8,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ._problem import Choice, ContractedGraph, CountBounds, cost_of
+from ._problem import Choice, ContractedGraph, CountBounds, cost_of, peel_dead_ends
 
 
 def greedy_choice(graph: ContractedGraph, bounds: CountBounds, n_roots: int = 3) -> Choice:
@@ -114,14 +114,7 @@ def _grow(chosen, ptr, idx, w, sizes, k, total_free, free_lo, free_hi):  # pragm
     gain = np.empty(n, np.int64)
     pred = np.empty(n, np.int64)
     queue = np.empty(4 * idx.size + n + 8, np.int64)
-    size = 0
-    n_tunnel = 0
-    for v in range(n):
-        if chosen[v]:
-            if v < k:
-                size += sizes[v]
-            else:
-                n_tunnel += 1
+    size, n_tunnel = _counts(chosen, sizes, k)
     while True:
         _cheapest_paths(chosen, ptr, idx, w, sizes, dist, gain, pred, queue)
         current = _cost(total_free, size, n_tunnel, free_lo, free_hi)
@@ -156,14 +149,7 @@ def _prune(chosen, root, ptr, idx, sizes, k, total_free, free_lo, free_hi):  # p
     n = chosen.size
     stack = np.empty(n, np.int64)
     seen = np.zeros(n, np.bool_)
-    size = 0
-    n_tunnel = 0
-    for v in range(n):
-        if chosen[v]:
-            if v < k:
-                size += sizes[v]
-            else:
-                n_tunnel += 1
+    size, n_tunnel = _counts(chosen, sizes, k)
     current = _cost(total_free, size, n_tunnel, free_lo, free_hi)
     order = np.argsort(sizes[:k], kind="mergesort")  # smallest first, then index
     improved = True
@@ -174,56 +160,47 @@ def _prune(chosen, root, ptr, idx, sizes, k, total_free, free_lo, free_hi):  # p
                 continue
             trial = chosen.copy()
             trial[region] = False
-            # Opened cells left with at most one chosen neighbour, repeatedly.
-            top = 0
-            for v in range(k, n):
-                if trial[v]:
-                    stack[top] = v
-                    top += 1
-            while top > 0:
-                top -= 1
-                v = stack[top]
-                if not trial[v]:
-                    continue
-                count = 0
-                for j in range(ptr[v], ptr[v + 1]):
-                    if trial[idx[j]]:
-                        count += 1
-                if count <= 1:
-                    trial[v] = False
-                    for j in range(ptr[v], ptr[v + 1]):
-                        u = idx[j]
-                        if trial[u] and u >= k:
-                            stack[top] = u
-                            top += 1
-            # Still one component holding the root?
-            seen[:] = False
-            seen[root] = True
-            stack[0] = root
-            top = 1
-            reached = 1
-            while top > 0:
-                top -= 1
-                v = stack[top]
-                for j in range(ptr[v], ptr[v + 1]):
-                    u = idx[j]
-                    if trial[u] and not seen[u]:
-                        seen[u] = True
-                        reached += 1
-                        stack[top] = u
-                        top += 1
-            t_size = 0
-            t_tunnel = 0
-            for v in range(n):
-                if trial[v]:
-                    if v < k:
-                        t_size += sizes[v]
-                    else:
-                        t_tunnel += 1
-            if reached != (trial[:k].sum() + t_tunnel):
+            peel_dead_ends(trial, ptr, idx, k)
+            t_size, t_tunnel = _counts(trial, sizes, k)
+            if _reached(trial, root, ptr, idx, stack, seen) != trial.sum():
                 continue
             cost = _cost(total_free, t_size, t_tunnel, free_lo, free_hi)
             if cost < current:
                 chosen[:] = trial
                 current = cost
                 improved = True
+
+
+@numba.njit(cache=True, nogil=True)
+def _counts(chosen, sizes, k):  # pragma: no cover - compiled
+    """Kept region cells and opened obstacle cells of a chosen node set."""
+    size = 0
+    n_tunnel = 0
+    for v in range(chosen.size):
+        if chosen[v]:
+            if v < k:
+                size += sizes[v]
+            else:
+                n_tunnel += 1
+    return size, n_tunnel
+
+
+@numba.njit(cache=True, nogil=True)
+def _reached(chosen, root, ptr, idx, stack, seen):  # pragma: no cover - compiled
+    """Number of chosen nodes connected to ``root`` through chosen nodes."""
+    seen[:] = False
+    seen[root] = True
+    stack[0] = root
+    top = 1
+    reached = 1
+    while top > 0:
+        top -= 1
+        v = stack[top]
+        for j in range(ptr[v], ptr[v + 1]):
+            u = idx[j]
+            if chosen[u] and not seen[u]:
+                seen[u] = True
+                reached += 1
+                stack[top] = u
+                top += 1
+    return reached

@@ -276,7 +276,7 @@ def candidates(graph: ContractedGraph, upper: int) -> Candidates:
     keep = np.zeros(graph.n_nodes, dtype=bool)
     keep[:k] = True
     keep[keep_obst] = True
-    _peel_dead_ends(keep, *graph.adjacency, k)
+    peel_dead_ends(keep, *graph.adjacency, k)
     edges = graph.edges
     nodes = np.flatnonzero(keep)
     index = np.full(graph.n_nodes, -1, dtype=np.int64)
@@ -326,7 +326,7 @@ def _two_nearest_regions(ptr, idx, w, k):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _peel_dead_ends(keep, ptr, idx, k):  # pragma: no cover - compiled
+def peel_dead_ends(keep, ptr, idx, k):  # pragma: no cover - compiled
     """Drop kept obstacle nodes (index >= k) with fewer than two kept neighbours, repeatedly."""
     n = keep.size
     degree = np.zeros(n, np.int64)
