@@ -119,7 +119,10 @@ class SearchSpec(_Strict):
     @model_validator(mode="after")
     def _settings_of_the_algorithm(self) -> "SearchSpec":
         if self.algorithm == "cma-me":
-            given = sorted({"learning_rate", "threshold_min"} & self.model_fields_set)
+            # A stored config carries every default, so only values other than the
+            # defaults are refused: a cma-me config survives its own round trip.
+            fields = type(self).model_fields
+            given = sorted(name for name in ("learning_rate", "threshold_min") if getattr(self, name) != fields[name].default)
             if given:
                 message = f"{', '.join(given)} apply to cma-mae only (cma-me keeps a plain elitist archive)"
                 raise field_error((given[0],), message, getattr(self, given[0]))

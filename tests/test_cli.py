@@ -55,3 +55,12 @@ def test_shipped_configs_are_valid():
 
     for path in sorted((REPO / "configs").rglob("*.yaml")):
         load_config(path)
+
+
+def test_shipped_configs_survive_their_stored_round_trip():
+    """The runner reads a config back from its stored form, every default filled in."""
+    from services import ExperimentConfig, load_config
+
+    for path in sorted((REPO / "configs").rglob("*.yaml")):
+        config = load_config(path)
+        assert ExperimentConfig.model_validate(config.model_dump(mode="json")) == config, path

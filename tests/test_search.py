@@ -95,7 +95,7 @@ def test_cma_mae_does_not_restart_when_nothing_enters():
 
 def test_cma_me_refuses_the_cma_mae_settings():
     with pytest.raises(ValueError, match="learning_rate apply to cma-mae only"):
-        config("cma-me", learning_rate=0.01)
+        config("cma-me", learning_rate=0.05)
 
 
 def test_values_beyond_an_edge_go_to_the_edge_cell_and_keep_their_value():
