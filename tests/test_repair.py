@@ -16,7 +16,7 @@ from workers.repair import RepairError, RepairResult, repair_map
 from workers.repair._greedy import greedy_choice
 from workers.repair._problem import (ContractedGraph, candidates, cost_of, count_bounds,
                                      realize)
-from workers.repair._steiner import solve_steiner
+from workers.repair._steiner import SteinerTimeout, solve_steiner
 
 
 
@@ -335,6 +335,21 @@ def test_unproved_repair_stops_at_its_time_limit_with_its_gap() -> None:
     assert result.gap == result.hamming - result.lower_bound
     assert result.gap > 0 and not result.optimal, result.message
     assert result.hamming <= greedy_hamming(obst, bounds)
+
+
+def test_steiner_dp_stops_at_its_deadline() -> None:
+    rng = np.random.default_rng(41)
+    obst = blobby_map(rng, 24, 24, 0.55, sigma=1.0)
+    graph = ContractedGraph(obst)
+    assert graph.n_regions >= 4
+    limits = count_bounds(obst.size, paper_bounds(obst.size))
+    upper = cost_of(graph, limits, greedy_choice(graph, limits))
+    cands = candidates(graph, upper)
+    with pytest.raises(SteinerTimeout):
+        solve_steiner(cands, limits, graph.total_free, upper, deadline=time.perf_counter())
+    done = solve_steiner(cands, limits, graph.total_free, upper,
+                         deadline=time.perf_counter() + 60.0)
+    assert done.cost <= upper
 
 
 def test_int_map_accepted() -> None:

@@ -10,7 +10,7 @@ from ._greedy import greedy_choice, grow_from
 from ._problem import (Candidates, ContractedGraph, candidates, cost_of, count_bounds,
                        invalid_reason, realize)
 from ._result import RepairError, RepairResult
-from ._steiner import solve_steiner, steiner_work
+from ._steiner import SteinerTimeout, solve_steiner, steiner_work
 
 #: DP element-operation budget (about 1.5 s on one core); larger problems go to CP-SAT.
 DEFAULT_STEINER_WORK = 1.5e9
@@ -94,22 +94,33 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
         if terminals < graph.n_regions:  # only a relaxation: spend less on it
             terminals = _affordable_terminals(cands, 0.3 * exact_budget)
         incumbent = greedy
+        deadline = start + time_limit
         if terminals == graph.n_regions:
-            outcome = solve_steiner(cands, limits, graph.total_free, upper)
-            lower = max(lower, outcome.cost)
-            incumbent, upper, method = outcome.choice, cost_of(graph, limits,
-                                                              outcome.choice), "steiner"
-            detail += f"; steiner optimum {outcome.cost}"
+            try:
+                outcome = solve_steiner(cands, limits, graph.total_free, upper,
+                                        deadline=deadline)
+            except SteinerTimeout as stop:
+                detail += f"; {stop}"
+            else:
+                lower = max(lower, outcome.cost)
+                incumbent, upper, method = outcome.choice, cost_of(graph, limits,
+                                                                  outcome.choice), "steiner"
+                detail += f"; steiner optimum {outcome.cost}"
         else:
             if terminals >= 2:
-                relaxed = solve_steiner(cands, limits, graph.total_free, upper, terminals)
-                lower = max(lower, relaxed.cost)
-                seeded = grow_from(graph, limits, relaxed.choice)
-                seeded_cost = cost_of(graph, limits, seeded)
-                detail += (f"; steiner bound over {terminals} largest regions "
-                           f"{relaxed.cost}, seeded greedy {seeded_cost}")
-                if seeded_cost < upper:
-                    incumbent, upper, method = seeded, seeded_cost, "steiner"
+                try:
+                    relaxed = solve_steiner(cands, limits, graph.total_free, upper,
+                                            terminals, deadline)
+                except SteinerTimeout as stop:
+                    detail += f"; {stop}"
+                else:
+                    lower = max(lower, relaxed.cost)
+                    seeded = grow_from(graph, limits, relaxed.choice)
+                    seeded_cost = cost_of(graph, limits, seeded)
+                    detail += (f"; steiner bound over {terminals} largest regions "
+                               f"{relaxed.cost}, seeded greedy {seeded_cost}")
+                    if seeded_cost < upper:
+                        incumbent, upper, method = seeded, seeded_cost, "steiner"
             remaining = time_limit - (time.perf_counter() - start)
             build = _CPSAT_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0]
             if upper > lower and remaining < _CPSAT_MIN_SEARCH + 4 * build:

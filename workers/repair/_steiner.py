@@ -22,6 +22,7 @@ The optimum of the repair is min_S J(S) (see ``_problem``).
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numba
@@ -31,6 +32,12 @@ from ._problem import Candidates, Choice, CountBounds, neighbour_lists
 
 #: Largest DP table kept in memory (bytes); a problem above it is not run exactly.
 MAX_TABLE_BYTES = 256 << 20
+#: Element operations between two deadline checks (about 10-20 ms).
+_CHUNK_WORK = 2e7
+
+
+class SteinerTimeout(Exception):
+    """The DP did not finish before its deadline."""
 
 
 @dataclass(frozen=True)
@@ -59,7 +66,8 @@ def steiner_work(cands: Candidates, terminals: int | None = None) -> float:
 
 
 def solve_steiner(cands: Candidates, bounds: CountBounds, total_free: int,
-                  upper: int, terminals: int | None = None) -> SteinerOutcome:
+                  upper: int, terminals: int | None = None,
+                  deadline: float = float("inf")) -> SteinerOutcome:
     """Exact minimum of J over all region subsets (``upper``: cost of a known repair).
 
     With ``terminals`` = q < k only the q largest regions are decided exactly; the
@@ -72,10 +80,15 @@ def solve_steiner(cands: Candidates, bounds: CountBounds, total_free: int,
     region: region i is the root and regions 0..i-1 are filled, for i = 0, 1, ... while
     their fill alone is below the best J found. Each branch is a rooted DP over fewer
     terminals (together at most half the work of one unrooted DP).
+
+    Raises
+    ------
+    SteinerTimeout
+        When ``deadline`` (time.perf_counter) passes before the table is complete.
     """
     k = cands.n_regions
     if terminals is not None and int(terminals) < k or cands.fixed[0] or k < 2:
-        outcome = _solve(cands, bounds, total_free, upper, terminals)
+        outcome = _solve(cands, bounds, total_free, upper, terminals, deadline)
         if outcome is None:
             raise ValueError(f"no repair of cost <= {upper} on the candidate graph")
         return outcome
@@ -85,7 +98,8 @@ def solve_steiner(cands: Candidates, bounds: CountBounds, total_free: int,
         filled = int(cands.sizes[:first].sum())
         if filled > best_cost or (best is not None and filled >= best_cost):
             break
-        outcome = _solve(_rooted_at(cands, first), bounds, total_free, best_cost)
+        outcome = _solve(_rooted_at(cands, first), bounds, total_free, best_cost,
+                         deadline=deadline)
         if outcome is not None and (best is None or outcome.cost < best_cost):
             best, best_cost = outcome, outcome.cost
     if best is None:
@@ -104,7 +118,8 @@ def _rooted_at(cands: Candidates, first: int) -> Candidates:
 
 
 def _solve(cands: Candidates, bounds: CountBounds, total_free: int, upper: int,
-           terminals: int | None = None) -> SteinerOutcome | None:
+           terminals: int | None = None,
+           deadline: float = float("inf")) -> SteinerOutcome | None:
     """One DP (rooted when ``cands.fixed[0]``); None when no subset reaches ``upper``."""
     k = cands.n_regions if terminals is None else int(terminals)
     if k < 1:
@@ -122,7 +137,10 @@ def _solve(cands: Candidates, bounds: CountBounds, total_free: int, upper: int,
     # Regions come first in ``order``, so region r is node r of the DP.
     term_nodes = np.arange(1 if rooted else 0, k, dtype=np.int64)
     dp = np.empty((1 << bits, order.size), dtype=np.int16)
-    _fill_table(dp, term_nodes, ptr, idx, w, n_merge, cap)
+    for lo, hi in _mask_chunks(bits, n_merge, order.size + idx.size):
+        _fill_table(dp, term_nodes, ptr, idx, w, n_merge, cap, lo, hi)
+        if time.perf_counter() > deadline:
+            raise SteinerTimeout(f"Steiner DP over {bits} terminals stopped at mask {hi}")
     sizes = np.asarray(cands.sizes, dtype=np.int64)
     root_size = int(sizes[0]) if rooted else 0
     free_bonus = int(sizes[k:].sum())
@@ -140,6 +158,19 @@ def _solve(cands: Candidates, bounds: CountBounds, total_free: int, upper: int,
     kept = frozenset(int(cands.nodes[v]) for v in nodes if v < regions)
     tunnel = frozenset(int(cands.nodes[v]) for v in nodes if v >= regions)
     return SteinerOutcome(choice=Choice(kept, tunnel), cost=int(cost))
+
+
+def _mask_chunks(bits: int, n_merge: int, grow_cost: int) -> list[tuple[int, int]]:
+    """Mask ranges of about ``_CHUNK_WORK`` element operations each (a mask of p
+    terminals merges 2^(p-1) - 1 pairs), so the DP can stop between them."""
+    masks = np.arange(1 << bits, dtype=np.int64)
+    pop = np.zeros(masks.size, dtype=np.int64)
+    for bit in range(bits):
+        pop += (masks >> bit) & 1
+    work = np.cumsum((np.exp2(np.maximum(pop - 1, 0)) * n_merge + grow_cost) / _CHUNK_WORK)
+    cuts = np.flatnonzero(np.diff(np.floor(work).astype(np.int64))) + 1
+    edges = np.r_[0, cuts, masks.size]
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
 
 def _terminal_bits(cands: Candidates, terminals: int) -> int:
@@ -171,14 +202,14 @@ def _lowest_bit(mask: int) -> int:
 
 
 @numba.njit(cache=True, nogil=True)
-def _fill_table(dp, term_nodes, ptr, idx, w, n_merge, cap):  # pragma: no cover - compiled
-    """All rows of the table in increasing mask order: merge (or a terminal), then grow."""
+def _fill_table(dp, term_nodes, ptr, idx, w, n_merge, cap, lo, hi):  # pragma: no cover
+    """Rows lo..hi-1 of the table in increasing mask order: merge (or a terminal), grow."""
     n = dp.shape[1]
     head = np.empty(cap + 1, np.int64)
     entries = n + idx.size + 1
     nxt = np.empty(entries, np.int64)
     node = np.empty(entries, np.int64)
-    for s in range(1, dp.shape[0]):
+    for s in range(max(lo, 1), hi):
         row = dp[s]
         row[:] = cap
         low = s & -s
