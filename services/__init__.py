@@ -7,7 +7,7 @@ from services._export import BenchmarkExporter
 from services._figures import ExperimentFigures
 from services._map_measures import MapMeasurement, MapMeasurer, measure_maps
 from services._queue import ClusterLoad, ExperimentQueue
-from services._runner import ExperimentRunner, build_evaluation_spec
+from services._experiment_runner import ExperimentRunner, build_evaluation_spec
 from services._search import ArchiveStats, ClippingSummary, MapSearch, archive_cells, clipping_summary
 from services._service import ConfigProblem, Coordinator, NotFoundError
 from services._settings import Settings
@@ -16,7 +16,7 @@ from services._validation import (
     MapSource,
     ValidationRequest,
     ValidationRow,
-    Validator,
+    ValidationRunner,
     read_map_file,
     report_csv,
     report_text,
@@ -48,7 +48,7 @@ __all__ = [
     "Store",
     "ValidationRequest",
     "ValidationRow",
-    "Validator",
+    "ValidationRunner",
     "archive_cells",
     "build_evaluation_spec",
     "clipping_summary",

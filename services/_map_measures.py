@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from services._config import ExperimentConfig
-from services._runner import build_measure_set
+from services._experiment_runner import build_measure_set
 from services._search import archive_cells
 from services._settings import Settings
 from services._validation import read_map_file

@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 import ray
 
-from services._runner import ExperimentRunner
+from services._experiment_runner import ExperimentRunner
 from services._storage import ExperimentStatus, Store
 
 _LOG = logging.getLogger("qdmapper.queue")

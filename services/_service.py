@@ -10,10 +10,10 @@ from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmRegistry, load_sol
 from services._config import ExperimentConfig
 from services._figures import archive_heatmap_png, render_map_png
 from services._queue import ExperimentQueue
-from services._runner import ExperimentRunner, build_objective_rule, evaluation_rate
+from services._experiment_runner import ExperimentRunner, build_objective_rule, evaluation_rate
 from services._settings import Settings
 from services._storage import ArchiveCellRow, EvaluationRow, ExperimentRow, JobStatus, RunRow, Store, ValidationJobRow
-from services._validation import MapSource, ValidationJobs, ValidationRequest, ValidationRow, Validator
+from services._validation import MapSource, ValidationJobs, ValidationRequest, ValidationRow, ValidationRunner
 from workers import ObjectiveRule, Shown
 
 
@@ -47,7 +47,7 @@ class Coordinator:
         self.registry = AlgorithmRegistry(settings.solver_dir, BUILTIN_ALGORITHMS + extra, settings.ltf_weights)
         self.runner = ExperimentRunner(self.store, settings, self.registry)
         self.queue = ExperimentQueue(self.store, self.runner, on_finished=self.export)
-        self.validations = ValidationJobs(self.store, Validator(settings, self.registry), self.resolve_map)
+        self.validations = ValidationJobs(self.store, ValidationRunner(settings, self.registry), self.resolve_map)
 
     def start(self) -> None:
         """Start the background work: the experiment queue and unfinished validations."""

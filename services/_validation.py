@@ -159,7 +159,7 @@ def report_text(rows: list[ValidationRow]) -> str:
     return "\n".join(lines)
 
 
-class Validator:
+class ValidationRunner:
     """Runs validation requests on Ray, one task per (map, instance), and aggregates them.
 
     A task Ray loses (its worker died beyond Ray's retry) gives failed runs with the
@@ -239,7 +239,7 @@ def read_map_file(path: Path) -> tuple[str, np.ndarray]:
 class ValidationJobs:
     """Validation requests submitted over HTTP: stored, run in a thread each, resumed at start, cancellable."""
 
-    def __init__(self, store, validator: Validator, resolve_map) -> None:
+    def __init__(self, store, validator: ValidationRunner, resolve_map) -> None:
         self.store = store
         self.validator = validator
         self._resolve_map = resolve_map

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from services import ExperimentConfig
-from services._runner import SolutionDecoder
+from services._experiment_runner import SolutionDecoder
 from tiny_config import tiny_config
 
 

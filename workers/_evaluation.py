@@ -7,7 +7,7 @@ import numpy as np
 
 from mapf import format_map, format_scen
 from workers._objectives import MetricSpec, ObjectiveRule
-from workers._runner import MapJob, RunResult, SolverCommand, run_map_job
+from workers._solver_runs import MapJob, RunResult, SolverCommand, run_map_job
 from workers.instances import generate_even_instances, instance_to_scen_entries
 from workers.measures import MeasureSet
 from workers.repair import RepairError, repair_map

@@ -6,7 +6,7 @@ from typing import Literal
 
 import numpy as np
 
-from workers._runner import RunResult
+from workers._solver_runs import RunResult
 
 
 def rsr_constant(num_agents: int, makespan_limit: int) -> float:
