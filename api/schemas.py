@@ -5,7 +5,7 @@ from typing import Annotated
 from fastapi import Path, Query
 from pydantic import BaseModel, Field
 
-from services import SQLITE_INTEGER_MAX, ValidationRow
+from services import SQLITE_INTEGER_MAX, RunStatus, ValidationRow
 
 # Path ids: an integer SQLite cannot store names nothing, so it is a 404 (see api.app), not a 500.
 ExperimentId = Annotated[int, Path(ge=1, le=SQLITE_INTEGER_MAX, description="an experiment's id")]
@@ -65,9 +65,11 @@ class RunOut(BaseModel):
 
     algorithm: str
     instance: int
-    status: str
+    status: RunStatus
     reason: str
-    cpu_seconds: float
+    cpu_seconds: float = Field(description="CPU seconds of this instance (OS-measured; in a batch, its share)")
+    startup_cpu_seconds: float = Field(description="a batch process's start-up CPU, reported apart (0 for one-instance runs)")
+    system_failure: bool = Field(description="failed for the system's reasons, not the solver's")
     agents_at_goal: int
     num_agents: int
     soc: int | None

@@ -3,15 +3,15 @@
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmInfo, AlgorithmRegistry
 from services._cluster import ClusterError, ensure_ray
 from services._config import SQLITE_INTEGER_MAX, ExperimentConfig, load_config
+from services._experiment_runner import ExperimentRunner, build_evaluation_spec
 from services._export import BenchmarkExporter
 from services._figures import ExperimentFigures
 from services._map_measures import MapMeasurement, MapMeasurer, measure_maps
 from services._queue import ClusterLoad, ExperimentQueue
-from services._experiment_runner import ExperimentRunner, build_evaluation_spec
 from services._search import ArchiveStats, ClippingSummary, MapSearch, archive_cells, clipping_summary
 from services._service import ConfigProblem, Coordinator, NotFoundError
 from services._settings import Settings
-from services._storage import ExperimentStatus, Store
+from services._storage import ExperimentStatus, JobStatus, Store
 from services._validation import (
     MapSource,
     ValidationRequest,
@@ -21,6 +21,7 @@ from services._validation import (
     report_csv,
     report_text,
 )
+from workers import RunStatus  # the status of a stored run, as the API serves it
 
 __all__ = [
     "BUILTIN_ALGORITHMS",
@@ -38,11 +39,13 @@ __all__ = [
     "ExperimentQueue",
     "ExperimentRunner",
     "ExperimentStatus",
+    "JobStatus",
     "MapMeasurement",
     "MapMeasurer",
     "MapSearch",
     "MapSource",
     "NotFoundError",
+    "RunStatus",
     "SQLITE_INTEGER_MAX",
     "Settings",
     "Store",

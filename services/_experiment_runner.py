@@ -368,22 +368,7 @@ class ExperimentRunner:
             node=outcome.node,
         )
         runs = [
-            RunRow(
-                algorithm=r.algorithm,
-                instance=r.instance,
-                status=r.status,
-                reason=r.reason[:2000],
-                cpu_seconds=r.cpu_seconds,
-                wall_seconds=r.wall_seconds,
-                num_agents=r.num_agents,
-                agents_at_goal=r.agents_at_goal,
-                soc=r.soc,
-                makespan=r.makespan,
-                first_solution_cpu_seconds=r.first_solution_cpu_seconds,
-                lower_bound=r.lower_bound,
-                counters=dict(r.counters),
-            )
-            for r in outcome.runs
+            RunRow.from_result(r) for r in outcome.runs
         ]
         return self.store.add_evaluation(evaluation, runs)
 

@@ -8,6 +8,7 @@ its database to the current schema.
 
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import asdict
 from datetime import UTC, datetime
 from enum import Enum
 from pathlib import Path
@@ -36,6 +37,8 @@ from sqlalchemy import Enum as EnumType
 from sqlalchemy.engine import Engine
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
 
+from workers import RunResult, RunStatus
+
 _MIGRATIONS = Path(__file__).resolve().parent / "_migrations"
 _BASELINE_REVISION = "0001"
 
@@ -58,10 +61,12 @@ class JobStatus(str, Enum):
 ExperimentStatus = JobStatus  # the name the experiment code uses
 
 
-def _status_column(**options):
-    """A JobStatus column stored as its value ("queued", ...), as older databases hold it."""
-    kind = EnumType(JobStatus, native_enum=False, length=20, values_callable=lambda e: [m.value for m in e])
-    return mapped_column(kind, default=JobStatus.QUEUED, **options)
+def _status_column(enum_type: type[Enum] = JobStatus, **options):
+    """A status column stored as its value ("queued", "solved", ...), as older databases hold it."""
+    kind = EnumType(enum_type, native_enum=False, length=20, values_callable=lambda e: [m.value for m in e])
+    if enum_type is JobStatus:
+        options.setdefault("default", JobStatus.QUEUED)
+    return mapped_column(kind, **options)
 
 
 class Base(DeclarativeBase):
@@ -128,7 +133,7 @@ class RunRow(Base):
     evaluation_id: Mapped[int] = mapped_column(ForeignKey("evaluations.id", ondelete="CASCADE"), index=True)
     algorithm: Mapped[str] = mapped_column(String(100))
     instance: Mapped[int] = mapped_column(Integer)
-    status: Mapped[str] = mapped_column(String(20))
+    status: Mapped[RunStatus] = _status_column(RunStatus)
     reason: Mapped[str] = mapped_column(Text, default="")
     cpu_seconds: Mapped[float] = mapped_column(Float)
     wall_seconds: Mapped[float] = mapped_column(Float)
@@ -139,6 +144,13 @@ class RunRow(Base):
     first_solution_cpu_seconds: Mapped[float | None] = mapped_column(Float, nullable=True)
     lower_bound: Mapped[int | None] = mapped_column(Integer, nullable=True)
     counters: Mapped[dict] = mapped_column("counters_json", JSON, default=dict)
+    startup_cpu_seconds: Mapped[float] = mapped_column(Float, default=0.0)
+    system_failure: Mapped[bool] = mapped_column(Boolean, default=False)
+
+    @classmethod
+    def from_result(cls, run: RunResult) -> "RunRow":
+        """The row of a worker's run (its reason cut to 2,000 characters)."""
+        return cls(**{**asdict(run), "reason": run.reason[:2000]})
 
 
 class ArchiveCellRow(Base):
@@ -273,7 +285,7 @@ class Store:
         query = (
             select(RunRow.evaluation_id, RunRow.algorithm, func.count())
             .join(ArchiveCellRow, ArchiveCellRow.evaluation_id == RunRow.evaluation_id)
-            .where(ArchiveCellRow.experiment_id == experiment_id, RunRow.status == "no_solution")
+            .where(ArchiveCellRow.experiment_id == experiment_id, RunRow.status == RunStatus.NO_SOLUTION)
             .group_by(RunRow.evaluation_id, RunRow.algorithm)
         )
         counts: dict[int, dict[str, int]] = {}

@@ -26,7 +26,7 @@ from services._config import (
 )
 from services._settings import Settings
 from services._storage import JobStatus
-from workers import MapJob, RunResult, SolverCommand, run_map_job, runtime_value
+from workers import MapJob, RunResult, RunStatus, SolverCommand, run_map_job, runtime_value
 from workers.instances import generate_even_instances, instance_to_scen_entries
 
 _LOG = logging.getLogger("qdmapper.validation")
@@ -130,7 +130,7 @@ class ValidationRow:
             solved_fraction=float(np.mean([r.solved for r in runs])),
             mean_success_rate=float(np.mean([r.success_rate for r in runs])),
             mean_runtime=float(np.mean(runtimes)),
-            failed_runs=sum(r.status == "failed" for r in runs),
+            failed_runs=sum(r.status is RunStatus.FAILED for r in runs),
         )
 
 
@@ -221,8 +221,7 @@ def _task_runs(ref, commands: tuple[SolverCommand, ...], agents: int) -> list[Ru
     except Exception as error:  # noqa: BLE001 - whatever Ray raised, the instance was not run
         reason = f"lost task: {type(error).__name__}: {error}"[:2000]
         return [
-            RunResult(command.algorithm, 0, "failed", reason, 0.0, 0.0, agents, 0, None, None, None, None,
-                      system_failure=True)
+            RunResult.failed(command.algorithm, 0, agents, reason, system=True)
             for command in commands
         ]  # fmt: skip
 

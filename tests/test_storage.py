@@ -115,3 +115,16 @@ def test_the_database_url_comes_from_the_environment(tmp_path, monkeypatch):
     assert settings.database_url.endswith("elsewhere.db")
     Store(settings.database_url)
     assert (tmp_path / "elsewhere.db").is_file()
+
+
+def test_a_worker_run_is_stored_whole_with_its_enum_status_and_startup(tmp_path):
+    from workers import RunResult, RunStatus
+
+    store, experiment_id = _filled_store(tmp_path, cells=1)
+    batch_run = RunResult("ltf", 2, "makespan_limit", "", 0.4, 0.5, 3, 2, None, None, None, None, {"steps": 512},
+                          startup_cpu_seconds=1.75)  # fmt: skip
+    lost = RunResult.failed("ltf", 3, 3, "lost task: worker died", system=True)
+    evaluation_id = store.add_evaluation(_evaluation(experiment_id, 5), [RunRow.from_result(batch_run), RunRow.from_result(lost)])
+    stored, failed = store.runs(evaluation_id)
+    assert stored.status is RunStatus.MAKESPAN_LIMIT and stored.startup_cpu_seconds == 1.75 and stored.counters == {"steps": 512}
+    assert failed.status is RunStatus.FAILED and failed.system_failure and failed.reason == "lost task: worker died"

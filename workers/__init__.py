@@ -16,7 +16,7 @@ from workers._objectives import (
     work_value,
 )
 from workers._process import ProcessOutcome, process_cpu_seconds, run_process
-from workers._solver_runs import MapJob, RunResult, SolverCommand, run_instance, run_map_job
+from workers._solver_runs import MapJob, RunResult, RunStatus, SolverCommand, run_instance, run_map_job
 
 __all__ = [
     "METRICS",
@@ -31,6 +31,7 @@ __all__ = [
     "ProcessOutcome",
     "Realization",
     "RunResult",
+    "RunStatus",
     "Score",
     "Shown",
     "SolverCommand",

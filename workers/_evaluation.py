@@ -7,7 +7,7 @@ import numpy as np
 
 from mapf import format_map, format_scen
 from workers._objectives import MetricSpec, ObjectiveRule
-from workers._solver_runs import MapJob, RunResult, SolverCommand, run_map_job
+from workers._solver_runs import MapJob, RunResult, RunStatus, SolverCommand, run_map_job
 from workers.instances import generate_even_instances, instance_to_scen_entries
 from workers.measures import MeasureSet
 from workers.repair import RepairError, repair_map
@@ -63,7 +63,7 @@ def _summary(runs: list[RunResult], metric: MetricSpec) -> dict[str, float]:
         "success_rate": float(np.mean([run.success_rate for run in runs])),
         "solved_fraction": float(np.mean([run.solved for run in runs])),
         "runtime": metric.runtime(runs),
-        "failed_runs": float(sum(run.status == "failed" for run in runs)),
+        "failed_runs": float(sum(run.status is RunStatus.FAILED for run in runs)),
     }
 
 

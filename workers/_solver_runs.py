@@ -2,6 +2,7 @@
 
 import tempfile
 from dataclasses import asdict, dataclass, field
+from enum import Enum
 from pathlib import Path
 
 import numpy as np
@@ -80,12 +81,24 @@ class MapJob:
     commands: tuple[SolverCommand, ...]
 
 
+class RunStatus(str, Enum):
+    """A run's outcome as the worker records it: the solver's own status once its answer
+    was read and its paths checked, or FAILED (crash, hang, garbage, invalid paths, a
+    solver-reported error, or a system failure) with the reason beside it."""
+
+    SOLVED = SolverStatus.SOLVED.value
+    TIMEOUT = SolverStatus.TIMEOUT.value
+    NO_SOLUTION = SolverStatus.NO_SOLUTION.value
+    MAKESPAN_LIMIT = SolverStatus.MAKESPAN_LIMIT.value
+    FAILED = "failed"
+
+
 @dataclass(frozen=True)
 class RunResult:
     """One solver run on one instance, as the worker saw it.
 
     ``status`` is the solver's status when its output was well-formed and its paths
-    valid, else "failed" with ``reason``. ``cpu_seconds`` is measured by the OS (in a
+    valid, else FAILED with ``reason``. ``cpu_seconds`` is measured by the OS (in a
     batch: the instance's own report, bounded by the OS figure of the whole process);
     ``startup_cpu_seconds`` is the batch process's CPU outside every instance's report
     (0 for one-instance runs). ``system_failure`` marks a failed run that says nothing
@@ -96,7 +109,7 @@ class RunResult:
 
     algorithm: str
     instance: int
-    status: str
+    status: RunStatus
     reason: str
     cpu_seconds: float
     wall_seconds: float
@@ -110,19 +123,27 @@ class RunResult:
     startup_cpu_seconds: float = 0.0
     system_failure: bool = False
 
+    def __post_init__(self) -> None:
+        # Accept the status's value too ("solved"): the field always holds the enum.
+        object.__setattr__(self, "status", RunStatus(self.status))
+
+    @classmethod
+    def failed(cls, algorithm: str, instance: int, agents: int, reason: str, cpu: float = 0.0, wall: float = 0.0,
+               system: bool = False) -> "RunResult":
+        """A failed run with its reason; ``system`` when it says nothing about the solver (see above)."""
+        return cls(algorithm, instance, RunStatus.FAILED, reason, cpu, wall, agents, 0, None, None, None, None, {},
+                   system_failure=system)  # fmt: skip
+
     @property
     def solved(self) -> bool:
         """True when every agent reached its goal in a validated solution."""
-        return self.status == SolverStatus.SOLVED.value
+        return self.status is RunStatus.SOLVED
 
     @property
     def success_rate(self) -> float:
         """Fraction of agents at their goals when the run ended (0 for failed runs)."""
         return self.agents_at_goal / self.num_agents if self.num_agents else 0.0
 
-    def to_dict(self) -> dict:
-        """A JSON-ready dict."""
-        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -296,7 +317,7 @@ def _checked(command, task: _Instance, agents, result: SolverResult, obstacles, 
     return RunResult(
         algorithm=command.algorithm,
         instance=instance,
-        status=status.value,
+        status=RunStatus(status.value),
         reason=result.message,
         cpu_seconds=cpu,
         wall_seconds=wall,
@@ -312,8 +333,7 @@ def _checked(command, task: _Instance, agents, result: SolverResult, obstacles, 
 
 def _failed(command: SolverCommand, instance: int, agents: int, reason: str, cpu: float, wall: float,
             system: bool = False) -> RunResult:
-    return RunResult(command.algorithm, instance, "failed", reason, cpu, wall, agents, 0, None, None, None, None, {},
-                     system_failure=system)
+    return RunResult.failed(command.algorithm, instance, agents, reason, cpu, wall, system)
 
 
 def _with_startup(run: RunResult, startup: float) -> RunResult:
