@@ -103,7 +103,7 @@ def nca_maps(rng: np.random.Generator, n: int, sigma: float, count: int) -> list
 def bounds_for(n: int) -> tuple[int, int]:
     """The paper configs' 30-70 % obstacle bounds ([307, 717] on 32x32, [1229, 2867] on
     64x64)."""
-    return round(0.3 * n * n), int(0.7 * n * n)
+    return round(0.3 * n * n), round(0.7 * n * n)
 
 
 def greedy_baseline(obst: np.ndarray, bounds: tuple[int, int]) -> tuple[int, float]:
