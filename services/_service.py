@@ -3,14 +3,15 @@
 import csv
 from dataclasses import replace
 from pathlib import Path
+
 import numpy as np
 
 from mapf import format_scen, parse_map, parse_scen
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmRegistry, load_solvers_file
 from services._config import ExperimentConfig
+from services._experiment_runner import ExperimentRunner, build_objective_rule, evaluation_rate
 from services._figures import archive_heatmap_png, render_map_png
 from services._queue import ExperimentQueue
-from services._experiment_runner import ExperimentRunner, build_objective_rule, evaluation_rate
 from services._settings import Settings
 from services._storage import ArchiveCellRow, EvaluationRow, ExperimentRow, JobStatus, RunRow, Store, ValidationJobRow
 from services._validation import MapSource, ValidationJobs, ValidationRequest, ValidationRow, ValidationRunner

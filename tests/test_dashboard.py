@@ -143,7 +143,8 @@ def test_clicking_a_cell_shows_its_map(server, browser, screenshots):
     cells = client.get(f"/experiments/{experiment_id}/archive").json()
     target = max(cells, key=lambda cell: cell["objective"])
     _click_cell(browser, canvas, target["index"])
-    drawn = wait.until(ready.presence_of_element_located((By.CSS_SELECTOR, f"canvas#map-{experiment_id}-{target['index']}[data-drawn='yes']")))
+    selector = f"canvas#map-{experiment_id}-{target['index']}[data-drawn='yes']"
+    drawn = wait.until(ready.presence_of_element_located((By.CSS_SELECTOR, selector)))
     assert int(drawn.get_attribute("data-agents")) == 10  # the paper's ten agents of the first instance
     assert drawn.size["width"] > 100
     title = browser.find_element(By.ID, "elite-title").text

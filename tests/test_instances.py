@@ -14,7 +14,6 @@ from conftest import shared_data
 from workers.instances import Instance, generate_even_instances, instance_to_scen_entries
 
 
-
 def random_connected_map(size: int, density: float, seed: int) -> np.ndarray:
     """A random map whose free cells are one 4-connected component (small pockets filled)."""
     rng = np.random.default_rng(seed)

@@ -34,7 +34,6 @@ from workers.measures import (
 )
 
 
-
 def grid_graph(obstacles: np.ndarray) -> tuple[nx.Graph, list]:
     graph = nx.grid_2d_graph(*obstacles.shape)
     graph.remove_nodes_from([tuple(int(x) for x in cell) for cell in np.argwhere(obstacles)])

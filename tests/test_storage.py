@@ -9,7 +9,7 @@ from alembic.script import ScriptDirectory
 from sqlalchemy import create_engine, event
 
 from services import Settings
-from services._storage import ArchiveCellRow, EvaluationRow, JobStatus, RunRow, Store, _MIGRATIONS, upgrade_schema
+from services._storage import _MIGRATIONS, ArchiveCellRow, EvaluationRow, JobStatus, RunRow, Store, upgrade_schema
 
 
 def _store(tmp_path: Path) -> Store:
@@ -103,7 +103,8 @@ def test_yesterdays_database_is_upgraded_and_its_data_kept(tmp_path):
     row = store.experiment(1)
     assert row.status is JobStatus.DONE and row.config == {"name": "old"} and row.coverage == 0.25
     with sqlite3.connect(path) as db:
-        assert db.execute("select version_num from alembic_version").fetchall() == [(ScriptDirectory.from_config(config).get_current_head(),)]
+        head = ScriptDirectory.from_config(config).get_current_head()
+        assert db.execute("select version_num from alembic_version").fetchall() == [(head,)]
         columns = {line[1] for line in db.execute("pragma table_info(experiments)")}
     assert "heartbeat_at" not in columns and "best_metric" not in columns
     upgrade_schema(store.engine)  # idempotent at head

@@ -30,7 +30,8 @@ def test_a_contract_binary_registered_server_side_runs_an_experiment(tmp_path, r
 
 def test_adapter_entries_check_their_binary(tmp_path):
     missing = tmp_path / "EECBS" / "eecbs"
-    (info,) = load_solvers_file(_write(tmp_path, [{"name": "ref-eecbs", "adapter": {"kind": "eecbs", "binary": str(missing)}, "metric": "runtime"}]))
+    entry = {"name": "ref-eecbs", "adapter": {"kind": "eecbs", "binary": str(missing)}, "metric": "runtime"}
+    (info,) = load_solvers_file(_write(tmp_path, [entry]))
     coordinator = Coordinator(Settings(data_dir=tmp_path / "data", solvers_file=tmp_path / "solvers.yaml"))
     assert "does not exist" in coordinator.registry.problem("ref-eecbs")
     assert coordinator.registry.executable("ref-eecbs")[-3:-1] == ["--binary", str(missing)]

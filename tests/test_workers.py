@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import benchmark_files, shared_data, solver_binary
-from mapf import format_map, format_scen, read_map, ScenarioEntry
+from mapf import ScenarioEntry, format_map, format_scen, read_map
 from workers import MapJob, SolverCommand, run_instance, run_map_job, run_process
 
 FAKE = Path(__file__).parent / "fakes" / "fake_solver.py"
@@ -102,7 +102,8 @@ def test_real_pibt_runs_are_validated(tmp_path):
 
 def test_run_map_job_runs_every_instance(tmp_path):
     obstacles, _, scen_path = _tiny(tmp_path)
-    job = MapJob(format_map(obstacles), (scen_path.read_text(),) * 3, 2, 7, (SolverCommand("pibt", (str(solver_binary("pibt")),), 5.0, 100),))
+    command = SolverCommand("pibt", (str(solver_binary("pibt")),), 5.0, 100)
+    job = MapJob(format_map(obstacles), (scen_path.read_text(),) * 3, 2, 7, (command,))
     results = run_map_job(job)
     assert [r.instance for r in results] == [0, 1, 2]
     assert all(r.status == "solved" for r in results), [r.reason for r in results]

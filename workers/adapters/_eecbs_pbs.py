@@ -23,9 +23,9 @@ from dataclasses import dataclass
 from mapf import SolverStatus
 from workers.adapters._common import (
     ContractArgs,
-    PreparedInstance,
     Outcome,
     OutputFormatError,
+    PreparedInstance,
     ProgramRun,
     error_outcome,
     split_extra,

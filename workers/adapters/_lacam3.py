@@ -19,9 +19,9 @@ from mapf import SolverStatus
 from workers.adapters._common import (
     KEI_RESULT_FILE,
     ContractArgs,
-    PreparedInstance,
     Outcome,
     OutputFormatError,
+    PreparedInstance,
     ProgramRun,
     error_outcome,
     read_kei_result,
