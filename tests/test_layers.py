@@ -1,0 +1,56 @@
+"""The import picture: api -> services -> workers -> mapf, one way, and a worker never loads the coordinator's stack."""
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO
+
+# Each package and the project packages it may import (besides itself).
+ALLOWED = {
+    "mapf": set(),
+    "ltf": {"mapf"},
+    "workers": {"mapf"},
+    "services": {"workers", "mapf"},
+    "api": {"services", "mapf"},  # mapf: the shared domain (map files) every layer may use
+}
+FOLDERS = {"mapf": REPO / "mapf", "ltf": REPO / "solvers" / "ltf", "workers": REPO / "workers",
+           "services": REPO / "services", "api": REPO / "api"}  # fmt: skip
+
+
+def imported_packages(path: Path) -> set[str]:
+    """Top-level names a module imports (absolute imports; relative ones stay inside its package)."""
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+@pytest.mark.parametrize("package", sorted(ALLOWED))
+def test_imports_run_one_way(package):
+    wrong = {}
+    for path in sorted(FOLDERS[package].rglob("*.py")):
+        reached = imported_packages(path) & (set(ALLOWED) - {package}) - ALLOWED[package]
+        if reached:
+            wrong[str(path.relative_to(REPO))] = sorted(reached)
+    assert not wrong, f"{package} may import only {sorted(ALLOWED[package])}: {wrong}"
+
+
+def test_every_module_opens_with_a_line_saying_what_it_is():
+    missing = [str(path.relative_to(REPO)) for folder in FOLDERS.values() for path in sorted(folder.rglob("*.py"))
+               if not ast.get_docstring(ast.parse(path.read_text()))]  # fmt: skip
+    assert not missing, missing
+
+
+def test_a_worker_loads_neither_the_database_nor_the_api():
+    probe = ("import sys, workers, workers.adapters, workers.repair, workers.instances, workers.measures; "
+             "print(sorted(m for m in ('sqlalchemy', 'alembic', 'fastapi', 'ribs', 'services', 'api') if m in sys.modules))")  # fmt: skip
+    done = subprocess.run([sys.executable, "-c", probe], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]", done.stdout
