@@ -163,23 +163,37 @@ def _algorithm_spec(text: str) -> dict:
         raise UsageError(f"--algorithm {text}: the time limit after ':' must be a number") from error
 
 
-def cmd_validate(args) -> int:
-    """Run algorithms on K fresh even instances of map files; print a table, write CSV."""
-    from services import ConfigProblem, Coordinator, Settings, ValidationRequest, read_map_file, report_csv, report_text
+def _validation_map(path: Path, stored: bool, instances: int | None) -> dict:
+    """The map source of a map file: its map text, and with ``stored`` its first ``instances`` stored scens."""
+    from services import read_map_file, read_stored_scens
 
-    maps = []
-    for path in args.maps:
-        try:
-            maps.append(read_map_file(path))
-        except (OSError, ValueError, KeyError) as error:
-            raise UsageError(f"cannot read map {path}: {error}") from error
+    try:
+        name, obstacles = read_map_file(path)
+        source = {"name": name, "map": format_map(obstacles)}
+        if stored:
+            scens = read_stored_scens(path)
+            if instances is not None and instances > len(scens):
+                raise UsageError(f"--instances {instances}: {path} stores only {len(scens)} instances")
+            source["scens"] = list(scens[:instances])
+    except (OSError, ValueError, KeyError) as error:
+        raise UsageError(f"cannot read map {path}: {error}") from error
+    return source
+
+
+def cmd_validate(args) -> int:
+    """Run algorithms on K fresh even instances of map files, or on the ones they store; print a table, write CSV."""
+    from services import ConfigProblem, Coordinator, Settings, ValidationRequest, report_csv, report_text
+
+    if args.agents is None and not args.stored_instances:
+        raise UsageError("--agents is needed unless --stored-instances runs the instances the map files store")
+    fresh = {} if args.stored_instances or args.instances is None else {"instances": args.instances}
     try:
         request = ValidationRequest(
-            maps=[{"name": name, "map": format_map(obstacles)} for name, obstacles in maps],
+            maps=[_validation_map(path, args.stored_instances, args.instances) for path in args.maps],
             algorithms=[_algorithm_spec(text) for text in args.algorithm],
-            instances=args.instances,
             agents=args.agents,
             seed=args.seed,
+            **fresh,
         )
     except ValidationError as error:
         raise UsageError(f"invalid validation request\n{_format_errors(error.errors())}") from error
@@ -310,12 +324,16 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--data-dir", type=Path)
     run.set_defaults(handler=cmd_run)
 
-    validate = commands.add_parser("validate", help="run algorithms on K fresh even instances of map files")
+    validate = commands.add_parser("validate", help="run algorithms on K fresh even instances of map files, or stored ones")
     validate.add_argument("maps", nargs="+", type=Path, help="MovingAI .map files or released QD-MAPPER .json maps")
     validate.add_argument("--algorithm", action="append", required=True, metavar="NAME[:SECONDS]",
                           help="algorithm and optional time limit; repeat for several")
-    validate.add_argument("--agents", type=int, required=True)
-    validate.add_argument("--instances", type=int, default=200, help="K instances per map (default 200)")
+    validate.add_argument("--stored-instances", action="store_true",
+                          help="run the instances the released .json maps store instead of fresh even ones")
+    validate.add_argument("--agents", type=int,
+                          help="agents per instance (needed for fresh instances; stored: default all stored)")
+    validate.add_argument("--instances", type=int,
+                          help="K fresh instances per map (default 200); stored: the first K (default all)")
     validate.add_argument("--seed", type=int, default=0)
     validate.add_argument("--csv", type=Path, help="also write the report as CSV")
     validate.add_argument("--data-dir", type=Path)

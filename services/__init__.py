@@ -18,6 +18,7 @@ from services._validation import (
     ValidationRow,
     ValidationRunner,
     read_map_file,
+    read_stored_scens,
     report_csv,
     report_text,
 )
@@ -59,6 +60,7 @@ __all__ = [
     "load_config",
     "measure_maps",
     "read_map_file",
+    "read_stored_scens",
     "report_csv",
     "report_text",
 ]

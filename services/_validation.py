@@ -1,4 +1,4 @@
-"""Validation runs (the paper's Table 3): algorithms on K fresh even instances per chosen map."""
+"""Validation runs (the paper's Table 3): algorithms on K fresh even instances, or given ones, per chosen map."""
 
 import csv
 import io
@@ -7,12 +7,13 @@ import logging
 import threading
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
 import ray
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, StringConstraints, ValidationError, model_validator
 
-from mapf import format_map, format_scen, is_connected, parse_map
+from mapf import format_map, format_scen, is_connected, parse_map, parse_scen
 from services._algorithms import AlgorithmRegistry
 from services._cluster import ensure_ray
 from services._config import (
@@ -27,13 +28,16 @@ from services._config import (
 from services._settings import Settings
 from services._storage import JobStatus
 from workers import MapJob, RunResult, RunStatus, SolverCommand, run_map_job, runtime_value
-from workers.instances import generate_even_instances, instance_to_scen_entries
+from workers.instances import generate_even_instances, instance_from_pairs, instance_to_scen_entries
 
 _LOG = logging.getLogger("qdmapper.validation")
 _run_remote = ray.remote(num_cpus=1, max_retries=1)(run_map_job)
 MAX_MAP_TEXT = 40_000  # characters of a map given as text: a 128x128 map with its header and CRLFs is ~17,000
 MAX_VALIDATION_RUNS = 40_000  # maps x instances x algorithms (the paper's Table 3: 12 x 200 x 1)
 MAX_VALIDATION_PAIRS = 4_000_000  # maps x instances x agents: the instances held in Ray's object store at once
+MAX_VALIDATION_INSTANCES = 1000  # K per map, fresh or given as scens
+MAX_SCEN_TEXT = 64 * MAX_AGENTS  # characters of one given .scen: a line per agent, ~50 characters each on 128x128 maps
+_ScenText = Annotated[str, StringConstraints(max_length=MAX_SCEN_TEXT)]
 
 
 class MapSource(BaseModel):
@@ -44,7 +48,12 @@ class MapSource(BaseModel):
     cell: int | None = Field(None, ge=0, le=SQLITE_INTEGER_MAX, strict=True)
     name: str | None = Field(None, max_length=MAX_NAME_LENGTH)
     map: str | None = Field(None, max_length=MAX_MAP_TEXT, description="MovingAI .map text")
+    scens: list[_ScenText] | None = Field(
+        None, min_length=1, max_length=MAX_VALIDATION_INSTANCES,
+        description="MovingAI .scen texts of the instances to run on `map` (instead of fresh even ones)",
+    )  # fmt: skip
     _free_cells: int | None = PrivateAttr(None)
+    _scen_agents: tuple[int, ...] = PrivateAttr(())
 
     @model_validator(mode="after")
     def _one_source(self) -> "MapSource":
@@ -52,14 +61,27 @@ class MapSource(BaseModel):
         if from_archive == (self.map is not None):
             location = "map" if self.map is not None else ("cell" if self.experiment_id is not None else "experiment_id")
             raise field_error((location,), "give either experiment_id and cell, or map (MovingAI text)", None)
+        if self.scens is not None and self.map is None:
+            raise field_error(("scens",), "scens need the map they run on, given as text in `map`", None)
         if self.map is not None:
-            self._free_cells = int((~_checked_map(self.map)).sum())
+            obstacles = _checked_map(self.map)
+            self._free_cells = int((~obstacles).sum())
+            self._scen_agents = tuple(_checked_scen(text, obstacles, index) for index, text in enumerate(self.scens or ()))
         return self
 
     @property
     def free_cells(self) -> int | None:
         """Free cells of a map given as text (None for an archive cell)."""
         return self._free_cells
+
+    @property
+    def scen_agents(self) -> tuple[int, ...]:
+        """Agents (entries) of each given scen, in order; empty without scens."""
+        return self._scen_agents
+
+    def instance_count(self, fresh: int) -> int:
+        """Instances this map runs: its given scens, else ``fresh`` even ones."""
+        return len(self.scens) if self.scens is not None else fresh
 
 
 def _checked_map(text: str) -> np.ndarray:
@@ -77,14 +99,42 @@ def _checked_map(text: str) -> np.ndarray:
     return obstacles
 
 
+def _checked_scen(text: str, obstacles: np.ndarray, index: int) -> int:
+    """The agents of a given .scen on its map; a ``scens.index`` field error when it cannot be run there."""
+
+    def problem(message: str) -> ValidationError:
+        return field_error(("scens", index), message, None)
+
+    try:
+        entries = parse_scen(text)
+    except ValueError as error:
+        raise problem(str(error)) from error
+    if not entries:
+        raise problem("the scen has no agents")
+    height, width = obstacles.shape
+    for number, entry in enumerate(entries, start=1):
+        if (entry.height, entry.width) != (height, width):
+            raise problem(f"agent {number} is for a {entry.width}x{entry.height} map (width x height); the map is {width}x{height}")
+        for kind, (row, col) in (("start", entry.start), ("goal", entry.goal)):
+            if not (0 <= row < height and 0 <= col < width) or obstacles[row, col]:
+                raise problem(f"the {kind} of agent {number} (x {col}, y {row}) is not a free cell of the map")
+    for kind in ("start", "goal"):
+        cells = [getattr(entry, kind) for entry in entries]
+        if len(set(cells)) != len(cells):
+            raise problem(f"two agents share a {kind} cell")
+    return len(entries)
+
+
 class ValidationRequest(BaseModel):
-    """Run algorithms on K fresh even instances of each map."""
+    """Run algorithms on K fresh even instances of each map, or on the instances given with it."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     maps: list[MapSource] = Field(min_length=1, max_length=1000)
     algorithms: list[AlgorithmSpec] = Field(min_length=1, max_length=MAX_ALGORITHMS)
-    instances: int = Field(200, ge=1, le=1000, strict=True, description="K instances per map")
-    agents: int = Field(ge=1, le=MAX_AGENTS, strict=True)
+    instances: int = Field(200, ge=1, le=MAX_VALIDATION_INSTANCES, strict=True,
+                           description="K fresh instances per map without scens")
+    agents: int | None = Field(None, ge=1, le=MAX_AGENTS, strict=True,
+                               description="agents per instance: the first ones of a given scen; default: all a scen has")
     seed: int = Field(0, ge=0, le=2**31 - 1, strict=True)
 
     @model_validator(mode="after")
@@ -93,23 +143,44 @@ class ValidationRequest(BaseModel):
         if len(set(names)) != len(names):
             raise field_error(("algorithms",), f"algorithms repeat a name: {names}", names)
         for index, source in enumerate(self.maps):
-            if source.free_cells is not None and self.agents > source.free_cells:
+            if self.agents is None and source.scens is None:
+                raise field_error(("agents",), f"agents is needed for maps[{index}], which has no scens", None)
+            if self.agents is not None and source.free_cells is not None and self.agents > source.free_cells:
                 message = f"{self.agents} agents do not fit in the {source.free_cells} free cells of maps[{index}]"
                 raise field_error(("agents",), message, self.agents)
-        runs = len(self.maps) * self.instances * len(self.algorithms)
+            if self.agents is not None and source.scens is not None and self.agents > min(source.scen_agents):
+                message = f"{self.agents} agents, but a scen of maps[{index}] has only {min(source.scen_agents)}"
+                raise field_error(("agents",), message, self.agents)
+        runs = self.runs_total
         if runs > MAX_VALIDATION_RUNS:
             message = f"maps x instances x algorithms = {runs} runs; at most {MAX_VALIDATION_RUNS}"
             raise field_error(("instances",), message, self.instances)
-        pairs = len(self.maps) * self.instances * self.agents
+        pairs = sum(sum(self.agents_per_instance(source)) for source in self.maps)
         if pairs > MAX_VALIDATION_PAIRS:
             message = f"maps x instances x agents = {pairs} start/goal pairs; at most {MAX_VALIDATION_PAIRS}"
             raise field_error(("instances",), message, self.instances)
         return self
 
+    @property
+    def runs_total(self) -> int:
+        """Runs the request makes: the maps' instances times the algorithms."""
+        return sum(source.instance_count(self.instances) for source in self.maps) * len(self.algorithms)
+
+    def agents_per_instance(self, source: MapSource) -> list[int]:
+        """Agents of each instance of a map: ``agents``, or all that each given scen has."""
+        if source.scens is None:
+            return [self.agents] * self.instances
+        return [self.agents or count for count in source.scen_agents]
+
 
 @dataclass(frozen=True)
 class ValidationRow:
-    """One map x algorithm line of a validation report."""
+    """One map x algorithm line of a validation report.
+
+    The runs of each status are counted (solved, timeout, no_solution, makespan_limit,
+    failed add up to ``instances``); reports stored before the status counts were kept
+    have None there.
+    """
 
     map: str
     algorithm: str
@@ -118,11 +189,19 @@ class ValidationRow:
     mean_success_rate: float
     mean_runtime: float
     failed_runs: int
+    solved_runs: int | None = None
+    timeout_runs: int | None = None
+    no_solution_runs: int | None = None
+    makespan_limit_runs: int | None = None
 
     @staticmethod
     def from_runs(map_name: str, command: SolverCommand, runs: list[RunResult]) -> "ValidationRow":
         """Aggregate the runs of one algorithm on one map (runtime as in experiments: capped at T, unsolved = T)."""
         runtimes = [runtime_value(run, command.time_limit, command.anytime) for run in runs]
+
+        def count(status: RunStatus) -> int:
+            return sum(r.status is status for r in runs)
+
         return ValidationRow(
             map=map_name,
             algorithm=command.algorithm,
@@ -130,11 +209,18 @@ class ValidationRow:
             solved_fraction=float(np.mean([r.solved for r in runs])),
             mean_success_rate=float(np.mean([r.success_rate for r in runs])),
             mean_runtime=float(np.mean(runtimes)),
-            failed_runs=sum(r.status is RunStatus.FAILED for r in runs),
+            failed_runs=count(RunStatus.FAILED),
+            solved_runs=count(RunStatus.SOLVED),
+            timeout_runs=count(RunStatus.TIMEOUT),
+            no_solution_runs=count(RunStatus.NO_SOLUTION),
+            makespan_limit_runs=count(RunStatus.MAKESPAN_LIMIT),
         )
 
 
-COLUMNS = ("map", "algorithm", "instances", "solved_fraction", "mean_success_rate", "mean_runtime", "failed_runs")
+COLUMNS = (
+    "map", "algorithm", "instances", "solved_fraction", "mean_success_rate", "mean_runtime",
+    "solved_runs", "timeout_runs", "no_solution_runs", "makespan_limit_runs", "failed_runs",
+)  # fmt: skip
 
 
 def report_csv(rows: list[ValidationRow]) -> str:
@@ -149,12 +235,18 @@ def report_csv(rows: list[ValidationRow]) -> str:
 
 def report_text(rows: list[ValidationRow]) -> str:
     """A validation report as an aligned text table."""
-    header = f"{'map':<28} {'algorithm':<10} {'K':>5} {'solved':>7} {'agent SR':>8} {'runtime s':>9} {'failed':>6}"
+    counts = (("solved", "solved_runs"), ("timeout", "timeout_runs"), ("no_sol", "no_solution_runs"),
+              ("M", "makespan_limit_runs"))  # fmt: skip
+    header = (
+        f"{'map':<28} {'algorithm':<10} {'K':>5} {'solved':>7} {'agent SR':>8} {'runtime s':>9} "
+        + " ".join(f"{label:>7}" for label, _ in counts) + f" {'failed':>6}"
+    )
     lines = [header, "-" * len(header)]
     for r in rows:
+        shown = " ".join(f"{'-' if getattr(r, field) is None else getattr(r, field):>7}" for _, field in counts)
         lines.append(
             f"{r.map[:28]:<28} {r.algorithm:<10} {r.instances:>5} {100 * r.solved_fraction:>6.1f}% "
-            f"{100 * r.mean_success_rate:>7.1f}% {r.mean_runtime:>9.3f} {r.failed_runs:>6}"
+            f"{100 * r.mean_success_rate:>7.1f}% {r.mean_runtime:>9.3f} {shown} {r.failed_runs:>6}"
         )
     return "\n".join(lines)
 
@@ -186,13 +278,12 @@ class ValidationRunner:
         ensure_ray(self.settings)
         commands = tuple(self.registry.command(spec) for spec in request.algorithms)
         pending, results = {}, {}
-        for map_index, (name, obstacles) in enumerate(maps):
-            instances = generate_even_instances(obstacles, request.agents, request.instances, request.seed + map_index)
+        for map_index, ((name, obstacles), source) in enumerate(zip(maps, request.maps)):
             map_text = format_map(obstacles)
-            for number, instance in enumerate(instances):
-                scen = format_scen(instance_to_scen_entries(instance, f"{name}.map", obstacles))
-                job = MapJob(map_text, (scen,), request.agents, request.seed + number, commands)
-                pending[_run_remote.remote(job)] = (map_index, number)
+            agents = request.agents_per_instance(source)
+            for number, scen in enumerate(self._scens(source, name, obstacles, request, map_index)):
+                job = MapJob(map_text, (scen,), agents[number], request.seed + number, commands)
+                pending[_run_remote.remote(job)] = (map_index, number, agents[number])
         total, done = len(pending) * len(commands), 0
         while pending:
             if should_stop():
@@ -201,17 +292,26 @@ class ValidationRunner:
                 return None
             ready, _ = ray.wait(list(pending), num_returns=min(len(pending), 16), timeout=1.0)
             for ref in ready:
-                map_index, number = pending.pop(ref)
-                results[(map_index, number)] = _task_runs(ref, commands, request.agents)
+                map_index, number, agents = pending.pop(ref)
+                results[(map_index, number)] = _task_runs(ref, commands, agents)
                 done += len(commands)
             progress(done, total)
         rows = []
-        for map_index, (name, _) in enumerate(maps):
-            runs = [run for number in range(request.instances) for run in results[(map_index, number)]]
+        for map_index, ((name, _), source) in enumerate(zip(maps, request.maps)):
+            count = source.instance_count(request.instances)
+            runs = [run for number in range(count) for run in results[(map_index, number)]]
             for command in commands:
                 own = [run for run in runs if run.algorithm == command.algorithm]
                 rows.append(ValidationRow.from_runs(name, command, own))
         return rows
+
+    @staticmethod
+    def _scens(source: MapSource, name: str, obstacles: np.ndarray, request: ValidationRequest, map_index: int) -> list[str]:
+        """The .scen texts a map runs: the ones given with it, else fresh even instances."""
+        if source.scens is not None:
+            return list(source.scens)
+        instances = generate_even_instances(obstacles, request.agents, request.instances, request.seed + map_index)
+        return [format_scen(instance_to_scen_entries(instance, f"{name}.map", obstacles)) for instance in instances]
 
 
 def _task_runs(ref, commands: tuple[SolverCommand, ...], agents: int) -> list[RunResult]:
@@ -230,9 +330,63 @@ def read_map_file(path: Path) -> tuple[str, np.ndarray]:
     """A map from a MovingAI `.map` file or a released QD-MAPPER `.json` (key `layout`)."""
     path = Path(path)
     if path.suffix == ".json":
-        layout = json.loads(path.read_text())["layout"]
-        return f"{path.parent.name}/{path.stem}", np.array([[tile == "@" for tile in row] for row in layout])
+        return f"{path.parent.name}/{path.stem}", _released_obstacles(json.loads(path.read_text()))
     return path.stem, parse_map(path.read_text())
+
+
+def read_stored_scens(path: Path) -> tuple[str, ...]:
+    """The instances a released QD-MAPPER `.json` stores, as MovingAI .scen texts, in the file's order.
+
+    The file's `start` and `goal` hold one list per instance of flattened cell ids
+    ``row * n_col + col``, agent by agent; the scens keep that agent order, with the
+    benchmark's octile distance and bucket columns.
+
+    Raises
+    ------
+    ValueError
+        For a `.map` file (it stores no instances), or a file whose instances are not
+        lists of distinct-free-cell ids of its map; the message names the key.
+    """
+    path = Path(path)
+    if path.suffix != ".json":
+        raise ValueError(f"{path.name} stores no instances (only the released .json maps do)")
+    record = json.loads(path.read_text())
+    obstacles = _released_obstacles(record)
+    height, width = obstacles.shape
+    if (record.get("n_row"), record.get("n_col")) != (height, width):
+        raise ValueError(f"n_row x n_col = {record.get('n_row')} x {record.get('n_col')}, but the layout is {height} x {width}")
+    starts, goals = record.get("start"), record.get("goal")
+    if not isinstance(starts, list) or not isinstance(goals, list) or len(starts) != len(goals) or not starts:
+        raise ValueError("`start` and `goal` must be lists of as many instances, at least one")
+    scens = []
+    for number, (start_ids, goal_ids) in enumerate(zip(starts, goals)):
+        cells = [_cells(ids, f"{key}[{number}]", height, width) for key, ids in (("start", start_ids), ("goal", goal_ids))]
+        try:
+            instance = instance_from_pairs(obstacles, *cells)
+        except ValueError as error:
+            raise ValueError(f"instance {number}: {error}") from error
+        scens.append(format_scen(instance_to_scen_entries(instance, f"{path.stem}.map", obstacles)))
+    return tuple(scens)
+
+
+def _released_obstacles(record: dict) -> np.ndarray:
+    """The obstacles of a released map record (`layout`: rows of `.` and `@`)."""
+    layout = record.get("layout") if isinstance(record, dict) else None
+    if not isinstance(layout, list) or not layout or not all(isinstance(row, str) for row in layout):
+        raise ValueError("no `layout` (a list of rows of '.' and '@')")
+    if len({len(row) for row in layout}) != 1:
+        raise ValueError("the `layout` rows differ in length")
+    return np.array([[tile == "@" for tile in row] for row in layout])
+
+
+def _cells(ids, key: str, height: int, width: int) -> list[tuple[int, int]]:
+    """(row, col) cells of flattened ids ``row * width + col``; ValueError naming ``key`` if they are not on the map."""
+    if not isinstance(ids, list) or not all(isinstance(cell, int) and not isinstance(cell, bool) for cell in ids):
+        raise ValueError(f"`{key}` must be a list of integer cell ids")
+    outside = [cell for cell in ids if not 0 <= cell < height * width]
+    if outside:
+        raise ValueError(f"`{key}` has cell id {outside[0]}, outside the {height} x {width} map (0..{height * width - 1})")
+    return [divmod(cell, width) for cell in ids]
 
 
 class ValidationJobs:
@@ -249,7 +403,7 @@ class ValidationJobs:
 
     def submit(self, request: ValidationRequest) -> int:
         """Store and start a validation; return its id."""
-        total = len(request.maps) * request.instances * len(request.algorithms)
+        total = request.runs_total
         job_id = self.store.add_validation(request.model_dump(mode="json"), total)
         self._start(job_id)
         return job_id
