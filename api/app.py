@@ -104,7 +104,7 @@ def create_app(settings: Settings | None = None, run_queue: bool = True) -> Fast
     @app.exception_handler(RequestValidationError)
     async def invalid_request(_request: Request, error: RequestValidationError) -> JSONResponse:
         problems = error.errors()
-        if problems and all(problem["loc"][0] == "path" for problem in problems):
+        if problems and all(tuple(problem["loc"][:1]) == ("path",) for problem in problems):
             # A path whose id is no storable integer names nothing: not found, like any absent id.
             names = ", ".join(sorted({str(problem["loc"][-1]) for problem in problems}))
             return JSONResponse({"detail": f"not found: no resource has that {names}"}, status_code=status.HTTP_404_NOT_FOUND)
