@@ -9,10 +9,11 @@ the raylet, the workers, the dashboard head and both agents bind loopback.
 
 The dashboard head (its minimal form: usage stats, no web UI), the dashboard agent and
 the runtime-env agent start with every Ray node whatever ``include_dashboard`` says;
-on a local Ray they listen on loopback only and ask for the token. When the raylet
-dies the two agents try to report it to the dead GCS and hang there instead of
-exiting, so :class:`LocalRay` stops them itself, and a watcher process
-(``services/_reaper.py``) stops them when the coordinator is killed with SIGKILL.
+on a local Ray they listen on loopback only. When the raylet dies the two agents try
+to report it to the dead GCS and hang there for minutes instead of exiting, so
+:class:`LocalRay` stops them itself, and a watcher process (``services/_reaper.py``)
+stops them when the coordinator dies without running its exit hooks (SIGKILL, or
+uvicorn ending on the SIGTERM it received).
 """
 
 import atexit

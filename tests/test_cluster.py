@@ -8,9 +8,11 @@ import json
 import os
 import signal
 import socket
+import sqlite3
 import subprocess
 import sys
 import time
+from contextlib import closing
 from pathlib import Path
 
 import httpx
@@ -19,7 +21,7 @@ import yaml
 
 from conftest import REPO
 from services import Store
-from services._reaper import descendants, reap, start_ticks
+from services._reaper import command_line, descendants, reap, start_ticks
 from tiny_config import tiny_config
 
 # A two-node cluster on this machine: head and worker node of 1 CPU each, bound to
@@ -122,6 +124,15 @@ def alive(watched: list[tuple[int, int]]) -> list[int]:
     return [pid for pid, ticks in watched if start_ticks(pid) == ticks]
 
 
+def evaluations_on(data_dir: Path, node: str) -> int:
+    """Evaluations a running coordinator has stored for one Ray node (a read-only look at its SQLite)."""
+    database = data_dir / "qdmapper.db"
+    if not database.exists():
+        return 0
+    with closing(sqlite3.connect(f"file:{database}?mode=ro", uri=True, timeout=10)) as connection:
+        return connection.execute("select count(*) from evaluations where node = ?", (node,)).fetchone()[0]
+
+
 def free_port() -> int:
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
@@ -174,8 +185,9 @@ class Server:
     """`qdmapper serve` in its own process, with its own HOME and data directory."""
 
     def __init__(self, home: Path, data_dir: Path, ray_address: str) -> None:
+        """``ray_address`` empty: the coordinator starts its own local Ray."""
         self.port = free_port()
-        env = ray_env(home, QDMAPPER_RAY_ADDRESS=ray_address)
+        env = ray_env(home, **({"QDMAPPER_RAY_ADDRESS": ray_address} if ray_address else {}))
         command = [sys.executable, "-m", "api.cli", "serve", "--port", str(self.port), "--data-dir", str(data_dir)]
         self.log = data_dir.parent / f"serve-{self.port}.log"  # a file: a full pipe would block the server
         with self.log.open("wb") as log:
@@ -239,6 +251,29 @@ def test_a_local_ray_listens_on_loopback_asks_for_its_token_and_stops_with_the_c
     assert not left, f"left behind after {stop.name}: {left}"
 
 
+def test_a_served_coordinator_stopped_mid_run_leaves_no_ray_behind(tmp_path):
+    home = tmp_path / "home"
+    home.mkdir()
+    server = Server(home, tmp_path / "data", ray_address="")
+    try:
+        response = server.client.post("/experiments", json=tiny_config("stopped", evaluations=64))
+        assert response.status_code == 201, response.text
+        server.wait(response.json()["id"], lambda v: v["evaluations_done"] >= 1, 180)
+        tree = descendants(server.process.pid)
+        watched = [(pid, start_ticks(pid)) for pid in tree]
+        sockets = listening_sockets({server.process.pid, *tree})
+        assert all(address.startswith("127.0.0.1:") for address in sockets), sockets
+        assert any("ray::DashboardAgent" in command_line(pid) for pid in tree)  # the agents are in the count
+    finally:
+        server.stop()
+    deadline = time.monotonic() + 30
+    while alive(watched) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    left = [(pid, command_line(pid)) for pid in alive(watched)]
+    reap([(pid, ticks) for pid, ticks in watched if ticks is not None])
+    assert not left, f"left behind after SIGTERM: {left}"
+
+
 def test_joining_without_the_token_is_a_clear_error_over_http_and_on_the_command_line(cluster, tmp_path):
     stranger = tmp_path / "stranger"
     stranger.mkdir()
@@ -267,11 +302,12 @@ def test_an_experiment_runs_on_both_nodes_and_survives_losing_one(cluster, tmp_p
     data_dir = tmp_path / "data"
     server = Server(cluster.home, data_dir, cluster.info["address"])
     try:
-        config = tiny_config("two-nodes", evaluations=32)
+        config = tiny_config("two-nodes", evaluations=48)
         response = server.client.post("/experiments", json=config)
         assert response.status_code == 201, response.text
         experiment_id = response.json()["id"]
-        server.wait(experiment_id, lambda v: v["evaluations_done"] >= 4 or v["status"] not in ("queued", "running"), 120)
+        # The worker node's first Ray worker takes a while to import; kill it once it has delivered.
+        server.wait(experiment_id, lambda v: evaluations_on(data_dir, worker) >= 1 or v["status"] not in ("queued", "running"), 120)
         killed = cluster.kill_worker()
         assert killed["running"] >= 1  # the worker node was evaluating a map when it died
         before = server.client.get(f"/experiments/{experiment_id}").json()
@@ -283,8 +319,8 @@ def test_an_experiment_runs_on_both_nodes_and_survives_losing_one(cluster, tmp_p
         server.stop()
 
     evaluations = Store(f"sqlite:///{data_dir / 'qdmapper.db'}").evaluations(experiment_id)
-    assert len(evaluations) == view["evaluations_total"] == 32
-    assert len({(e.iteration, e.batch_index) for e in evaluations}) == 32  # no map twice
+    assert len(evaluations) == view["evaluations_total"] == 48
+    assert len({(e.iteration, e.batch_index) for e in evaluations}) == 48  # no map twice
     assert {e.node for e in evaluations} == {head, worker}
     assert not [e.failure_reason for e in evaluations if "worker error" in (e.failure_reason or "")]
     assert cells and {cell["node"] for cell in cells} <= {head, worker}
