@@ -7,7 +7,7 @@ import logging
 import threading
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Callable
 
 import numpy as np
 import ray
@@ -269,12 +269,14 @@ class ValidationRunner:
         self.settings = settings
         self.registry = registry
 
-    def run(self, maps: list[tuple[str, np.ndarray]], request: ValidationRequest, progress=lambda done, total: None,
-            should_stop=lambda: False) -> list[ValidationRow] | None:
-        """Validate named maps; ``progress(done, total)`` is called as runs finish.
+    def run(self, maps: list[tuple[str, np.ndarray]], request: ValidationRequest,
+            progress: Callable[[int, int], None] | None = None,
+            should_stop: Callable[[], bool] = lambda: False) -> list[ValidationRow] | None:  # fmt: skip
+        """Validate named maps (those of ``request.maps``, in order); ``progress(done, total)`` is called as runs finish.
 
         Returns None, the tasks under way cancelled, once ``should_stop()`` is true.
         """
+        progress = progress or (lambda done, total: None)
         ensure_ray(self.settings)
         commands = tuple(self.registry.command(spec) for spec in request.algorithms)
         pending, results = {}, {}
