@@ -10,6 +10,8 @@ int main(int argc, char** argv) {
   try {
     mapf::ArgParser parser("eecbs");
     eecbs::declare_flags(parser);
+    // run_solver's own flag, declared here too so this first parse accepts it.
+    parser.add_string("path-format", "xy", "paths in the output: xy or moves");
     parser.parse(argc, argv);
     if (!parser.help_requested()) eecbs::check_flags(parser);
   } catch (const mapf::UsageError& e) {
