@@ -88,9 +88,11 @@ def wait_for_cells(client: httpx.Client, experiment_id: int, cells: int, seconds
     raise RuntimeError(f"the archive did not reach {cells} cells within {seconds:g} s")
 
 
-async def load(url: str, experiment_id: int, cells: list[int], clients: int, requests: int) -> dict[str, list]:
+async def load(url: str, experiment_id: int, cells: list[int], clients: int, requests: int, think: float = 0.0) -> dict[str, list]:
     """``requests`` GETs spread over ``clients`` concurrent connections, half archive, half one cell.
 
+    Each client waits ``think`` seconds after each answer (0: a closed loop, the next request at once;
+    a dashboard polls about once a second), starting at a random point of its first wait.
     Returns the latencies in ms per endpoint, and under "errors" the requests whose connection failed.
     """
     latencies: dict[str, list[float]] = {"archive": [], "cell": [], "errors": []}
@@ -101,7 +103,8 @@ async def load(url: str, experiment_id: int, cells: list[int], clients: int, req
                          else ("cell", f"/experiments/{experiment_id}/archive/{picker.choice(cells)}"))  # fmt: skip
     limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
 
-    async def client_loop(client: httpx.AsyncClient) -> None:
+    async def client_loop(client: httpx.AsyncClient, offset: float) -> None:
+        await asyncio.sleep(offset)
         while not queue.empty():
             kind, path = queue.get_nowait()
             start = time.perf_counter()
@@ -114,9 +117,10 @@ async def load(url: str, experiment_id: int, cells: list[int], clients: int, req
             if response.status_code != 200:
                 raise RuntimeError(f"GET {path}: {response.status_code} {response.text[:200]}")
             latencies[kind].append(elapsed)
+            await asyncio.sleep(think)
 
     async with httpx.AsyncClient(base_url=url, limits=limits, timeout=60.0) as client:
-        await asyncio.gather(*(client_loop(client) for _ in range(clients)))
+        await asyncio.gather(*(client_loop(client, picker.uniform(0, think)) for _ in range(clients)))
     return latencies
 
 
@@ -140,6 +144,7 @@ def main() -> None:
     parser.add_argument("--evaluations", type=int, default=2000, help="the experiment's budget (it must outlast the load)")
     parser.add_argument("--clients", type=int, default=50)
     parser.add_argument("--requests", type=int, default=3000, help="GETs under load in total")
+    parser.add_argument("--think-seconds", type=float, default=1.0, help="each client's wait between requests in the polling phase")
     parser.add_argument("--baseline-requests", type=int, default=200, help="GETs of the one-client baseline")
     parser.add_argument("--min-cells", type=int, default=50, help="archive cells before the load starts")
     parser.add_argument("--num-cpus", type=int, default=2, help="the coordinator's local Ray")
@@ -163,9 +168,11 @@ def main() -> None:
                 cells = [cell["index"] for cell in client.get(f"/experiments/{experiment_id}/archive").json()]
                 start_view = client.get(f"/experiments/{experiment_id}").json()
                 baseline = asyncio.run(load(server.url, experiment_id, cells, 1, args.baseline_requests))
-                started = time.perf_counter()
-                loaded = asyncio.run(load(server.url, experiment_id, cells, args.clients, args.requests))
-                seconds = time.perf_counter() - started
+                phases = {}
+                for name, think in (("polling", args.think_seconds), ("closed loop", 0.0)):
+                    started = time.perf_counter()
+                    latencies = asyncio.run(load(server.url, experiment_id, cells, args.clients, args.requests, think))
+                    phases[name] = (latencies, time.perf_counter() - started)
                 end_view = client.get(f"/experiments/{experiment_id}").json()
                 filled_after = len(client.get(f"/experiments/{experiment_id}/archive").json())
                 client.post(f"/experiments/{experiment_id}/cancel")
@@ -175,42 +182,46 @@ def main() -> None:
         finally:
             server.stop()
 
-    rows = []
-    for kind in ("archive", "cell"):
-        one, many = percentiles(baseline[kind]), percentiles(loaded[kind])
-        rows.append(f"| {kind} | {len(loaded[kind])} | {many[0]:.1f} | {many[1]:.1f} | {many[2]:.1f} | {one[0]:.1f} | "
-                    f"{one[2]:.1f} | {many[0] / one[0]:.2f} |")  # fmt: skip
-    everything = percentiles(loaded["archive"] + loaded["cell"])
-    errors = baseline["errors"] + loaded["errors"]
-    verdict = "met" if everything[2] < TARGET_P99_MS and not errors else "NOT met"
+    rows, summaries, errors = [], [], list(baseline["errors"])
+    for name, (latencies, seconds) in phases.items():
+        for kind in ("archive", "cell"):
+            one, many = percentiles(baseline[kind]), percentiles(latencies[kind])
+            rows.append(f"| {name} | {kind} | {len(latencies[kind])} | {many[0]:.1f} | {many[1]:.1f} | {many[2]:.1f} | "
+                        f"{one[0]:.1f} | {one[2]:.1f} | {many[0] / one[0]:.2f} |")  # fmt: skip
+        both = percentiles(latencies["archive"] + latencies["cell"])
+        verdict = "met" if both[2] < TARGET_P99_MS and not latencies["errors"] else "NOT met"
+        summaries.append(f"- {name}: p50 {both[0]:.1f} ms, p95 {both[1]:.1f} ms, p99 {both[2]:.1f} ms; {args.requests / seconds:.0f} "
+                         f"requests/s over {seconds:.1f} s; {len(latencies['errors'])} failed connections; "
+                         f"p99 < {TARGET_P99_MS:g} ms {verdict}.")  # fmt: skip
+        errors += latencies["errors"]
     command = (f"python benchmarks/bench_api_load.py --config {args.config.relative_to(REPO)} --evaluations {args.evaluations} "
-               f"--clients {args.clients} --requests {args.requests} --baseline-requests {args.baseline_requests} "
-               f"--min-cells {args.min_cells} --num-cpus {args.num_cpus}")  # fmt: skip
+               f"--clients {args.clients} --requests {args.requests} --think-seconds {args.think_seconds:g} "
+               f"--baseline-requests {args.baseline_requests} --min-cells {args.min_cells} --num-cpus {args.num_cpus}")  # fmt: skip
     report = "\n".join([
         "# API under load: archive and cell endpoints during a run",
         "",
         f"Command: `{command}`  ",
         f"Code: {code_version()}  ",
         f"Machine: {cpu_model()}, {os.cpu_count()} cores; load average {load_average[0]:.2f} / {load_average[1]:.2f} / "
-        f"{load_average[2]:.2f} (1/5/15 min) at start; date: {datetime.date.today()}.",
+        f"{load_average[2]:.2f} (1/5/15 min) at start, {os.getloadavg()[0]:.2f} at the end; date: {datetime.date.today()}.",
         "",
         f"A real coordinator (`qdmapper serve`, uvicorn on 127.0.0.1, SQLite in WAL mode, a local Ray of {args.num_cpus} CPUs) "
         f"runs `{args.config.name}` with {args.evaluations} evaluations while the load runs. The load starts once the archive "
-        f"holds {filled} cells ({start_view['evaluations_done']} maps evaluated) and was still `{end_view['status']}` at "
-        f"its end ({end_view['evaluations_done']} maps, {filled_after} cells). {args.clients} concurrent asyncio/httpx clients "
-        f"share {args.requests} GETs, alternately the whole archive (`/experiments/{{id}}/archive`) and one random filled "
-        f"cell (`/experiments/{{id}}/archive/{{cell}}`); the baseline is {args.baseline_requests} GETs by one client just "
-        "before, in the same process, against the same server. Latencies in ms, from request to full body.",
+        f"holds {filled} cells ({start_view['evaluations_done']} maps evaluated) and the experiment was still "
+        f"`{end_view['status']}` at its end ({end_view['evaluations_done']} maps, {filled_after} cells). In each phase "
+        f"{args.clients} concurrent asyncio/httpx clients share {args.requests} GETs, alternately the whole archive "
+        f"(`/experiments/{{id}}/archive`) and one random filled cell (`/experiments/{{id}}/archive/{{cell}}`): 'polling' "
+        f"clients wait {args.think_seconds:g} s after each answer, as a dashboard does; 'closed loop' clients send the next "
+        f"request at once. The baseline is {args.baseline_requests} GETs by one client just before, in the same process, "
+        "against the same server. Latencies in ms, from request to full body.",
         "",
-        "| endpoint | requests | p50 | p95 | p99 | 1-client p50 | 1-client p99 | p50 / 1-client p50 |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| phase | endpoint | requests | p50 | p95 | p99 | 1-client p50 | 1-client p99 | p50 / 1-client p50 |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         *rows,
         "",
-        f"All {args.requests} requests: p50 {everything[0]:.1f} ms, p95 {everything[1]:.1f} ms, p99 {everything[2]:.1f} ms; "
-        f"{args.requests / seconds:.0f} requests/s over {seconds:.1f} s; {len(errors)} failed connections. "
-        f"Target p99 < {TARGET_P99_MS:g} ms: {verdict}.",
+        *summaries,
         "",
-        *[f"- {error}" for error in errors[:10]],
+        *[f"- failed: {error}" for error in errors[:10]],
     ])  # fmt: skip
     print(report)
     if not args.no_write:
