@@ -1,5 +1,7 @@
-"""Validation runs (Table 3 of the paper) over HTTP and on the command line."""
+"""Validation runs (Table 3 of the paper) over HTTP and on the command line, on fresh or given instances."""
 
+import json
+import os
 import subprocess
 import sys
 import time
@@ -10,10 +12,23 @@ from fastapi.testclient import TestClient
 
 from api import create_app
 from conftest import REPO, SOLVER_DIR, shared_data, solver_binary
-from mapf import format_map
-from services import Settings
+from mapf import bfs_distances, format_map, parse_scen
+from services import Settings, ValidationRow, read_map_file, read_stored_scens, report_csv, report_text
 
 EMPTY = format_map(np.zeros((8, 8), dtype=bool))
+# A one-wide corridor of 6 cells: two agents that must swap ends cannot (PBS proves it,
+# EECBS searches until T); two agents walking the same way can.
+CORRIDOR = format_map(np.zeros((1, 6), dtype=bool))
+
+
+def _scen(pairs: list[tuple[int, int]], width: int = 6, height: int = 1) -> str:
+    """A .scen on the corridor: (start col, goal col) per agent, row 0."""
+    rows = [f"0\tcorridor.map\t{width}\t{height}\t{s}\t0\t{g}\t0\t{abs(s - g)}" for s, g in pairs]
+    return "version 1\n" + "\n".join(rows) + "\n"
+
+
+SWAP = _scen([(0, 5), (5, 0)])
+FOLLOW = _scen([(1, 5), (0, 4)])
 
 
 def _corridor() -> str:
@@ -42,8 +57,9 @@ def _request(**change):
     return request
 
 
-def test_validation_job_reports_per_map_and_algorithm(client):
-    response = client.post("/validations", json=_request())
+def _finished(client, request: dict) -> dict:
+    """Submit a validation and wait for it to end; its view."""
+    response = client.post("/validations", json=request)
     assert response.status_code == 201, response.text
     url = response.json()["url"]
     deadline = time.monotonic() + 300
@@ -51,15 +67,58 @@ def test_validation_job_reports_per_map_and_algorithm(client):
         assert time.monotonic() < deadline, view
         time.sleep(0.5)
     assert view["status"] == "done", view["error"]
+    return view
+
+
+def test_validation_job_reports_per_map_and_algorithm(client):
+    view = _finished(client, _request())
+    url = f"/validations/{view['id']}"
     assert view["runs_done"] == view["runs_total"] == 12 and view["progress"] == 1.0
     lines = {line["map"]: line for line in view["report"]}
     assert lines["empty"]["instances"] == 6 and lines["empty"]["solved_fraction"] == 1.0
+    assert lines["empty"]["solved_runs"] == 6 and lines["corridor"]["solved_runs"] < 6
+    for line in lines.values():
+        statuses = ("solved_runs", "timeout_runs", "no_solution_runs", "makespan_limit_runs", "failed_runs")
+        assert sum(line[status] for status in statuses) == line["instances"]
     assert lines["empty"]["mean_runtime"] < 5.0
     # Four agents in a one-lane corridor with one side pocket: PIBT cannot solve every instance.
     assert lines["corridor"]["solved_fraction"] < 1.0 and lines["corridor"]["failed_runs"] == 0
     csv = client.get(view["csv_url"]).text.splitlines()
     assert csv[0].startswith("map,algorithm,instances,solved_fraction") and len(csv) == 3
     assert "corridor" in client.get(f"{url}/report.txt").text
+
+
+def test_given_scens_run_instead_of_fresh_instances_and_statuses_are_counted(client):
+    """Each map runs exactly its scens (2 and 1 of them, not K = 200 fresh ones); PBS's
+    no_solution and EECBS's timeouts on the swap are counted as such."""
+    solver_binary("pbs"), solver_binary("eecbs")
+    view = _finished(client, {
+        "maps": [{"name": "swap", "map": CORRIDOR, "scens": [SWAP, SWAP]},
+                 {"name": "follow", "map": CORRIDOR, "scens": [FOLLOW]}],
+        "algorithms": [{"name": "pbs", "time_limit": 5}, {"name": "eecbs", "time_limit": 1}],
+    })  # fmt: skip
+    assert view["runs_total"] == view["runs_done"] == 6
+    lines = {(line["map"], line["algorithm"]): line for line in view["report"]}
+    swap_pbs, swap_eecbs = lines["swap", "pbs"], lines["swap", "eecbs"]
+    assert swap_pbs["instances"] == 2 and swap_pbs["no_solution_runs"] == 2 and swap_pbs["solved_runs"] == 0
+    assert swap_eecbs["timeout_runs"] == 2 and swap_eecbs["failed_runs"] == 0
+    assert swap_eecbs["mean_runtime"] == pytest.approx(1.0) and swap_pbs["mean_runtime"] == pytest.approx(5.0)
+    for algorithm in ("pbs", "eecbs"):
+        follow = lines["follow", algorithm]
+        assert follow["instances"] == 1 and follow["solved_runs"] == 1 and follow["solved_fraction"] == 1.0
+    text = client.get(f"/validations/{view['id']}/report.txt").text
+    assert "no_sol" in text and "timeout" in text
+
+
+def test_fewer_agents_run_the_first_ones_of_a_given_scen(client):
+    solver_binary("pbs")
+    view = _finished(client, {"maps": [{"map": CORRIDOR, "scens": [SWAP]}], "agents": 1,
+                              "algorithms": [{"name": "pbs", "time_limit": 5}]})  # fmt: skip
+    (line,) = view["report"]
+    assert line["solved_runs"] == 1  # agent 0 alone walks to the far end
+
+
+_OBSTACLE_MAP = format_map(np.array([[False, False, True], [False, False, False]]))
 
 
 @pytest.mark.parametrize(
@@ -70,6 +129,20 @@ def test_validation_job_reports_per_map_and_algorithm(client):
         ({"maps": [{"map": format_map(np.array([[False, True, False]]))}]}, ["body", "maps", 0, "map"]),
         ({"maps": [{"experiment_id": 1}]}, ["body", "maps", 0, "cell"]),
         ({"instances": 0}, ["body", "instances"]),
+        # Given scens: each must parse, fit its map and keep starts and goals distinct.
+        ({"maps": [{"map": CORRIDOR, "scens": ["version 1\nnot a scen line\n"]}]}, ["body", "maps", 0, "scens", 0]),
+        ({"maps": [{"map": CORRIDOR, "scens": [SWAP, "version 1\n"]}]}, ["body", "maps", 0, "scens", 1]),
+        ({"maps": [{"map": CORRIDOR, "scens": [_scen([(0, 9)])]}]}, ["body", "maps", 0, "scens", 0]),
+        ({"maps": [{"map": CORRIDOR, "scens": [_scen([(0, 5)], width=7)]}]}, ["body", "maps", 0, "scens", 0]),
+        ({"maps": [{"map": CORRIDOR, "scens": [_scen([(0, 5), (0, 4)])]}]}, ["body", "maps", 0, "scens", 0]),
+        ({"maps": [{"map": CORRIDOR, "scens": [_scen([(0, 5), (1, 5)])]}]}, ["body", "maps", 0, "scens", 0]),
+        ({"maps": [{"map": _OBSTACLE_MAP, "scens": [_scen([(2, 0)], width=3, height=2)]}]}, ["body", "maps", 0, "scens", 0]),
+        ({"maps": [{"experiment_id": 1, "cell": 0, "scens": [SWAP]}]}, ["body", "maps", 0, "scens"]),
+        ({"maps": [{"map": CORRIDOR, "scens": []}]}, ["body", "maps", 0, "scens"]),
+        ({"maps": [{"map": CORRIDOR, "scens": [SWAP] * 1001}]}, ["body", "maps", 0, "scens"]),
+        ({"maps": [{"map": CORRIDOR, "scens": [SWAP + "\n" * 200_000]}]}, ["body", "maps", 0, "scens", 0]),
+        ({"maps": [{"map": CORRIDOR, "scens": [SWAP]}], "agents": 3}, ["body", "agents"]),
+        ({"maps": [{"map": CORRIDOR, "scens": [SWAP]}, {"map": CORRIDOR}], "agents": None}, ["body", "agents"]),
     ],
 )
 def test_bad_validation_requests_get_422(client, change, location):
@@ -80,6 +153,88 @@ def test_bad_validation_requests_get_422(client, change, location):
 
 def test_unknown_validation_is_404(client):
     assert client.get("/validations/999").status_code == 404
+
+
+def test_stored_instances_of_a_released_map_are_read_exactly():
+    for path in (shared_data() / "qdmapper-released" / "PBS_EECBS" / "0_79.json",
+                 shared_data() / "qdmapper-released" / "PIBT_LTF" / "47_28.json"):  # fmt: skip
+        record = json.loads(path.read_text())
+        _, obstacles = read_map_file(path)
+        scens = read_stored_scens(path)
+        assert len(scens) == len(record["start"]) == 5
+        for text, start_ids, goal_ids in zip(scens, record["start"], record["goal"]):
+            entries = parse_scen(text)
+            assert [e.start for e in entries] == [divmod(cell, record["n_col"]) for cell in start_ids]
+            assert [e.goal for e in entries] == [divmod(cell, record["n_col"]) for cell in goal_ids]
+            assert {(e.height, e.width) for e in entries} == {(record["n_row"], record["n_col"])}
+            for entry in entries[:5]:  # the benchmark's octile length: between Chebyshev and 4-connected
+                steps = bfs_distances(obstacles, entry.start)[entry.goal]
+                chebyshev = max(abs(a - b) for a, b in zip(entry.start, entry.goal))
+                assert chebyshev <= entry.optimal_length <= steps
+                assert entry.bucket == int(entry.optimal_length // 4)
+    assert len(parse_scen(read_stored_scens(path)[0])) == 150
+
+
+def test_stored_instances_that_do_not_fit_their_map_are_refused(tmp_path):
+    record = json.loads((shared_data() / "qdmapper-released" / "PBS" / "7_79.json").read_text())
+    record["start"][1][3] = 32 * 32
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(record))
+    with pytest.raises(ValueError, match=r"`start\[1\]` has cell id 1024, outside the 32 x 32 map"):
+        read_stored_scens(path)
+    with pytest.raises(ValueError, match="stores no instances"):
+        read_stored_scens(tmp_path / "plain.map")
+
+
+def test_reports_stored_before_the_status_counts_still_read():
+    old = ValidationRow(map="m", algorithm="pbs", instances=5, solved_fraction=0.4, mean_success_rate=0.4,
+                        mean_runtime=12.0, failed_runs=0)  # fmt: skip
+    assert "      -" in report_text([old]).splitlines()[-1]
+    assert report_csv([old]).splitlines()[1] == "m,pbs,5,0.4,0.4,12.0,,,,,0"
+
+
+def _cli(*args: str, cwd=REPO) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "api.cli", "validate", *args], cwd=cwd, capture_output=True, text=True, timeout=600,
+        env={**os.environ, "QDMAPPER_SOLVER_DIR": str(SOLVER_DIR)},
+    )  # fmt: skip
+
+
+def test_cli_runs_the_stored_instances(tmp_path):
+    solver_binary("pbs")
+    released = shared_data() / "qdmapper-released" / "PBS_EECBS" / "6_30.json"
+    csv = tmp_path / "report.csv"
+    done = _cli(str(released), "--stored-instances", "--instances", "2", "--algorithm", "pbs:5", "--csv", str(csv),
+                "--data-dir", str(tmp_path))  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    header, line = csv.read_text().splitlines()
+    assert header.endswith("solved_runs,timeout_runs,no_solution_runs,makespan_limit_runs,failed_runs")
+    assert line.startswith("PBS_EECBS/6_30,pbs,2,")  # 2 stored instances of 50 agents, not 200 fresh ones
+    assert "no_sol" in done.stdout
+
+
+@pytest.mark.parametrize(
+    ("change", "args", "said"),
+    [
+        (lambda r: r["start"][0].__setitem__(1, r["start"][0][0]), [], "maps.0.scens.0: two agents share a start cell"),
+        (lambda r: r["goal"][2].append("x"), [], "`goal[2]` must be a list of integer cell ids"),
+        (lambda r: None, ["--instances", "6"], "stores only 5 instances"),
+        (lambda r: None, ["--agents", "51"], "agents: 51 agents, but a scen of maps[0] has only 50"),
+    ],
+)
+def test_cli_refuses_bad_stored_instances_with_exit_code_2(tmp_path, change, args, said):
+    record = json.loads((shared_data() / "qdmapper-released" / "PBS_EECBS" / "6_30.json").read_text())
+    change(record)
+    path = tmp_path / "6_30.json"
+    path.write_text(json.dumps(record))
+    done = _cli(str(path), "--stored-instances", "--algorithm", "pbs:5", *args, "--data-dir", str(tmp_path))
+    assert done.returncode == 2 and said in done.stderr, done.stderr[-2000:]
+    assert "Traceback" not in done.stderr
+
+
+def test_cli_without_agents_needs_stored_instances(tmp_path):
+    done = _cli(str(shared_data() / "qdmapper-released" / "PBS" / "7_79.json"), "--algorithm", "pbs:5")
+    assert done.returncode == 2 and "--agents is needed unless --stored-instances" in done.stderr
 
 
 def test_cli_validates_released_maps(tmp_path):
