@@ -24,4 +24,4 @@ measures:
   - {name: obstacles, low: 307.2, high: 716.8, bins: 20}
   - {name: agents, low: 10, high: 100, bins: 18}
 repair:
-  time_limit: 10
+  time_limit: 1

@@ -227,7 +227,10 @@ class MeasureSpec(_Strict):
 class RepairSpec(_Strict):
     """The map repair."""
 
-    time_limit: _Float = Field(10.0, gt=0, le=600, description="CP-SAT seconds per map")
+    # 1 s: the exact DP proves most NCA maps in milliseconds; what it cannot prove in a
+    # second CP-SAT rarely proves in ten (benchmarks/results/repair.md), so the best
+    # repair found stands with its gap instead of stalling a worker.
+    time_limit: _Float = Field(1.0, gt=0, le=600, description="seconds per map for the repair; past it the best found stands, with its gap")
 
 
 class ExperimentConfig(_Strict):

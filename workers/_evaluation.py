@@ -89,6 +89,7 @@ def evaluate_map(raw_map: np.ndarray, spec: EvaluationSpec, seed: int, agents: i
         "hamming": int(repair.hamming),
         "lower_bound": int(repair.lower_bound),
         "optimal": bool(repair.optimal),
+        "gap": int(repair.gap),
         "seconds": float(repair.seconds),
     }
     outcome.timings["repair"] = time.perf_counter() - clock

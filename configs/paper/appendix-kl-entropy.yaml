@@ -29,4 +29,4 @@ measures:
   - {name: tile_kl, low: 0.0, high: 1.5, bins: 80, reference: maze}
   - {name: tile_entropy, low: 0.0, high: 1.0, bins: 80}
 repair:
-  time_limit: 10
+  time_limit: 1

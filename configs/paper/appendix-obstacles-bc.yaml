@@ -31,4 +31,4 @@ measures:
   - {name: obstacles, low: 307, high: 717, bins: 80}
   - {name: penultimate_count_std, low: 0.0003, high: 0.0008, bins: 80}
 repair:
-  time_limit: 10
+  time_limit: 1

@@ -28,4 +28,4 @@ measures:
   - {name: obstacles, low: 307, high: 717, bins: 80}
   - {name: lambda2, low: 0.0, high: 0.0001, bins: 80}
 repair:
-  time_limit: 10
+  time_limit: 1

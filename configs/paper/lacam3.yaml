@@ -32,4 +32,4 @@ measures:
   # No LaCAM3 map was released, so its reference is not known; maze, as the search-based runs.
   - {name: tile_kl, low: 0.0, high: 1.0, bins: 80, reference: maze}
 repair:
-  time_limit: 10
+  time_limit: 1

@@ -32,4 +32,4 @@ measures:
   # No 64x64 map was released; the reference follows the algorithm's 32x32 run.
   - {name: tile_kl, low: 0.0, high: 1.0, bins: 80, reference: maze}
 repair:
-  time_limit: 10
+  time_limit: 1

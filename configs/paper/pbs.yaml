@@ -31,4 +31,4 @@ measures:
   # as the authors' CBS, EECBS, PBS and EECBS-vs-PBS archives.
   - {name: tile_kl, low: 0.0, high: 1.0, bins: 80, reference: maze}
 repair:
-  time_limit: 10
+  time_limit: 1

@@ -33,4 +33,4 @@ measures:
   # reference, as their PIBT, LTF and PIBT-vs-LTF archives.
   - {name: tile_kl, low: 0.0, high: 1.0, bins: 80, reference: all-mapf}
 repair:
-  time_limit: 10
+  time_limit: 1

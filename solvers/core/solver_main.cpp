@@ -56,7 +56,7 @@ void self_validate(const Instance& instance, SolverResult& result) {
 }  // namespace
 
 int run_solver(int argc, char** argv, const std::string& name, const FlagDeclarer& declare_flags,
-               const SolveFunction& solve) {
+               const SolveFunction& solve, const FlagChecker& check_flags) {
   ArgParser parser(name);
   parser.add_string("path-format", "xy",
                     "paths in the output: xy (readable [x, y] lists) or moves (compact)");
@@ -65,7 +65,10 @@ int run_solver(int argc, char** argv, const std::string& name, const FlagDeclare
   try {
     if (declare_flags) declare_flags(parser);
     options = parser.parse(argc, argv);
-    if (!parser.help_requested()) path_format = parse_path_format(parser.get_string("path-format"));
+    if (!parser.help_requested()) {
+      path_format = parse_path_format(parser.get_string("path-format"));
+      if (check_flags) check_flags(options, parser);
+    }
   } catch (const std::exception& e) {
     std::cerr << name << ": " << e.what() << "\n" << parser.usage();
     return kExitUsage;
