@@ -9,7 +9,7 @@ STAMP := $(BUILD)/.python-installed
 logged = echo "$(1) (log: $(BUILD)/$(2).log)"; mkdir -p $(BUILD); { $(3); } > $(BUILD)/$(2).log 2>&1 || \
 	{ tail -n 40 $(BUILD)/$(2).log; echo "failed: $(1) (whole log: $(BUILD)/$(2).log)"; exit 1; }
 
-.PHONY: all install solvers browser run serve test bench clean
+.PHONY: all install solvers browser run serve test lint bench clean
 
 all: install solvers
 
@@ -52,6 +52,11 @@ browser:
 
 test: install solvers browser
 	$(PYTHON) -m pytest -q
+
+# Lint and import order (ruff, settings in pyproject.toml); C++ layout (clang-format, .clang-format).
+lint: install
+	$(PYTHON) -m ruff check .
+	clang-format --dry-run -Werror $$(git ls-files 'solvers/*.cpp' 'solvers/*.hpp')
 
 bench: install solvers
 	$(PYTHON) benchmarks/bench_quick.py
