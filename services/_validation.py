@@ -111,6 +111,8 @@ def _checked_scen(text: str, obstacles: np.ndarray, index: int) -> int:
         raise problem(str(error)) from error
     if not entries:
         raise problem("the scen has no agents")
+    if len(entries) > MAX_AGENTS:
+        raise problem(f"the scen has {len(entries)} agents; at most {MAX_AGENTS}")
     height, width = obstacles.shape
     for number, entry in enumerate(entries, start=1):
         if (entry.height, entry.width) != (height, width):

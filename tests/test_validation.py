@@ -151,6 +151,15 @@ def test_bad_validation_requests_get_422(client, change, location):
     assert location in [error["loc"] for error in response.json()["detail"]]
 
 
+def test_a_scen_with_more_agents_than_the_limit_is_refused(client):
+    rows = "".join(f"0\tm\t128\t128\t{i % 128}\t{i // 128}\t{i % 128}\t{i // 128 + 64}\t64\n" for i in range(2049))
+    request = _request(maps=[{"map": format_map(np.zeros((128, 128), dtype=bool)), "scens": ["version 1\n" + rows]}])
+    response = client.post("/validations", json=request)
+    assert response.status_code == 422, response.text
+    (error,) = response.json()["detail"]
+    assert error["loc"] == ["body", "maps", 0, "scens", 0] and "2049 agents; at most 2048" in error["msg"]
+
+
 def test_unknown_validation_is_404(client):
     assert client.get("/validations/999").status_code == 404
 
