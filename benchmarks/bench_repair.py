@@ -44,6 +44,7 @@ sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
 from _machine import cpu_model  # noqa: E402
+
 from services.generator import NCAGenerator, seed_map  # noqa: E402
 from workers.repair import repair_map  # noqa: E402
 from workers.repair._greedy import greedy_choice  # noqa: E402

@@ -4,7 +4,6 @@ from __future__ import annotations
 import itertools
 import json
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,10 +13,8 @@ from scipy import ndimage
 from conftest import shared_data
 from workers.repair import RepairError, RepairResult, repair_map
 from workers.repair._greedy import greedy_choice
-from workers.repair._problem import (ContractedGraph, candidates, cost_of, count_bounds,
-                                     realize)
+from workers.repair._problem import ContractedGraph, candidates, cost_of, count_bounds, realize
 from workers.repair._steiner import SteinerTimeout, solve_steiner
-
 
 
 # ----------------------------------------------------------------------------- helpers

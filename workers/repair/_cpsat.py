@@ -4,8 +4,9 @@ One Boolean per candidate node (region kept / obstacle cell opened). A root regi
 one unit of flow to every other chosen node along arcs between chosen nodes. The root is
 the largest region that every optimum keeps when there is one (``Candidates.fixed``);
 otherwise a root variable per region, with the root the lowest-index chosen region
-(symmetry breaking, through a chain of "a lower region is chosen" literals). Opened cells need two chosen neighbours (inner nodes of a minimal
-tree). The objective is J (``_problem``). The greedy choice is given as a complete hint.
+(symmetry breaking, through a chain of "a lower region is chosen" literals). Opened
+cells need two chosen neighbours (inner nodes of a minimal tree). The objective is J
+(``_problem``). The greedy choice is given as a complete hint.
 """
 from __future__ import annotations
 

@@ -33,7 +33,6 @@ from scipy import ndimage
 
 from ._result import RepairError
 
-
 UNREACHABLE = 1 << 30
 
 

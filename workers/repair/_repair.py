@@ -7,8 +7,7 @@ import numpy as np
 
 from ._cpsat import solve_cpsat
 from ._greedy import greedy_choice, grow_from
-from ._problem import (Candidates, ContractedGraph, candidates, cost_of, count_bounds,
-                       invalid_reason, realize)
+from ._problem import Candidates, ContractedGraph, candidates, cost_of, count_bounds, invalid_reason, realize
 from ._result import RepairError, RepairResult
 from ._steiner import SteinerTimeout, solve_steiner, steiner_work
 
