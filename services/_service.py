@@ -151,10 +151,10 @@ class Coordinator:
         self.experiment(experiment_id)
         return self.store.archive(experiment_id)
 
-    def no_solution_runs(self, experiment_id: int) -> dict[int, dict[str, int]]:
-        """For each elite (by evaluation id), how many of its runs each algorithm reported as ``no_solution``."""
+    def no_solution_runs(self, experiment_id: int, evaluation_id: int | None = None) -> dict[int, dict[str, int]]:
+        """For each elite (by evaluation id; or one), how many of its runs each algorithm reported as ``no_solution``."""
         self.experiment(experiment_id)
-        return self.store.no_solution_runs(experiment_id)
+        return self.store.no_solution_runs(experiment_id, evaluation_id)
 
     def elite(self, experiment_id: int, cell_index: int) -> tuple[ArchiveCellRow, EvaluationRow]:
         """One archive cell and its evaluation; NotFoundError when empty."""

@@ -280,14 +280,17 @@ class Store:
             )
             return {row.batch_index: row for row in rows}
 
-    def no_solution_runs(self, experiment_id: int) -> dict[int, dict[str, int]]:
-        """Per elite evaluation of an experiment's archive, the count of ``no_solution`` runs per algorithm (one query)."""
+    def no_solution_runs(self, experiment_id: int, evaluation_id: int | None = None) -> dict[int, dict[str, int]]:
+        """Per elite evaluation of an experiment's archive (or just ``evaluation_id``), the count of
+        ``no_solution`` runs per algorithm (one query)."""
         query = (
             select(RunRow.evaluation_id, RunRow.algorithm, func.count())
             .join(ArchiveCellRow, ArchiveCellRow.evaluation_id == RunRow.evaluation_id)
             .where(ArchiveCellRow.experiment_id == experiment_id, RunRow.status == RunStatus.NO_SOLUTION)
             .group_by(RunRow.evaluation_id, RunRow.algorithm)
         )
+        if evaluation_id is not None:
+            query = query.where(RunRow.evaluation_id == evaluation_id)
         counts: dict[int, dict[str, int]] = {}
         with self.session() as session:
             for evaluation_id, algorithm, count in session.execute(query):

@@ -129,3 +129,10 @@ def test_a_worker_run_is_stored_whole_with_its_enum_status_and_startup(tmp_path)
     stored, failed = store.runs(evaluation_id)
     assert stored.status is RunStatus.MAKESPAN_LIMIT and stored.startup_cpu_seconds == 1.75 and stored.counters == {"steps": 512}
     assert failed.status is RunStatus.FAILED and failed.system_failure and failed.reason == "lost task: worker died"
+
+
+def test_no_solution_runs_of_one_elite(tmp_path):
+    store, experiment_id = _filled_store(tmp_path)
+    by_cell = {cell.cell_index: evaluation.id for cell, evaluation in store.archive(experiment_id)}
+    assert store.no_solution_runs(experiment_id, by_cell[11]) == {by_cell[11]: {"pbs": 2}}
+    assert store.no_solution_runs(experiment_id, by_cell[10]) == {}

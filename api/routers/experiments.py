@@ -82,7 +82,7 @@ def elite(experiment_id: ExperimentId, cell_index: CellIndex, coordinator: Coord
     count = len(evaluation.scens)
     runs = [RunOut(**{k: getattr(r, k) for k in RunOut.model_fields}) for r in coordinator.runs(evaluation)]
     return EliteOut(
-        **_cell_out(experiment_id, cell, evaluation, coordinator.no_solution_runs(experiment_id)),
+        **_cell_out(experiment_id, cell, evaluation, coordinator.no_solution_runs(experiment_id, evaluation.id)),
         map=evaluation.repaired_map,
         raw_map=evaluation.raw_map,
         repair=evaluation.repair,
