@@ -68,8 +68,10 @@ def ray_cluster():
     """One local Ray for the whole test session, shut down at the end (never `ray stop`)."""
     import ray
 
+    from services._cluster import start_local_ray
+
     if not ray.is_initialized():
-        ray.init(address="local", num_cpus=2, include_dashboard=False, object_store_memory=256 * 1024**2, log_to_driver=False)
+        start_local_ray(2)  # as a coordinator starts it: loopback only, token on, stopped at exit
     yield ray
     ray.shutdown()
 
