@@ -29,7 +29,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks._machine import cpu_model  # noqa: E402
-from services import AlgorithmRegistry, BUILTIN_ALGORITHMS, Coordinator, ExperimentConfig, Settings, build_evaluation_spec, load_config  # noqa: E402
+from services import BUILTIN_ALGORITHMS, AlgorithmRegistry, Coordinator, ExperimentConfig, Settings, build_evaluation_spec, load_config  # noqa: E402
 from services._cluster import DriverFlags  # noqa: E402
 from services._reaper import descendants, reap, start_ticks  # noqa: E402
 from services.generator import NCAGenerator, seed_map  # noqa: E402
@@ -196,7 +196,8 @@ def main() -> None:
     loads.append(os.getloadavg()[0])
 
     git = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    command = f"python benchmarks/bench_scaling.py --config {args.config} --evaluations {args.evaluations} --rounds {args.rounds} --cost-maps {args.cost_maps}"
+    command = (f"python benchmarks/bench_scaling.py --config {args.config} --evaluations {args.evaluations} "
+               f"--rounds {args.rounds} --cost-maps {args.cost_maps}")
     lines = [
         "# How it scales",
         "",
@@ -214,8 +215,9 @@ def main() -> None:
     ]
     for name, shape_runs in runs.items():
         for round_index, run in enumerate(shape_runs, 1):
+            per_node = " / ".join(map(str, run["per_node"]))
             lines.append(f"| {name} | {round_index} | {run['status']} | {run['maps']} | {run['seconds']:.1f} | "
-                         f"{run['maps_per_core_second']:.3f} | {run['utilisation']:.0%} | {' / '.join(map(str, run['per_node']))} |")  # fmt: skip
+                         f"{run['maps_per_core_second']:.3f} | {run['utilisation']:.0%} | {per_node} |")  # fmt: skip
     ratio = float(np.median(ratios))
     lines += [
         "",
