@@ -5,6 +5,7 @@ import datetime
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,6 +49,8 @@ class Study:
     # released file -> the paper's Table 3 row (the paper names its maps (a)-(d), not files).
     paper: dict[str, PaperRow]
     mapping_note: str = ""
+    # Solvers registered for this study only (solvers-file entries; program[0] is a binary in the solver dir).
+    solvers: tuple[dict, ...] = ()
 
 
 _SEARCH_T = 20.0
@@ -92,6 +95,12 @@ STUDIES = {
     ),
     "cbs": Study(("CBS",), ({"name": "cbs", "time_limit": _SEARCH_T},), 50, {}),
     "eecbs": Study(("EECBS",), ({"name": "eecbs", "time_limit": _SEARCH_T},), 50, {}),
+    # The authors' one-algorithm EECBS run used w = 1.2 (the paper says 1.5, the registry's eecbs).
+    "eecbs-w1.2": Study(
+        ("EECBS",), ({"name": "eecbs-w1.2", "time_limit": _SEARCH_T},), 50, {},
+        solvers=({"name": "eecbs-w1.2", "program": ["eecbs", "--suboptimality", "1.2"], "metric": "runtime",
+                  "description": "EECBS with w = 1.2, as the authors' one-algorithm run"},),
+    ),  # fmt: skip
     "pbs": Study(("PBS",), ({"name": "pbs", "time_limit": _SEARCH_T},), 50, {}),
     "pibt": Study(("PIBT",), ({"name": "pibt", "time_limit": _SEARCH_T, "makespan_limit": 1000},), 150, {}),
     "ltf": Study(("LTF",), (_LTF,), 150, {}),
@@ -166,6 +175,19 @@ def set_totals(rows: list[ValidationRow]) -> str:
     return "\n".join(lines)
 
 
+def _solvers_file(study: Study, folder: Path) -> Path | None:
+    """A solvers file registering the study's own solvers (binaries of the solver dir), or None."""
+    if not study.solvers:
+        return None
+    import yaml
+
+    solver_dir = Settings.from_env().solver_dir.resolve()
+    entries = [{**entry, "program": [str(solver_dir / entry["program"][0]), *entry["program"][1:]]} for entry in study.solvers]
+    path = folder / "solvers.yaml"
+    path.write_text(yaml.safe_dump({"solvers": entries}))
+    return path
+
+
 def _commit() -> str:
     done = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True)
     return done.stdout.strip() or "unknown"
@@ -193,11 +215,13 @@ def main() -> None:
             sources.append(source)
     fresh = {} if args.fresh is None else {"instances": args.fresh, "agents": study.agents}
     request = ValidationRequest(maps=sources, algorithms=list(study.algorithms), **fresh)
-    coordinator = Coordinator(Settings.from_env(ltf_weights=args.ltf_weights))
-    load_before = os.getloadavg()[0]
-    start = time.perf_counter()
-    rows = coordinator.validate_in_process(request)
-    seconds = time.perf_counter() - start
+    with tempfile.TemporaryDirectory(prefix="qdm-validate-") as folder:
+        settings = Settings.from_env(ltf_weights=args.ltf_weights, solvers_file=_solvers_file(study, Path(folder)))
+        coordinator = Coordinator(settings)
+        load_before = os.getloadavg()[0]
+        start = time.perf_counter()
+        rows = coordinator.validate_in_process(request)
+        seconds = time.perf_counter() - start
     command = "python benchmarks/validate_released.py " + " ".join(sys.argv[1:])
     algorithms = ", ".join(
         f"{a['name']} (T = {a['time_limit']:g} s" + (f", M = {a['makespan_limit']})" if "makespan_limit" in a else ")")
