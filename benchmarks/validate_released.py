@@ -107,6 +107,9 @@ STUDIES = {
 }
 
 
+_STATUS_FIELDS = ("solved_runs", "timeout_runs", "no_solution_runs", "makespan_limit_runs", "failed_runs")
+
+
 def _percent(value: float | None) -> str:
     return "-" if value is None else f"{100 * value:.1f} %"
 
@@ -136,10 +139,7 @@ def summary_table(study: Study, rows: list[ValidationRow], paths: dict[str, Path
     for row in rows:
         file = row.map.split("/")[-1]
         paper = study.paper.get(file)
-        counts = " / ".join(
-            str(getattr(row, field))
-            for field in ("solved_runs", "timeout_runs", "no_solution_runs", "makespan_limit_runs", "failed_runs")
-        )
+        counts = " / ".join(str(getattr(row, field)) for field in _STATUS_FIELDS)
         lines.append(
             f"| {row.map} | {paper.label if paper else '-'} | {row.algorithm} | {counts} (of {row.instances}) | "
             f"{_percent(row.solved_fraction)} | {_percent(row.mean_success_rate)} | {_seconds(row.mean_runtime)} | "
@@ -160,17 +160,12 @@ def set_totals(rows: list[ValidationRow]) -> str:
     ]
     for (name, algorithm), group in groups.items():
         runs = sum(r.instances for r in group)
-
-        def total(field: str) -> int:
-            return sum(getattr(r, field) for r in group)
-
-        def mean(field: str) -> float:
-            return sum(getattr(r, field) * r.instances for r in group) / runs
-
+        totals = [sum(getattr(r, field) for r in group) for field in _STATUS_FIELDS]
+        means = [sum(getattr(r, field) * r.instances for r in group) / runs
+                 for field in ("solved_fraction", "mean_success_rate", "mean_runtime")]  # fmt: skip
         lines.append(
-            f"| {name} | {algorithm} | {runs} | {total('solved_runs')} | {total('timeout_runs')} | "
-            f"{total('no_solution_runs')} | {total('makespan_limit_runs')} | {total('failed_runs')} | "
-            f"{_percent(mean('solved_fraction'))} | {_percent(mean('mean_success_rate'))} | {_seconds(mean('mean_runtime'))} |"
+            f"| {name} | {algorithm} | {runs} | " + " | ".join(map(str, totals)) + " | "
+            f"{_percent(means[0])} | {_percent(means[1])} | {_seconds(means[2])} |"
         )
     return "\n".join(lines)
 
