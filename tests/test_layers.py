@@ -54,3 +54,9 @@ def test_a_worker_loads_neither_the_database_nor_the_api():
     done = subprocess.run([sys.executable, "-c", probe], cwd=REPO, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[]", done.stdout
+
+
+def test_imports_are_absolute():
+    relative = [str(path.relative_to(REPO)) for folder in FOLDERS.values() for path in sorted(folder.rglob("*.py"))
+                if any(isinstance(node, ast.ImportFrom) and node.level for node in ast.walk(ast.parse(path.read_text())))]  # fmt: skip
+    assert not relative, relative

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from ortools.sat.python import cp_model
 
-from ._problem import Candidates, Choice, CountBounds
+from workers.repair._problem import Candidates, Choice, CountBounds
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ._problem import Choice, ContractedGraph, CountBounds, cost_of, peel_dead_ends
+from workers.repair._problem import Choice, ContractedGraph, CountBounds, cost_of, peel_dead_ends
 
 
 def greedy_choice(graph: ContractedGraph, bounds: CountBounds, n_roots: int = 3) -> Choice:

@@ -31,7 +31,7 @@ import numba
 import numpy as np
 from scipy import ndimage
 
-from ._result import RepairError
+from workers.repair._result import RepairError
 
 UNREACHABLE = 1 << 30
 

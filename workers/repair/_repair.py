@@ -5,11 +5,11 @@ import time
 
 import numpy as np
 
-from ._cpsat import solve_cpsat
-from ._greedy import greedy_choice, grow_from
-from ._problem import Candidates, ContractedGraph, candidates, cost_of, count_bounds, invalid_reason, realize
-from ._result import RepairError, RepairResult
-from ._steiner import SteinerTimeout, solve_steiner, steiner_work
+from workers.repair._cpsat import solve_cpsat
+from workers.repair._greedy import greedy_choice, grow_from
+from workers.repair._problem import Candidates, ContractedGraph, candidates, cost_of, count_bounds, invalid_reason, realize
+from workers.repair._result import RepairError, RepairResult
+from workers.repair._steiner import SteinerTimeout, solve_steiner, steiner_work
 
 #: DP element-operation budget (about 1.5 s on one core); larger problems go to CP-SAT.
 DEFAULT_STEINER_WORK = 1.5e9

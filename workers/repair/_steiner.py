@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from ._problem import Candidates, Choice, CountBounds, neighbour_lists
+from workers.repair._problem import Candidates, Choice, CountBounds, neighbour_lists
 
 #: Largest DP table kept in memory (bytes); a problem above it is not run exactly.
 MAX_TABLE_BYTES = 256 << 20
