@@ -172,8 +172,8 @@ def _validation_map(path: Path, stored: bool, instances: int | None) -> dict:
         source = {"name": name, "map": format_map(obstacles)}
         if stored:
             scens = read_stored_scens(path)
-            if instances is not None and instances > len(scens):
-                raise UsageError(f"--instances {instances}: {path} stores only {len(scens)} instances")
+            if instances is not None and not 1 <= instances <= len(scens):
+                raise UsageError(f"--instances {instances}: {path} stores {len(scens)} instances; give 1 to {len(scens)}")
             source["scens"] = list(scens[:instances])
     except (OSError, ValueError, KeyError) as error:
         raise UsageError(f"cannot read map {path}: {error}") from error

@@ -227,7 +227,8 @@ def test_cli_runs_the_stored_instances(tmp_path):
     [
         (lambda r: r["start"][0].__setitem__(1, r["start"][0][0]), [], "maps.0.scens.0: two agents share a start cell"),
         (lambda r: r["goal"][2].append("x"), [], "`goal[2]` must be a list of integer cell ids"),
-        (lambda r: None, ["--instances", "6"], "stores only 5 instances"),
+        (lambda r: None, ["--instances", "6"], "stores 5 instances; give 1 to 5"),
+        (lambda r: None, ["--instances", "-1"], "stores 5 instances; give 1 to 5"),
         (lambda r: None, ["--agents", "51"], "agents: 51 agents, but a scen of maps[0] has only 50"),
     ],
 )
