@@ -11,7 +11,7 @@ from services._queue import ClusterLoad, ExperimentQueue
 from services._search import ArchiveStats, ClippingSummary, MapSearch, archive_cells, clipping_summary
 from services._service import ConfigProblem, Coordinator, NotFoundError
 from services._settings import Settings
-from services._storage import ExperimentStatus, JobStatus, Store
+from services._storage import JobStatus, Store
 from services._validation import (
     MapSource,
     ValidationRequest,
@@ -39,7 +39,6 @@ __all__ = [
     "ClusterLoad",
     "ExperimentQueue",
     "ExperimentRunner",
-    "ExperimentStatus",
     "JobStatus",
     "MapMeasurement",
     "MapMeasurer",

@@ -18,7 +18,7 @@ from services._cluster import ensure_ray
 from services._config import ExperimentConfig
 from services._search import MapSearch
 from services._settings import Settings
-from services._storage import ArchiveCellRow, EvaluationRow, ExperimentStatus, RunRow, Store, utcnow
+from services._storage import ArchiveCellRow, EvaluationRow, JobStatus, RunRow, Store, utcnow
 from services.generator import NCAGenerator, seed_map
 from workers import EvaluationOutcome, EvaluationSpec, MetricSpec, ObjectiveRule, evaluate_map_on_node
 from workers.measures import MazeReference, MeasureSet, TileReference
@@ -207,7 +207,7 @@ class ExperimentRunner:
         should_stop: Callable[[], bool] = lambda: False,
         finalize: Callable[[int], None] | None = None,
         report_load: Callable[[int], None] = lambda in_flight: None,
-    ) -> ExperimentStatus:
+    ) -> JobStatus:
         """Run (or resume) an experiment until done, cancelled, failed or asked to stop.
 
         On ``should_stop`` the experiment goes back to the queue, to be resumed later.
@@ -217,23 +217,23 @@ class ExperimentRunner:
         """
         try:
             status = self._run(experiment_id, should_stop, report_load)
-            if finalize is not None and status in (ExperimentStatus.DONE, ExperimentStatus.CANCELLED):
+            if finalize is not None and status in (JobStatus.DONE, JobStatus.CANCELLED):
                 finalize(experiment_id)
         except Exception as error:  # noqa: BLE001 - any failure is recorded, the service lives on
             _LOG.exception("experiment %d failed", experiment_id)
             self.store.update_experiment(
-                experiment_id, status=ExperimentStatus.FAILED, error=f"{type(error).__name__}: {error}", finished_at=utcnow()
+                experiment_id, status=JobStatus.FAILED, error=f"{type(error).__name__}: {error}", finished_at=utcnow()
             )
-            return ExperimentStatus.FAILED
+            return JobStatus.FAILED
         finally:
             report_load(0)
         values = {"status": status}
-        if status is not ExperimentStatus.QUEUED:
+        if status is not JobStatus.QUEUED:
             values["finished_at"] = utcnow()
         self.store.update_experiment(experiment_id, **values)
         return status
 
-    def _run(self, experiment_id: int, should_stop: Callable[[], bool], report_load: Callable[[int], None]) -> ExperimentStatus:
+    def _run(self, experiment_id: int, should_stop: Callable[[], bool], report_load: Callable[[int], None]) -> JobStatus:
         row = self.store.experiment(experiment_id)
         config = ExperimentConfig.model_validate(row.config)
         generator = NCAGenerator(config.generator.iterations, config.generator.hidden_channels)
@@ -293,12 +293,12 @@ class ExperimentRunner:
                     self._log_progress(experiment_id, search, rounds)
             report_load(len(pending))
             if not batches:
-                return ExperimentStatus.DONE
+                return JobStatus.DONE
             if self._cancel_requested(experiment_id) or should_stop():
                 for ref in pending:
                     # Not force: the task is interrupted and kills its solver's process group.
                     ray.cancel(ref)
-                return ExperimentStatus.CANCELLED if self._cancel_requested(experiment_id) else ExperimentStatus.QUEUED
+                return JobStatus.CANCELLED if self._cancel_requested(experiment_id) else JobStatus.QUEUED
             for ref, outcome in _finished(list(pending)):
                 batch, j, attempt = pending.pop(ref)
                 if isinstance(outcome, str):

@@ -58,7 +58,6 @@ class JobStatus(str, Enum):
     CANCELLED = "cancelled"
 
 
-ExperimentStatus = JobStatus  # the name the experiment code uses
 
 
 def _status_column(enum_type: type[Enum] = JobStatus, **options):
