@@ -241,11 +241,22 @@ def test_a_lost_task_in_a_validation_is_a_failed_run(tmp_path, ray_cluster):
     assert line.failed_runs == 1 and line.solved_fraction == 0.0
 
 
+class _OneCpuLarger(ClusterLoad):
+    """The test's Ray seen one CPU larger: one experiment's two-map rounds can never fill it.
+
+    On the real 2-CPU Ray a round leaves a CPU idle only in its tail, for milliseconds on
+    these tiny maps, which a loaded machine may never show the queue.
+    """
+
+    def has_room(self, cpus: float, now: float) -> bool:
+        return super().has_room(cpus + 1, now)
+
+
 def test_experiments_share_a_cluster_one_cannot_fill(tmp_path, ray_cluster):
     solver_binary("pibt")
     coordinator = Coordinator(Settings(data_dir=tmp_path / "data", solver_dir=SOLVER_DIR))
     # Start the next experiment as soon as a CPU is idle (by default after 2 s idle).
-    coordinator.queue = ExperimentQueue(coordinator.store, coordinator.runner, load=ClusterLoad(idle_seconds=0.0))
+    coordinator.queue = ExperimentQueue(coordinator.store, coordinator.runner, load=_OneCpuLarger(idle_seconds=0.0))
     # One emitter of two maps: one experiment leaves a CPU idle at every round's tail. (Ten
     # maps: the eleventh goes to CP-SAT, whose wall-clock limit is not reproducible.)
     small = tiny_config(evaluations=10, search={"evaluations": 10, "emitters": 1, "batch_size": 2})
