@@ -1,6 +1,6 @@
 """Metrics (runtime, RSR, work) and realizations (single, difference, rank): each an object, registered once."""
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -103,34 +103,37 @@ class MetricSpec:
 
 @dataclass(frozen=True)
 class MetricKind:
-    """One metric: its per-run value, its upper bound, which way is hard, and how it is shown."""
+    """One metric: its per-run value and upper bound under a spec's limits, which way is hard, how it is shown."""
 
     name: str
     larger_is_harder: bool
     unit: str
+    run_value: Callable[[RunResult, "MetricSpec"], float]
+    bound: Callable[["MetricSpec", int], float]
 
     def value(self, run: RunResult, spec: MetricSpec) -> float:
         """The metric of one run under ``spec``'s limits."""
-        if self.name == "runtime":
-            return runtime_value(run, spec.time_limit, spec.anytime)
-        if self.name == "work":
-            return work_value(run, spec.work_limit)
-        return rsr_value(run, spec.makespan_limit)
+        return self.run_value(run, spec)
 
     def upper(self, spec: MetricSpec, num_agents: int) -> float:
         """The largest value the metric takes."""
-        if self.name == "runtime":
-            return float(spec.time_limit)
-        if self.name == "work":
-            return float(spec.work_limit)
-        return rsr_constant(num_agents, spec.makespan_limit)
+        return self.bound(spec, num_agents)
 
 
 METRICS: dict[str, MetricKind] = {
-    "runtime": MetricKind("runtime", True, "CPU seconds (capped)"),
-    "rsr": MetricKind("rsr", False, "success rate"),
-    "work": MetricKind("work", True, "work (capped)"),
-}
+    kind.name: kind
+    for kind in (
+        MetricKind("runtime", True, "CPU seconds (capped)",
+                   lambda run, spec: runtime_value(run, spec.time_limit, spec.anytime),
+                   lambda spec, _agents: float(spec.time_limit)),
+        MetricKind("rsr", False, "success rate",
+                   lambda run, spec: rsr_value(run, spec.makespan_limit),
+                   lambda spec, agents: rsr_constant(agents, spec.makespan_limit)),
+        MetricKind("work", True, "work (capped)",
+                   lambda run, spec: work_value(run, spec.work_limit),
+                   lambda spec, _agents: float(spec.work_limit)),
+    )
+}  # fmt: skip
 Metric = Literal[tuple(METRICS)]  # type: ignore[valid-type]
 Direction = Literal["hard", "easy"]
 
