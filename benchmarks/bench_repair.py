@@ -13,6 +13,12 @@ Map families (all seeded):
             and 0.5 as in the paper and quick configs, at 32x32 and 64x64. Many such
             maps are all free or all obstacles: the "non-trivial" line of a family keeps
             only the maps whose repair needs more than the count bounds' trivial bound.
+            The paper configs (configs/paper/*.yaml) use these generator settings,
+            sigma0 0.2 and 32x32 or 64x64 maps: nca32-s0.2 and nca64-s0.2 are their
+            first-iteration outputs.
+Reproducibility: every map is repaired a second time right after the first and the two
+results compared (map, Hamming distance, bound, method); "wall-capped" counts repairs
+that the wall-clock safety cap, not their work budget, stopped.
 Baselines, in the same process on the same maps: the greedy repair alone, and with
 ``--baseline COMMIT`` the whole repair of an earlier commit (its workers/repair read with
 ``git show`` into a temporary package), given the same time limit.
@@ -128,11 +134,16 @@ def run_family(name: str, maps: list[np.ndarray], bounds: tuple[int, int],
     for i, obst in enumerate(maps):
         g_ham, g_sec = greedy_baseline(obst, bounds)
         res = repair_map(obst, bounds, time_limit=time_limit, seed=0)
+        again = repair_map(obst, bounds, time_limit=time_limit, seed=0)
         _, regions = ndimage.label(~obst)
         row = dict(regions=regions, hamming=res.hamming, lb=res.lower_bound,
                    optimal=res.optimal, seconds=res.seconds, method=res.method,
                    greedy=g_ham, greedy_seconds=g_sec,
-                   trivial=res.hamming == trivial_bound(obst, bounds))
+                   trivial=res.hamming == trivial_bound(obst, bounds),
+                   capped=getattr(res, "wall_capped", False),
+                   repeated=(res.method, res.hamming, res.lower_bound)
+                   == (again.method, again.hamming, again.lower_bound)
+                   and bool(np.array_equal(res.obstacles, again.obstacles)))
         if baseline is not None:
             base = baseline(obst, bounds, time_limit=time_limit, seed=0)
             row.update(base_seconds=base.seconds, base_optimal=base.optimal,
@@ -163,6 +174,7 @@ def summarize(name: str, rows: list[dict], bounds: tuple[int, int]) -> dict:
         better=int((ham < gre).sum()), equal=int((ham == gre).sum()),
         greedy_median=float(np.median([r["greedy_seconds"] for r in rows])),
         methods=", ".join(f"{k} {v}" for k, v in sorted(methods.items())),
+        repeated=int(sum(r["repeated"] for r in rows)), capped=int(sum(r["capped"] for r in rows)),
         baseline=_baseline_summary(rows, sec, ham) if "base_seconds" in rows[0] else None)
 
 
@@ -171,6 +183,7 @@ def _baseline_summary(rows: list[dict], sec: np.ndarray, ham: np.ndarray) -> dic
     return dict(median=float(np.median(base)), p99=float(np.quantile(base, 0.99)),
                 max=float(base.max()), ratio=float(base.sum() / sec.sum()),
                 optimal=float(np.mean([r["base_optimal"] for r in rows])),
+                repeated=int(sum(r["base_repeated"] for r in rows)),
                 hamming=float(np.mean([r["base_hamming"] for r in rows])),
                 better=int((ham < np.array([r["base_hamming"] for r in rows])).sum()),
                 worse=int((ham > np.array([r["base_hamming"] for r in rows])).sum()))
@@ -192,8 +205,9 @@ def write_report(summaries: list[dict], command: str, time_limit: float,
         "",
         "| family | maps | bounds | regions median | time median / p90 / p99 / max (s) | "
         "mean (s) | proved optimal | mean / max gap to bound | mean hamming (greedy) | "
-        "better / equal vs greedy | greedy median (s) | methods |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "better / equal vs greedy | greedy median (s) | methods | repeated identically | "
+        "wall-capped |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in summaries:
         lines.append(
@@ -201,7 +215,8 @@ def write_report(summaries: list[dict], command: str, time_limit: float,
             f"{s['median']:.3f} / {s['p90']:.3f} / {s['p99']:.3f} / {s['max']:.3f} | "
             f"{s['mean']:.3f} | {s['optimal']:.0%} | {s['gap']:.2f} / {s['max_gap']} | "
             f"{s['hamming']:.2f} ({s['greedy']:.2f}) | {s['better']} / {s['equal']} | "
-            f"{s['greedy_median']:.3f} | {s['methods']} |")
+            f"{s['greedy_median']:.3f} | {s['methods']} | {s['repeated']} / {s['maps']} | "
+            f"{s['capped']} |")
     if baseline is not None:
         lines += [
             "",
@@ -210,15 +225,16 @@ def write_report(summaries: list[dict], command: str, time_limit: float,
             "",
             "| family | baseline time median / p99 / max (s) | baseline total / this total "
             "| baseline proved optimal | this proved optimal | baseline mean hamming | "
-            "this better / worse |",
-            "|---|---|---|---|---|---|---|",
+            "this better / worse | baseline repeated identically |",
+            "|---|---|---|---|---|---|---|---|",
         ]
         for s in summaries:
             b = s["baseline"]
             lines.append(
                 f"| {s['family']} | {b['median']:.3f} / {b['p99']:.3f} / {b['max']:.3f} | "
                 f"{b['ratio']:.1f}x | {b['optimal']:.0%} | {s['optimal']:.0%} | "
-                f"{b['hamming']:.2f} | {b['better']} / {b['worse']} |")
+                f"{b['hamming']:.2f} | {b['better']} / {b['worse']} | "
+                f"{b['repeated']} / {s['maps']} |")
     lines += [
         "",
         "Families: blobby = smoothed noise thresholded at a random 30-70 % quantile "
@@ -228,6 +244,7 @@ def write_report(summaries: list[dict], command: str, time_limit: float,
         "is above the count bounds' trivial bound, i.e. not all-free or all-obstacle maps).",
         "A result is proved optimal when its Hamming distance equals the proven lower bound "
         "(exact subset DP, CP-SAT bound, or the trivial bound); the gap is the difference.",
+        "Times are of the first of the two repairs of each map.",
     ]
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text("\n".join(lines) + "\n")

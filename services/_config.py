@@ -230,7 +230,9 @@ class RepairSpec(_Strict):
     # 1 s: the exact DP proves most NCA maps in milliseconds; what it cannot prove in a
     # second CP-SAT rarely proves in ten (benchmarks/results/repair.md), so the best
     # repair found stands with its gap instead of stalling a worker.
-    time_limit: _Float = Field(1.0, gt=0, le=600, description="seconds per map for the repair; past it the best found stands, with its gap")
+    time_limit: _Float = Field(1.0, gt=0, le=600, description=(
+        "work budget per map for the repair in nominal seconds (DP and CP-SAT work limits: reproducible; a wall-clock cap of "
+        "3x + 1 s guards an overloaded machine); past it the best found stands, with its gap"))
 
 
 class ExperimentConfig(_Strict):

@@ -299,36 +299,83 @@ def test_input_not_modified_and_result_frozen() -> None:
         result.hamming = 0  # type: ignore[misc]
 
 
-def test_deterministic(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Same input and seed, same map: CP-SAT stops at its deterministic work limit.
+class FakeClock:
+    """A stand-in for ``time`` in the repair modules: ``perf_counter`` runs ``rate``
+    times as fast as the real clock (0: frozen), plus ``jump`` seconds on every read."""
 
-    The work budget is shrunk so that machine load cannot make the wall clock decide.
-    """
-    import workers.repair._repair as repair_module
+    def __init__(self, rate: float, jump: float = 0.0) -> None:
+        self.rate, self.jump = rate, jump
+        self.origin = time.perf_counter()
+        self.extra = 0.0
+        self.reads = 0
 
-    monkeypatch.setattr(repair_module, "_DETERMINISTIC_FRACTION", 0.05)
+    def perf_counter(self) -> float:
+        self.reads += 1
+        self.extra += self.jump
+        return self.origin + self.rate * (time.perf_counter() - self.origin) + self.extra
+
+
+def use_clock(monkeypatch: pytest.MonkeyPatch, clock: FakeClock) -> None:
+    """Every clock the repair package reads is ``clock`` (the safety cap's and the DP's)."""
+    import workers.repair._budget as budget_module
+    import workers.repair._steiner as steiner_module
+
+    monkeypatch.setattr(budget_module, "time", clock)
+    monkeypatch.setattr(steiner_module, "time", clock)
+
+
+def reproducibility_maps() -> list[tuple[np.ndarray, tuple[int, int]]]:
+    """A map per path: exact DP (blobby), relaxed DP then CP-SAT stopped unproved (noise)."""
     rng = np.random.default_rng(9)
-    for make in (noise_map, blobby_map):
-        obst = make(rng, 24, 24, 0.5)
-        bounds = paper_bounds(obst.size)
-        a = repair_map(obst, bounds, time_limit=5.0, seed=1)
-        b = repair_map(obst, bounds, time_limit=5.0, seed=1)
-        assert a.method == b.method and a.hamming == b.hamming
-        assert a.lower_bound == b.lower_bound
-        assert np.array_equal(a.obstacles, b.obstacles)
+    maps = [blobby_map(rng, 24, 24, 0.5), noise_map(rng, 32, 32, 0.5)]
+    return [(obst, paper_bounds(obst.size)) for obst in maps]
 
 
-def test_unproved_repair_stops_at_its_time_limit_with_its_gap() -> None:
-    """A map too hard to prove in the budget: the best repair found, on time, with a gap."""
-    repair_map(noise_map(np.random.default_rng(0), 8, 8, 0.5), paper_bounds(64))  # compile
+def same_result(a: RepairResult, b: RepairResult) -> bool:
+    return (a.method, a.hamming, a.lower_bound, a.optimal) == \
+        (b.method, b.hamming, b.lower_bound, b.optimal) and np.array_equal(a.obstacles,
+                                                                          b.obstacles)
+
+
+def test_result_depends_on_the_input_only(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Same map and seed, same repair, whatever the clock says: frozen (an infinitely
+    fast machine), running 2.5 times fast (a machine 2.5 times slower) or jumping 0.3 s
+    on every read. A stage decision reading the clock would change the result; only the
+    wall-clock cap (3 s + 1 s here, not reached) may."""
+    cases = reproducibility_maps()
+    reference = [repair_map(obst, bounds, seed=1) for obst, bounds in cases]
+    assert {r.method for r in reference} >= {"steiner"}
+    assert any("cpsat" in r.message and not r.optimal for r in reference), \
+        [r.message for r in reference]
+    for clock in (FakeClock(0.0), FakeClock(2.5), FakeClock(1.0, jump=0.3)):
+        with monkeypatch.context() as patch:
+            use_clock(patch, clock)
+            for (obst, bounds), ref in zip(cases, reference):
+                again = repair_map(obst, bounds, seed=1)
+                assert not again.wall_capped and not ref.wall_capped, again.message
+                assert same_result(again, ref), (clock.rate, again.message, ref.message)
+        assert clock.reads > 0
+
+
+def test_wall_clock_cap_stops_the_repair_and_says_so(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A clock that jumps past the cap at every read: the stages stop, the best repair
+    found stands (valid, with its gap) and the result reports the cap."""
+    obst, bounds = reproducibility_maps()[1]
+    use_clock(monkeypatch, FakeClock(1.0, jump=100.0))
+    result = repair_map(obst, bounds)
+    assert_valid(result, obst, bounds)
+    assert result.wall_capped and "wall-clock cap" in result.message, result.message
+    assert result.hamming <= greedy_hamming(obst, bounds)
+
+
+def test_unproved_repair_stands_with_its_gap() -> None:
+    """A map too hard to prove in the budget: the best repair found, with its gap, the
+    work budget (not the clock) having stopped it."""
     rng = np.random.default_rng(31)
     obst = noise_map(rng, 32, 32, 0.5)
     bounds = paper_bounds(obst.size)
-    clock = time.perf_counter()
     result = repair_map(obst, bounds, time_limit=0.5)
-    elapsed = time.perf_counter() - clock
     assert_valid(result, obst, bounds)
-    assert elapsed < 0.5 + 1.0, elapsed  # graph building and greedy run before the check
     assert result.gap == result.hamming - result.lower_bound
     assert result.gap > 0 and not result.optimal, result.message
     assert result.hamming <= greedy_hamming(obst, bounds)

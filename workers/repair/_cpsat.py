@@ -22,12 +22,14 @@ from workers.repair._problem import Candidates, Choice, CountBounds
 
 @dataclass(frozen=True)
 class CpsatOutcome:
-    """Best choice found (None if none), its objective, the proven bound and the status."""
+    """Best choice found (None if none), its objective, the proven bound and the status;
+    ``capped``: the wall-clock cap, not the deterministic work limit, stopped it."""
 
     choice: Choice | None
     cost: int | None
     bound: int
     status: str
+    capped: bool = False
 
 
 @dataclass
@@ -50,7 +52,8 @@ def solve_cpsat(cands: Candidates, bounds: CountBounds, total_free: int, hint: C
     """Minimise J on the candidate graph, stopping at ``deadline`` (time.perf_counter).
 
     ``deterministic_time`` adds CP-SAT's reproducible work limit: when it is reached
-    before the wall-clock deadline, the same input and seed give the same result.
+    before the wall-clock deadline, the same input and seed give the same result (with
+    one worker).
     """
     built = _build(cands, bounds, total_free)
     _add_hint(built, cands, bounds, hint)
@@ -67,14 +70,17 @@ def solve_cpsat(cands: Candidates, bounds: CountBounds, total_free: int, hint: C
         setattr(solver.parameters, key, value)
     status = solver.Solve(built.model)
     name = solver.StatusName(status)
+    capped = status not in (cp_model.OPTIMAL, cp_model.INFEASIBLE) and (
+        deterministic_time is None
+        or solver.deterministic_time < solver.parameters.max_deterministic_time * 0.999)
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
-        return CpsatOutcome(None, None, 0, name)
+        return CpsatOutcome(None, None, 0, name, capped)
     picked = [v for v, var in enumerate(built.chosen) if solver.BooleanValue(var)]
     k = cands.n_regions
     choice = Choice(frozenset(int(cands.nodes[v]) for v in picked if v < k),
                     frozenset(int(cands.nodes[v]) for v in picked if v >= k))
     bound = int(np.ceil(solver.BestObjectiveBound() - 1e-6))
-    return CpsatOutcome(choice, int(round(solver.ObjectiveValue())), bound, name)
+    return CpsatOutcome(choice, int(round(solver.ObjectiveValue())), bound, name, capped)
 
 
 def _build(cands: Candidates, bounds: CountBounds, total_free: int) -> _Model:

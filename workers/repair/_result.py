@@ -31,6 +31,9 @@ class RepairResult:
         ``"unchanged"``, ``"steiner"``, ``"greedy"`` or ``"cpsat"``: what produced the map.
     message : str
         Human-readable detail (solver status, region count, gap).
+    wall_capped : bool
+        A stage was stopped by the wall-clock safety cap rather than by its work budget
+        (a badly overloaded machine): only then can the result depend on the machine.
     """
 
     obstacles: np.ndarray
@@ -40,6 +43,7 @@ class RepairResult:
     seconds: float
     method: str
     message: str
+    wall_capped: bool = False
 
     @property
     def gap(self) -> int:

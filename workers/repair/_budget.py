@@ -1,0 +1,71 @@
+"""Work budgets of the repair stages (reproducible) and the wall-clock safety cap (not)."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+#: DP element operations per nominal second (one core, numba kernels; measured
+#: 1.2e9-2e9 on 12-16 region blobby maps, rounded down).
+STEINER_OPS_PER_SECOND = 1e9
+#: CP-SAT deterministic time units per nominal second (1 worker). Measured on the
+#: repair models of 32x32 NCA and noise maps (1,000-1,800 candidate edges): 0.05 units
+#: took 0.6-1.7 wall seconds and 0.2 units 2-4 s, building and presolve included, on
+#: the shared 2-core machine at load 4 (the wall cap guards the rest).
+CPSAT_UNITS_PER_SECOND = 0.1
+#: CP-SAT model building and hinting (nominal seconds per candidate edge; measured
+#: 100-135 us), and the least search worth starting CP-SAT for: with less it rarely
+#: improves on the greedy or proves anything on graphs of thousands of edges.
+CPSAT_BUILD_SECONDS_PER_EDGE = 1.2e-4
+CPSAT_MIN_SEARCH = 0.2
+#: The wall-clock cap is this multiple of the budget plus ``WALL_CAP_MARGIN`` seconds:
+#: generous, so that it fires only on a badly overloaded machine.
+WALL_CAP_FACTOR = 3.0
+WALL_CAP_MARGIN = 1.0
+
+
+@dataclass(frozen=True)
+class WorkBudget:
+    """How much work each stage may do, from the repair's nominal seconds alone.
+
+    Every stage decision reads this, never the clock, so a repair's result depends only
+    on its input, parameters and seed.
+    """
+
+    seconds: float
+
+    def steiner_ops(self, fraction: float) -> float:
+        """DP element operations worth ``fraction`` of the budget."""
+        return STEINER_OPS_PER_SECOND * fraction * self.seconds
+
+    def left_after(self, steiner_ops: float, n_edges: int) -> float:
+        """Nominal CP-SAT search seconds left after a DP of ``steiner_ops`` and the build
+        of a model over ``n_edges`` candidate edges (negative: nothing left)."""
+        return self.seconds - steiner_ops / STEINER_OPS_PER_SECOND \
+            - CPSAT_BUILD_SECONDS_PER_EDGE * n_edges
+
+    @staticmethod
+    def cpsat_units(seconds: float) -> float:
+        """CP-SAT deterministic time for ``seconds`` nominal seconds of search."""
+        return CPSAT_UNITS_PER_SECOND * seconds
+
+
+class WallCap:
+    """The safety cap: a wall-clock deadline that only a very slow machine reaches.
+
+    Stages stop at it (the DP between mask chunks, CP-SAT by its time limit); a repair
+    whose stage stopped there says so (``RepairResult.wall_capped``), since its result
+    then depends on the machine's speed.
+    """
+
+    def __init__(self, budget_seconds: float) -> None:
+        self.start = time.perf_counter()
+        self.seconds = WALL_CAP_FACTOR * budget_seconds + WALL_CAP_MARGIN
+        self.deadline = self.start + self.seconds
+
+    def elapsed(self) -> float:
+        """Wall seconds since the repair started (for the report only)."""
+        return time.perf_counter() - self.start
+
+    def left(self) -> float:
+        """Wall seconds to the cap (at least 10 ms, for a solver's time limit)."""
+        return max(0.01, self.deadline - time.perf_counter())
