@@ -146,8 +146,12 @@ def run_family(name: str, maps: list[np.ndarray], bounds: tuple[int, int],
                    and bool(np.array_equal(res.obstacles, again.obstacles)))
         if baseline is not None:
             base = baseline(obst, bounds, time_limit=time_limit, seed=0)
+            base_again = baseline(obst, bounds, time_limit=time_limit, seed=0)
             row.update(base_seconds=base.seconds, base_optimal=base.optimal,
-                       base_hamming=base.hamming)
+                       base_hamming=base.hamming,
+                       base_repeated=(base.hamming, base.lower_bound)
+                       == (base_again.hamming, base_again.lower_bound)
+                       and bool(np.array_equal(base.obstacles, base_again.obstacles)))
         rows.append(row)
         print(f"{name} {i}: regions {regions} {res.method} hamming {res.hamming} "
               f"lb {res.lower_bound} greedy {g_ham} {res.seconds:.3f}s", flush=True)
