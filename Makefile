@@ -20,7 +20,15 @@ $(STAMP): pyproject.toml
 		$(PYTHON) -m pip install torch==2.13.0 && $(PYTHON) -m pip install -e '.[test]')
 	@touch $(STAMP)
 
-install: $(STAMP)
+# The worker's numba kernels, compiled once into numba's cache (beside their sources), so
+# that the first maps of the first experiment do not pay for the compilation.
+KERNELS := $(BUILD)/.kernels-compiled
+KERNEL_SOURCES := $(shell grep -rl --include='*.py' 'numba.njit' workers mapf 2>/dev/null)
+$(KERNELS): $(STAMP) $(KERNEL_SOURCES)
+	@$(call logged,compiling the worker's numba kernels,kernels,$(PYTHON) -m workers._precompile)
+	@touch $(KERNELS)
+
+install: $(STAMP) $(KERNELS)
 
 solvers:
 	@$(call logged,building the C++ solvers,solvers,\

@@ -7,8 +7,9 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from api._archive_responses import ArchiveResponses
 from api.routers import algorithms, dashboard, experiments, figures, validations
-from services import ConfigProblem, Coordinator, NotFoundError, Settings
+from services import ConfigProblem, Coordinator, NotFoundError, Settings, StoredRecordError
 
 MAX_BODY_BYTES = 4 * 2**20  # the largest request: a validation carrying ~200 maps of 128x128 as text
 _MAX_ERRORS = 50  # a 422 lists at most this many problems
@@ -99,6 +100,7 @@ def create_app(settings: Settings | None = None, run_queue: bool = True) -> Fast
         lifespan=lifespan,
     )
     app.state.coordinator = coordinator
+    app.state.archive_responses = ArchiveResponses()
     app.add_middleware(RequestBodyLimit, max_bytes=MAX_BODY_BYTES)
 
     @app.exception_handler(RequestValidationError)
@@ -116,6 +118,12 @@ def create_app(settings: Settings | None = None, run_queue: bool = True) -> Fast
         # Same shape as pydantic's 422s: the field's location and the reason.
         detail = [_error(["body", *problem.location], problem.reason, "value_error")]
         return JSONResponse({"detail": detail}, status_code=status.HTTP_422_UNPROCESSABLE_CONTENT)
+
+    @app.exception_handler(StoredRecordError)
+    async def stored_record(_request: Request, error: StoredRecordError) -> JSONResponse:
+        # The record is intact (and returned); this version's limits refuse it.
+        body = {"detail": str(error), "problems": error.problems, "stored": error.stored}
+        return JSONResponse(body, status_code=status.HTTP_409_CONFLICT)
 
     @app.exception_handler(NotFoundError)
     async def not_found(_request: Request, error: NotFoundError) -> JSONResponse:

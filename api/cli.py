@@ -257,7 +257,7 @@ _FIGURES = ("archive", "maps", "growth", "history")
 
 def cmd_figure(args) -> int:
     """Write one of the paper's figures of a stored experiment as PNG."""
-    from services import Coordinator, ExperimentFigures, NotFoundError, Settings
+    from services import Coordinator, ExperimentFigures, NotFoundError, Settings, StoredRecordError
 
     figures = ExperimentFigures(Coordinator(Settings.from_env(data_dir=args.data_dir)))
     try:
@@ -267,7 +267,7 @@ def cmd_figure(args) -> int:
             image = figures.growth_png(args.id, args.cell[0] if args.cell else None)
         else:
             image = getattr(figures, f"{args.kind}_png")(args.id)
-    except NotFoundError as error:
+    except (NotFoundError, StoredRecordError) as error:
         raise UsageError(str(error)) from error
     output = args.output or Path(f"experiment-{args.id}-{args.kind}.png")
     try:

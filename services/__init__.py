@@ -2,7 +2,7 @@
 
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmInfo, AlgorithmRegistry
 from services._cluster import ClusterError, ensure_ray
-from services._config import SQLITE_INTEGER_MAX, ExperimentConfig, load_config
+from services._config import SQLITE_INTEGER_MAX, ExperimentConfig, StoredRecordError, load_config
 from services._experiment_runner import ExperimentRunner, build_evaluation_spec
 from services._export import BenchmarkExporter
 from services._figures import ExperimentFigures
@@ -49,6 +49,7 @@ __all__ = [
     "SQLITE_INTEGER_MAX",
     "Settings",
     "Store",
+    "StoredRecordError",
     "ValidationRequest",
     "ValidationRow",
     "ValidationRunner",

@@ -2,7 +2,7 @@
 
 from math import prod
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Literal, TypeVar
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
@@ -45,6 +45,7 @@ MAX_MEASURE_MAGNITUDE = 1e9  # measure ranges and thresholds stay finite when su
 MAX_ALGORITHMS = 8
 MAX_NAME_LENGTH = 200
 SQLITE_INTEGER_MAX = 2**63 - 1  # ids beyond it cannot be stored, so they name nothing
+_Record = TypeVar("_Record", bound=BaseModel)
 
 MapMeasureName = Literal[
     "obstacles", "tile_kl", "tile_entropy", "tile_kl_padded", "betweenness_std", "penultimate_count_std",
@@ -302,6 +303,28 @@ class ExperimentConfig(_Strict):
                        f"{covariance_bytes / 2**30:.1f} GiB of covariance; at most {MAX_COVARIANCE_BYTES / 2**30:g} "
                        "(sep_cma_es or lm_ma_es, fewer emitters or hidden_channels)")  # fmt: skip
             raise field_error(("search", "es"), message, self.search.es)
+
+
+class StoredRecordError(ValueError):
+    """A stored config or request that does not validate under this version (e.g. made before a limit existed).
+
+    The stored record stays as it was; ``stored`` is it as JSON, ``problems`` the fields
+    that fail and why.
+    """
+
+    def __init__(self, what: str, stored: dict, error: ValidationError) -> None:
+        self.what = what
+        self.stored = stored
+        self.problems = [f"{'.'.join(str(part) for part in problem['loc'])}: {problem['msg']}" for problem in error.errors()]
+        super().__init__(f"the stored {what} does not validate under this version: {'; '.join(self.problems)}")
+
+
+def read_stored(model: type[_Record], stored: dict, what: str) -> _Record:
+    """A stored config or request read back as ``model``; StoredRecordError when it no longer validates."""
+    try:
+        return model.model_validate(stored)
+    except ValidationError as error:
+        raise StoredRecordError(what, stored, error) from None
 
 
 def load_config(path: str | Path) -> ExperimentConfig:

@@ -15,7 +15,7 @@ from sqlalchemy import func, select
 from mapf import format_map
 from services._algorithms import AlgorithmRegistry
 from services._cluster import ensure_ray
-from services._config import ExperimentConfig
+from services._config import ExperimentConfig, read_stored
 from services._search import MapSearch
 from services._settings import Settings
 from services._storage import ArchiveCellRow, EvaluationRow, JobStatus, RunRow, Store, utcnow
@@ -235,7 +235,7 @@ class ExperimentRunner:
 
     def _run(self, experiment_id: int, should_stop: Callable[[], bool], report_load: Callable[[int], None]) -> JobStatus:
         row = self.store.experiment(experiment_id)
-        config = ExperimentConfig.model_validate(row.config)
+        config = read_stored(ExperimentConfig, row.config, f"config of experiment {experiment_id}")
         generator = NCAGenerator(config.generator.iterations, config.generator.hidden_channels)
         seed = seed_map(config.map.height, config.map.width)
         checkpoint = self.checkpoint_path(experiment_id)

@@ -392,7 +392,7 @@ class ExperimentFigures:
         config = self.coordinator.config(self.coordinator.experiment(experiment_id))
         cells = []
         no_solution = self.coordinator.no_solution_runs(experiment_id)
-        for cell, evaluation in self.coordinator.archive(experiment_id):
+        for cell, evaluation in self.coordinator.archive(experiment_id, maps=False):
             cells.append(CellValue(
                 index=cell.cell_index,
                 grid_index=tuple(cell.grid_index),
@@ -460,7 +460,7 @@ class ExperimentFigures:
     def growth_png(self, experiment_id: int, cell_index: int | None = None) -> bytes:
         """The NCA growth of one elite's map (default: the highest-objective elite)."""
         if cell_index is None:
-            pairs = self.coordinator.archive(experiment_id)
+            pairs = self.coordinator.archive(experiment_id, maps=False)
             if not pairs:
                 from services._service import NotFoundError  # here: _service imports this module
 

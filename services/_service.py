@@ -8,7 +8,7 @@ import numpy as np
 
 from mapf import format_scen, parse_map, parse_scen
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmRegistry, load_solvers_file
-from services._config import ExperimentConfig
+from services._config import ExperimentConfig, read_stored
 from services._experiment_runner import ExperimentRunner, build_objective_rule, evaluation_rate
 from services._figures import archive_heatmap_png, render_map_png
 from services._queue import ExperimentQueue
@@ -142,14 +142,21 @@ class Coordinator:
         return self.experiment(experiment_id)
 
     def config(self, row: ExperimentRow) -> ExperimentConfig:
-        """The stored config of an experiment."""
-        return ExperimentConfig.model_validate(row.config)
+        """The stored config of an experiment; StoredRecordError when it no longer validates."""
+        return read_stored(ExperimentConfig, row.config, f"config of experiment {row.id}")
 
     # -- archive --------------------------------------------------------------------
-    def archive(self, experiment_id: int) -> list[tuple[ArchiveCellRow, EvaluationRow]]:
-        """The elites of an experiment with their evaluations."""
+    def archive_version(self, experiment_id: int) -> int:
+        """How many times the experiment's archive was rewritten (see ``Store.archive_version``); NotFoundError when absent."""
+        version = self.store.archive_version(experiment_id)
+        if version is None:
+            raise NotFoundError(f"no experiment {experiment_id}")
+        return version
+
+    def archive(self, experiment_id: int, maps: bool = True) -> list[tuple[ArchiveCellRow, EvaluationRow]]:
+        """The elites of an experiment with their evaluations (``maps=False``: their summary columns only)."""
         self.experiment(experiment_id)
-        return self.store.archive(experiment_id)
+        return self.store.archive(experiment_id, maps=maps)
 
     def no_solution_runs(self, experiment_id: int, evaluation_id: int | None = None) -> dict[int, dict[str, int]]:
         """For each elite (by evaluation id; or one), how many of its runs each algorithm reported as ``no_solution``."""
@@ -200,7 +207,7 @@ class Coordinator:
         """The archive heatmap of an experiment."""
         config = self.config(self.experiment(experiment_id))
         rule = self.objective_rule(config)
-        pairs = self.archive(experiment_id)
+        pairs = self.archive(experiment_id, maps=False)
         measures = np.array([cell.measures for cell, _ in pairs]).reshape(len(pairs), len(config.measures))
         shown = [rule.shown(evaluation.details, evaluation.per_algorithm) for _, evaluation in pairs]
         values = np.array([entry.value for entry in shown])
@@ -215,20 +222,33 @@ class Coordinator:
         _, evaluation = self.elite(source.experiment_id, source.cell)
         return source.name or f"experiment-{source.experiment_id}-cell-{source.cell}", parse_map(evaluation.repaired_map)
 
-    def submit_validation(self, request: ValidationRequest) -> int:
-        """Check and start a validation job; return its id."""
+    def check_validation(self, request: ValidationRequest) -> None:
+        """ConfigProblem unless every algorithm can run and every archive cell named holds a map the agents fit in.
+
+        Maps given as text are checked by the request itself; an archive cell's map is
+        known only here.
+        """
         self.check_algorithms(request.algorithms)
         for index, source in enumerate(request.maps):
-            if source.map is None:
-                try:
-                    self.elite(source.experiment_id, source.cell)
-                except NotFoundError as error:
-                    raise ConfigProblem(("maps", index), str(error)) from error
+            if source.map is not None:
+                continue
+            try:
+                _, evaluation = self.elite(source.experiment_id, source.cell)
+            except NotFoundError as error:
+                raise ConfigProblem(("maps", index), str(error)) from error
+            free_cells = int((~parse_map(evaluation.repaired_map)).sum())
+            if request.agents > free_cells:
+                message = f"{request.agents} agents do not fit in the {free_cells} free cells of maps[{index}]"
+                raise ConfigProblem(("agents",), message)
+
+    def submit_validation(self, request: ValidationRequest) -> int:
+        """Check and start a validation job; return its id."""
+        self.check_validation(request)
         return self.validations.submit(request)
 
     def validate_in_process(self, request: ValidationRequest, progress=None) -> list[ValidationRow]:
         """Check and run a validation in this process; its report lines (``progress(done, total)`` as it goes)."""
-        self.check_algorithms(request.algorithms)
+        self.check_validation(request)
         maps = [self.resolve_map(source, index) for index, source in enumerate(request.maps)]
         return self.validations.validator.run(maps, request, progress)
 

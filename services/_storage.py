@@ -35,7 +35,7 @@ from sqlalchemy import (
 )
 from sqlalchemy import Enum as EnumType
 from sqlalchemy.engine import Engine
-from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
+from sqlalchemy.orm import DeclarativeBase, Mapped, Session, load_only, mapped_column, sessionmaker
 
 from workers import RunResult, RunStatus
 
@@ -88,6 +88,8 @@ class ExperimentRow(Base):
     evaluations_total: Mapped[int] = mapped_column(Integer, default=0)
     evaluations_done: Mapped[int] = mapped_column(Integer, default=0)
     iterations_done: Mapped[int] = mapped_column(Integer, default=0)
+    #: Incremented with every rewrite of the archive cells: an unchanged version is an unchanged archive.
+    archive_version: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
     session_started_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
     session_start_evaluations: Mapped[int] = mapped_column(Integer, default=0)
     qd_score: Mapped[float] = mapped_column(Float, default=0.0)
@@ -321,16 +323,32 @@ class Store:
         with self.writing() as session:
             session.query(ArchiveCellRow).filter(ArchiveCellRow.experiment_id == experiment_id).delete()
             session.add_all(cells)
-            session.execute(update(ExperimentRow).where(ExperimentRow.id == experiment_id).values(**experiment_values))
+            values = {**experiment_values, "archive_version": ExperimentRow.archive_version + 1}
+            session.execute(update(ExperimentRow).where(ExperimentRow.id == experiment_id).values(**values))
 
-    def archive(self, experiment_id: int, cell_index: int | None = None) -> list[tuple[ArchiveCellRow, EvaluationRow]]:
-        """An experiment's archive cells (or one cell) with their elites' evaluations, in one query."""
+    def archive_version(self, experiment_id: int) -> int | None:
+        """The experiment's archive version (bumped by every ``replace_archive``), or None when there is no such experiment."""
+        with self.session() as session:
+            return session.scalar(select(ExperimentRow.archive_version).where(ExperimentRow.id == experiment_id))
+
+    def archive(self, experiment_id: int, cell_index: int | None = None,
+                maps: bool = True) -> list[tuple[ArchiveCellRow, EvaluationRow]]:  # fmt: skip
+        """An experiment's archive cells (or one cell) with their elites' evaluations, in one query.
+
+        ``maps=False`` loads only the evaluations' summary columns (id, objective, measures,
+        per-algorithm figures, details, node): not their parameters, maps, instances,
+        repair records or timings, which are most of a row's bytes.
+        """
         query = (
             select(ArchiveCellRow, EvaluationRow)
             .join(EvaluationRow, ArchiveCellRow.evaluation_id == EvaluationRow.id)
             .where(ArchiveCellRow.experiment_id == experiment_id)
             .order_by(ArchiveCellRow.cell_index)
         )
+        if not maps:
+            summary = (EvaluationRow.id, EvaluationRow.experiment_id, EvaluationRow.objective, EvaluationRow.metric,
+                       EvaluationRow.measures, EvaluationRow.per_algorithm, EvaluationRow.details, EvaluationRow.node)  # fmt: skip
+            query = query.options(load_only(*summary, raiseload=True))
         if cell_index is not None:
             query = query.where(ArchiveCellRow.cell_index == cell_index)
         with self.session() as session:

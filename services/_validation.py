@@ -23,15 +23,17 @@ from services._config import (
     MAX_NAME_LENGTH,
     SQLITE_INTEGER_MAX,
     AlgorithmSpec,
+    StoredRecordError,
     field_error,
+    read_stored,
 )
 from services._settings import Settings
 from services._storage import JobStatus
-from workers import MapJob, RunResult, RunStatus, SolverCommand, run_map_job, runtime_value
+from workers import MapJob, RunResult, RunStatus, SolverCommand, run_map_job_on_node, runtime_value
 from workers.instances import generate_even_instances, instance_from_pairs, instance_to_scen_entries
 
 _LOG = logging.getLogger("qdmapper.validation")
-_run_remote = ray.remote(num_cpus=1, max_retries=1)(run_map_job)
+_run_remote = ray.remote(num_cpus=1, max_retries=1)(run_map_job_on_node)
 MAX_MAP_TEXT = 40_000  # characters of a map given as text: a 128x128 map with its header and CRLFs is ~17,000
 MAX_VALIDATION_RUNS = 40_000  # maps x instances x algorithms (the paper's Table 3: 12 x 200 x 1)
 MAX_VALIDATION_PAIRS = 4_000_000  # maps x instances x agents: the instances held in Ray's object store at once
@@ -438,7 +440,11 @@ class ValidationJobs:
 
     def _run(self, job_id: int) -> None:
         row = self.store.validation(job_id)
-        request = ValidationRequest.model_validate(row.request)
+        try:
+            request = read_stored(ValidationRequest, row.request, f"request of validation {job_id}")
+        except StoredRecordError as error:
+            self._set_status(job_id, JobStatus.FAILED, error=str(error))
+            return
         if not self._set_status(job_id, JobStatus.RUNNING):
             return
         try:

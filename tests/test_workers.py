@@ -1,6 +1,7 @@
 """Tests of the worker's solver runner: real PIBT runs, batch runs and misbehaving fake solvers."""
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -281,3 +282,15 @@ def test_the_real_ltf_cli_in_one_batch_matches_its_single_runs():
     assert all(run.startup_cpu_seconds > 0 for run in runs[True]) and all(run.startup_cpu_seconds == 0 for run in runs[False])
     # Start-up (torch, weights) is paid once instead of three times.
     assert sum(run.cpu_seconds for run in runs[True]) < sum(run.cpu_seconds for run in runs[False])
+
+
+def test_a_worker_lowers_its_priority_once_and_its_solvers_inherit_it():
+    # In a fresh process, as a Ray worker runs a task: twice, as it runs many.
+    code = ("import os, subprocess; from workers import lower_priority; lower_priority(); lower_priority(); "
+            "child = subprocess.run(['sh', '-c', 'cut -d\" \" -f19 /proc/$$/stat'], capture_output=True, text=True); "
+            "print(os.getpriority(os.PRIO_PROCESS, 0), child.stdout.strip())")  # fmt: skip
+    from workers import WORKER_NICENESS
+
+    own, child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    expected = max(WORKER_NICENESS, os.getpriority(os.PRIO_PROCESS, 0))
+    assert int(own) == int(child) == expected

@@ -15,8 +15,8 @@ from workers._objectives import (
     runtime_value,
     work_value,
 )
-from workers._process import ProcessOutcome, process_cpu_seconds, run_process
-from workers._solver_runs import MapJob, RunResult, RunStatus, SolverCommand, run_instance, run_map_job
+from workers._process import WORKER_NICENESS, ProcessOutcome, lower_priority, process_cpu_seconds, run_process
+from workers._solver_runs import MapJob, RunResult, RunStatus, SolverCommand, run_instance, run_map_job, run_map_job_on_node
 
 __all__ = [
     "METRICS",
@@ -25,6 +25,7 @@ __all__ = [
     "EvaluationOutcome",
     "EvaluationSpec",
     "MapJob",
+    "WORKER_NICENESS",
     "Metric",
     "MetricSpec",
     "ObjectiveRule",
@@ -37,10 +38,12 @@ __all__ = [
     "SolverCommand",
     "evaluate_map",
     "evaluate_map_on_node",
+    "lower_priority",
     "process_cpu_seconds",
     "rsr_value",
     "run_instance",
     "run_map_job",
+    "run_map_job_on_node",
     "run_process",
     "runtime_value",
     "work_value",

@@ -7,6 +7,7 @@ import numpy as np
 
 from mapf import format_map, format_scen
 from workers._objectives import MetricSpec, ObjectiveRule
+from workers._process import lower_priority
 from workers._solver_runs import MapJob, RunResult, RunStatus, SolverCommand, run_map_job
 from workers.instances import generate_even_instances, instance_to_scen_entries
 from workers.measures import MeasureSet
@@ -134,6 +135,7 @@ def evaluate_map_on_node(raw_map: np.ndarray, spec: EvaluationSpec, seed: int, a
     """:func:`evaluate_map` as a Ray task runs it: the outcome names the Ray node that did the work."""
     import ray  # only a Ray worker calls this; evaluate_map itself runs anywhere
 
+    lower_priority()
     outcome = evaluate_map(raw_map, spec, seed, agents)
     outcome.node = ray.get_runtime_context().get_node_id()
     return outcome

@@ -16,6 +16,10 @@ _CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 # wait at once, so short runs pay no polling delay.
 _CHECK_SECONDS = 0.02
 _PR_SET_PDEATHSIG = 1
+#: Niceness of a Ray worker process and the solvers it starts. On a node the coordinator
+#: shares (a local cluster), its HTTP answers and search steps come first; the workers
+#: still take every idle cycle, and their CPU-time limits and runtimes do not change.
+WORKER_NICENESS = 10
 
 
 @dataclass(frozen=True)
@@ -41,6 +45,12 @@ class ProcessOutcome:
     wall_seconds: float
     killed: bool
     stderr: str
+
+
+def lower_priority(niceness: int = WORKER_NICENESS) -> None:
+    """Raise this process's niceness to at least ``niceness`` (its children inherit it); calling again changes nothing."""
+    if os.getpriority(os.PRIO_PROCESS, 0) < niceness:
+        os.setpriority(os.PRIO_PROCESS, 0, niceness)
 
 
 def run_process(

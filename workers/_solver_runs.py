@@ -9,7 +9,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from mapf import SolverResult, SolverStatus, parse_map, parse_scen, validate_positions
-from workers._process import ProcessOutcome, run_process
+from workers._process import ProcessOutcome, lower_priority, run_process
 
 PATH_FORMATS = ("xy", "moves")
 
@@ -364,3 +364,9 @@ def run_map_job(job: MapJob) -> list[RunResult]:
             for index, (scen_path, seed) in enumerate(zip(scen_paths, seeds)):
                 runs[index, number] = run_instance(command, obstacles, map_path, scen_path, job.agents, seed, index)
     return [runs[key] for key in sorted(runs)]
+
+
+def run_map_job_on_node(job: MapJob) -> list[RunResult]:
+    """:func:`run_map_job` as a Ray task runs it: at the worker's lowered priority (see ``lower_priority``)."""
+    lower_priority()
+    return run_map_job(job)

@@ -1,8 +1,9 @@
 """Experiments: submit, list, inspect, cancel, archive cells, map files and figures."""
 
-from fastapi import APIRouter, Response, status
+from fastapi import APIRouter, Request, Response, status
+from pydantic import TypeAdapter
 
-from api._dependencies import CoordinatorDep
+from api._dependencies import ArchiveResponsesDep, CoordinatorDep
 from api.schemas import (
     CellIndex,
     CellOut,
@@ -19,6 +20,7 @@ from services import ExperimentConfig
 router = APIRouter(prefix="/experiments", tags=["experiments"])
 _PNG = "image/png"
 _TEXT = "text/plain; charset=utf-8"
+_CELLS = TypeAdapter(list[CellOut])
 
 
 @router.post("", response_model=SubmitResponse, status_code=status.HTTP_201_CREATED)
@@ -40,7 +42,9 @@ def get_experiment(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> 
     return ExperimentOut(**coordinator.progress(coordinator.experiment(experiment_id)))
 
 
-@router.get("/{experiment_id}/config", response_model=ExperimentConfig)
+@router.get("/{experiment_id}/config", response_model=ExperimentConfig,
+            responses={409: {"description": "the stored config does not validate under this version; "
+                                            "the body gives the problems and the config as stored"}})
 def get_config(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> ExperimentConfig:
     """The config the experiment runs with (defaults filled in)."""
     return coordinator.config(coordinator.experiment(experiment_id))
@@ -67,30 +71,42 @@ def _cell_out(experiment_id: int, cell, evaluation, no_solution: dict[int, dict[
 
 
 @router.get("/{experiment_id}/archive", response_model=list[CellOut])
-def archive(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> list[CellOut]:
-    """Every filled cell of the result archive."""
-    pairs = coordinator.archive(experiment_id)
-    no_solution = coordinator.no_solution_runs(experiment_id)
-    return [CellOut(**_cell_out(experiment_id, cell, evaluation, no_solution)) for cell, evaluation in pairs]
+async def archive(experiment_id: ExperimentId, request: Request, coordinator: CoordinatorDep,
+                  responses: ArchiveResponsesDep) -> Response:  # fmt: skip
+    """Every filled cell of the result archive (ETag: the archive's version)."""
+    version = coordinator.archive_version(experiment_id)  # one indexed read: a WAL reader never waits on the writer
+
+    def build() -> bytes:
+        pairs = coordinator.archive(experiment_id, maps=False)
+        no_solution = coordinator.no_solution_runs(experiment_id)
+        return _CELLS.dump_json([CellOut(**_cell_out(experiment_id, cell, evaluation, no_solution)) for cell, evaluation in pairs])
+
+    return await responses.respond(request, ("archive", experiment_id), version, build)
 
 
 @router.get("/{experiment_id}/archive/{cell_index}", response_model=EliteOut)
-def elite(experiment_id: ExperimentId, cell_index: CellIndex, coordinator: CoordinatorDep) -> EliteOut:
-    """One cell's elite: its map, repair record, instances and solver runs."""
-    cell, evaluation = coordinator.elite(experiment_id, cell_index)
-    base = f"/experiments/{experiment_id}/archive/{cell_index}"
-    count = len(evaluation.scens)
-    runs = [RunOut(**{k: getattr(r, k) for k in RunOut.model_fields}) for r in coordinator.runs(evaluation)]
-    return EliteOut(
-        **_cell_out(experiment_id, cell, evaluation, coordinator.no_solution_runs(experiment_id, evaluation.id)),
-        map=evaluation.repaired_map,
-        raw_map=evaluation.raw_map,
-        repair=evaluation.repair,
-        instances=count,
-        scen_urls=[f"{base}/scen/{i}" for i in range(count)],
-        png_url=f"{base}/png",
-        runs=runs,
-    )
+async def elite(experiment_id: ExperimentId, cell_index: CellIndex, request: Request, coordinator: CoordinatorDep,
+                responses: ArchiveResponsesDep) -> Response:  # fmt: skip
+    """One cell's elite: its map, repair record, instances and solver runs (ETag: the archive's version)."""
+    version = coordinator.archive_version(experiment_id)
+
+    def build() -> bytes:
+        cell, evaluation = coordinator.elite(experiment_id, cell_index)
+        base = f"/experiments/{experiment_id}/archive/{cell_index}"
+        count = len(evaluation.scens)
+        runs = [RunOut(**{k: getattr(r, k) for k in RunOut.model_fields}) for r in coordinator.runs(evaluation)]
+        return EliteOut(
+            **_cell_out(experiment_id, cell, evaluation, coordinator.no_solution_runs(experiment_id, evaluation.id)),
+            map=evaluation.repaired_map,
+            raw_map=evaluation.raw_map,
+            repair=evaluation.repair,
+            instances=count,
+            scen_urls=[f"{base}/scen/{i}" for i in range(count)],
+            png_url=f"{base}/png",
+            runs=runs,
+        ).model_dump_json().encode()
+
+    return await responses.respond(request, ("cell", experiment_id, cell_index), version, build)
 
 
 @router.get("/{experiment_id}/archive/{cell_index}/map", response_class=Response, responses={200: {"content": {_TEXT: {}}}})

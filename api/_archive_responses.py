@@ -1,0 +1,46 @@
+"""Serialised archive answers kept per archive version: many clients polling one archive cost one serialisation per rewrite."""
+
+import threading
+from collections import OrderedDict
+from typing import Callable
+
+from fastapi import Request, Response
+from starlette.concurrency import run_in_threadpool
+
+
+class ArchiveResponses:
+    """JSON bodies of archive reads by (what, experiment, archive version), least recently used out first.
+
+    An archive's version changes with every rewrite of its cells, and an elite's map,
+    runs and instances never change, so a body stored under a version stays right for
+    it. Bodies carry that version as their ETag; a client that sends it back in
+    ``If-None-Match`` gets 304 without a body.
+
+    Parameters
+    ----------
+    max_entries : int
+        Bodies kept at most (each at most one archive's JSON).
+    """
+
+    def __init__(self, max_entries: int = 256) -> None:
+        self._bodies: OrderedDict[tuple, bytes] = OrderedDict()
+        self._max_entries = max_entries
+        self._lock = threading.Lock()
+
+    async def respond(self, request: Request, key: tuple, version: int, build: Callable[[], bytes]) -> Response:
+        """The body stored for ``key`` at ``version`` (``build()`` it in a worker thread on a miss), or 304 when the client has it."""
+        etag = f'"{"-".join(str(part) for part in key)}-v{version}"'
+        if request.headers.get("if-none-match") == etag:
+            return Response(status_code=304, headers={"ETag": etag})
+        entry = (*key, version)
+        with self._lock:
+            body = self._bodies.get(entry)
+            if body is not None:
+                self._bodies.move_to_end(entry)
+        if body is None:
+            body = await run_in_threadpool(build)  # off the event loop and outside the lock: hits go on meanwhile
+            with self._lock:
+                self._bodies[entry] = body
+                while len(self._bodies) > self._max_entries:
+                    self._bodies.popitem(last=False)
+        return Response(content=body, media_type="application/json", headers={"ETag": etag})

@@ -1,0 +1,59 @@
+"""Archive reads served from a body kept per archive version: ETag, 304, and a fresh body after every rewrite."""
+
+import sqlite3
+
+import pytest
+from fastapi.testclient import TestClient
+
+from api import create_app
+from conftest import SOLVER_DIR
+from services import Settings
+from services._storage import ArchiveCellRow
+
+
+@pytest.fixture()
+def copied(finished_tiny_experiment, tmp_path):
+    """An app over a copy of the finished tiny experiment's database (the tests rewrite its archive)."""
+    settings, experiment_id = finished_tiny_experiment
+    with sqlite3.connect(settings.data_dir / "qdmapper.db") as source, sqlite3.connect(tmp_path / "qdmapper.db") as target:
+        source.backup(target)  # with what the write-ahead log holds
+    copy = Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=1)
+    with TestClient(create_app(copy, run_queue=False)) as client:
+        yield client, experiment_id
+
+
+def test_the_archive_listing_has_an_etag_and_304_for_a_client_that_has_it(copied):
+    client, experiment_id = copied
+    first = client.get(f"/experiments/{experiment_id}/archive")
+    assert first.status_code == 200 and first.headers["content-type"] == "application/json"
+    etag = first.headers["etag"]
+    again = client.get(f"/experiments/{experiment_id}/archive", headers={"If-None-Match": etag})
+    assert again.status_code == 304 and again.content == b""
+    assert client.get(f"/experiments/{experiment_id}/archive").json() == first.json()
+    # The summary rows serve the same figures the full rows hold.
+    coordinator = client.app.state.coordinator
+    full = {cell.cell_index: evaluation for cell, evaluation in coordinator.archive(experiment_id)}
+    for cell in first.json():
+        evaluation = full[cell["index"]]
+        assert (cell["evaluation_id"], cell["per_algorithm"], cell["node"]) == (evaluation.id, evaluation.per_algorithm, evaluation.node)
+
+
+def test_a_rewritten_archive_is_served_anew(copied):
+    client, experiment_id = copied
+    coordinator = client.app.state.coordinator
+    before = client.get(f"/experiments/{experiment_id}/archive")
+    cells = before.json()
+    assert len(cells) >= 2
+    dropped = cells[0]["index"]
+    elite = client.get(f"/experiments/{experiment_id}/archive/{dropped}")
+    assert elite.status_code == 200 and elite.json()["index"] == dropped
+    kept = [ArchiveCellRow(experiment_id=experiment_id, cell_index=c.cell_index, grid_index=c.grid_index, measures=c.measures,
+                           objective=c.objective, evaluation_id=c.evaluation_id)
+            for c, _ in coordinator.archive(experiment_id, maps=False) if c.cell_index != dropped]  # fmt: skip
+    coordinator.store.replace_archive(experiment_id, kept)
+
+    after = client.get(f"/experiments/{experiment_id}/archive", headers={"If-None-Match": before.headers["etag"]})
+    assert after.status_code == 200 and after.headers["etag"] != before.headers["etag"]
+    assert [c["index"] for c in after.json()] == [c["index"] for c in cells[1:]]
+    assert client.get(f"/experiments/{experiment_id}/archive/{dropped}").status_code == 404
+    assert client.get(f"/experiments/{experiment_id}/archive/{cells[1]['index']}").json()["index"] == cells[1]["index"]
