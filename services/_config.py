@@ -233,7 +233,7 @@ class RepairSpec(_Strict):
     # repair found stands with its gap instead of stalling a worker.
     time_limit: _Float = Field(1.0, gt=0, le=600, description=(
         "work budget per map for the repair in nominal seconds (DP and CP-SAT work limits: reproducible; a wall-clock cap of "
-        "3x + 1 s guards an overloaded machine); past it the best found stands, with its gap"))
+        "5x + 1 s guards an overloaded machine); past it the best found stands, with its gap"))
 
 
 class ExperimentConfig(_Strict):

@@ -341,7 +341,7 @@ def test_result_depends_on_the_input_only(monkeypatch: pytest.MonkeyPatch) -> No
     """Same map and seed, same repair, whatever the clock says: frozen (an infinitely
     fast machine), running 2.5 times fast (a machine 2.5 times slower) or jumping 0.3 s
     on every read. A stage decision reading the clock would change the result; only the
-    wall-clock cap (3 s + 1 s here, not reached) may."""
+    wall-clock cap (5 s + 1 s here, not reached) may."""
     cases = reproducibility_maps()
     reference = [repair_map(obst, bounds, seed=1) for obst, bounds in cases]
     assert {r.method for r in reference} >= {"steiner"}

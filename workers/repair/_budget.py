@@ -18,8 +18,9 @@ CPSAT_UNITS_PER_SECOND = 0.1
 CPSAT_BUILD_SECONDS_PER_EDGE = 1.2e-4
 CPSAT_MIN_SEARCH = 0.2
 #: The wall-clock cap is this multiple of the budget plus ``WALL_CAP_MARGIN`` seconds:
-#: generous, so that it fires only on a badly overloaded machine.
-WALL_CAP_FACTOR = 3.0
+#: generous, so that it fires only on a badly overloaded machine (measured: at load 7
+#: on 2 cores a 1 s repair took up to 4.6 s; 5 x 1 + 1 = 6 s stays under a 10 s stall).
+WALL_CAP_FACTOR = 5.0
 WALL_CAP_MARGIN = 1.0
 
 

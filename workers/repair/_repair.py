@@ -35,7 +35,7 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
         The repair's budget in nominal seconds of one core: it sets the work limits of
         the stages (DP element operations, CP-SAT deterministic time; ``_budget``), so
         the result depends only on the input, the parameters and the seed. A wall-clock
-        cap of ``3 * time_limit + 1`` seconds stops a stage on an overloaded machine
+        cap of ``5 * time_limit + 1`` seconds stops a stage on an overloaded machine
         (the result says so: ``wall_capped``). A repair not proved optimal within the
         budget is the best found; its ``gap`` says by how much it may exceed the optimum.
     seed : int
