@@ -110,17 +110,16 @@ class _EvenSampler:
         self, bucket: int, used_start: np.ndarray, used_goal: np.ndarray
     ) -> tuple[int, int] | None:
         """A uniformly random pair of the bucket among those with unused start and goal."""
-        weights = np.where(used_start, 0.0, self._pairs.goals_per_bucket[bucket])
-        cumulative = np.cumsum(weights)
+        goals_per_start = self._pairs.goals_per_bucket[bucket]
+        cumulative = _unused_start_cumsum(goals_per_start, used_start)
         if cumulative[-1] <= 0:
             return None  # no unused start has a goal in the bucket
         # Start with probability proportional to its goals in the bucket, then a goal
-        # uniformly among them; rejecting used goals keeps the pair uniform.
+        # uniformly among them; rejecting used goals keeps the pair uniform. The
+        # kernels only look up: every random draw is the generator's, in this order.
         for _ in range(_REJECTION_TRIES):
-            start = int(np.searchsorted(cumulative, self._rng.random() * cumulative[-1], "right"))
-            start = min(start, weights.size - 1)
-            goals = np.flatnonzero(self._pairs.buckets[start] == bucket)
-            goal = int(goals[self._rng.integers(goals.size)])
+            start = _start_at(cumulative, self._rng.random() * cumulative[-1])
+            goal = _nth_goal(self._pairs.buckets[start], bucket, int(self._rng.integers(int(goals_per_start[start]))))
             if not used_goal[goal]:
                 return start, goal
         # Rejection kept failing: choose uniformly among all the bucket's pairs with
@@ -132,6 +131,34 @@ class _EvenSampler:
             self._pairs.buckets, used_start, used_goal, bucket, int(self._rng.integers(hits))
         )
         return int(start), int(goal)
+
+
+@numba.njit(cache=True, nogil=True)
+def _unused_start_cumsum(goals_per_start, used_start):
+    """Running sum of the goal counts of the unused starts (0 for a used one), in start order."""
+    out = np.empty(goals_per_start.size)
+    total = 0.0
+    for s in range(goals_per_start.size):
+        if not used_start[s]:
+            total += goals_per_start[s]
+        out[s] = total
+    return out
+
+
+def _start_at(cumulative: np.ndarray, point: float) -> int:
+    """The start whose share of the running sum holds ``point`` (the first one past it)."""
+    return min(int(np.searchsorted(cumulative, point, "right")), cumulative.size - 1)
+
+
+@numba.njit(cache=True, nogil=True)
+def _nth_goal(bucket_row, bucket, index):
+    """The ``index``-th goal (in cell order) of a start's row that lies in ``bucket``."""
+    for g in range(bucket_row.size):
+        if bucket_row[g] == bucket:
+            if index == 0:
+                return g
+            index -= 1
+    return -1
 
 
 @numba.njit(cache=True, nogil=True)
