@@ -23,6 +23,7 @@ def test_an_unrepaired_map_is_repaired_evaluated_and_scored(tmp_path):
     repaired = outcome.repaired_map
     assert is_connected(repaired) and 77 <= repaired.sum() <= 179
     assert outcome.repair["hamming"] == int((repaired != raw).sum()) >= 77
+    assert outcome.repair["optimal"] and outcome.repair["wall_capped"] is False  # its work budget, not the clock, ended it
     assert len(outcome.scen_texts) == 2 and all(len(parse_scen(t)) >= 20 for t in outcome.scen_texts)
     assert [run.instance for run in outcome.runs] == [0, 1]
     assert outcome.measures[0] == repaired.sum()

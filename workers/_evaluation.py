@@ -92,6 +92,7 @@ def evaluate_map(raw_map: np.ndarray, spec: EvaluationSpec, seed: int, agents: i
         "optimal": bool(repair.optimal),
         "gap": int(repair.gap),
         "seconds": float(repair.seconds),
+        "wall_capped": bool(repair.wall_capped),  # the safety cap, not the work budget, ended it: may differ on a rerun
     }
     outcome.timings["repair"] = time.perf_counter() - clock
 
