@@ -363,7 +363,9 @@ def main(argv: list[str] | None = None) -> int:
                              "none of our runs timed out)")
     parser.add_argument("--runs-cache", type=Path, default=None,
                         help="JSON file of finished runs: runs found there are not run again, "
-                             "new ones are added (resume an interrupted benchmark, redo a report)")
+                             "new ones are added (resume an interrupted benchmark, redo a report); "
+                             "keyed by solver role, instance, seed, node and time limit, not by "
+                             "binary: one file per pair of binaries")
     parser.add_argument("--jobs", type=int, default=1,
                         help="runs at a time (each run's CPU is measured on its own process)")
     parser.add_argument("--skip-figures", action="store_true",
