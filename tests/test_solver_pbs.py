@@ -170,3 +170,22 @@ def test_released_corridor_map_is_no_solution(pbs: Path, tmp_path: Path) -> None
     map_path, scen_path = write_instance(tmp_path, spec["layout"], pairs, name="released")
     data = run_pbs(pbs, tmp_path / "out.json", map_path, scen_path, len(pairs))
     assert data["status"] == "no_solution", data["message"]
+
+
+def test_both_low_level_rules_give_valid_solutions_and_search_differently(pbs: Path, tmp_path: Path) -> None:
+    map_path, scen_path = random_instance(tmp_path, size=16, density=0.2, agents=40, seed=1)
+    counters = {}
+    for rules in ("reference", "exact"):
+        out = tmp_path / f"{rules}.json"
+        proc = subprocess.run([str(pbs), "--map", str(map_path), "--scen", str(scen_path), "--agents", "40",
+                               "--time-limit", "20", "--output", str(out), "--low-level", rules],
+                              capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        data = json.loads(out.read_text())
+        assert_valid_solution(map_path, scen_path, data)
+        counters[rules] = data["counters"]["low_level_expanded"]
+    assert counters["reference"] != counters["exact"]  # the flag reaches the low level
+    refused = subprocess.run([str(pbs), "--map", str(map_path), "--scen", str(scen_path), "--agents", "40",
+                              "--output", str(tmp_path / "x.json"), "--low-level", "fast"], capture_output=True, text=True)  # fmt: skip
+    assert refused.returncode == 2 and "--low-level must be reference or exact" in refused.stderr
+    assert not (tmp_path / "x.json").exists()

@@ -11,11 +11,12 @@ constexpr long kDeadlineCheckPeriod = 256;
 }  // namespace
 
 Sipp::Sipp(const mapf::Grid& grid, const mapf::DistanceTable& distances,
-           const mapf::Deadline& deadline, unsigned seed, int max_timestep)
+           const mapf::Deadline& deadline, unsigned seed, int max_timestep, SippRules rules)
     : grid_(&grid),
       distances_(&distances),
       deadline_(&deadline),
       max_timestep_(max_timestep),
+      rules_(rules),
       table_(grid.size()),
       rng_(seed),
       kept_(grid.size()) {}
@@ -47,8 +48,10 @@ void Sipp::offer(const Node& node) {
     cell_kept.resize(table_.intervals(node.cell).size());
     kept_cells_.push_back(node.cell);
   }
-  const bool soft = table_.intervals(node.cell)[node.interval].soft_collision;
-  // An earlier arrival can wait for the later one (collecting collisions in a soft run).
+  // Exact: an earlier arrival can wait for the later one, collecting collisions in a soft
+  // run. Reference: that waiting is not counted.
+  const bool soft =
+      rules_ == SippRules::Exact && table_.intervals(node.cell)[node.interval].soft_collision;
   auto at_least_as_good = [soft](const Node& a, const Node& b) {
     if (a.arrival > b.arrival) return false;
     const int waiting = soft ? b.arrival - a.arrival : 0;
@@ -167,8 +170,9 @@ void Sipp::generate_wait(int index, int agent) {
   const int conflicts = node.conflicts +
                         lingering(here[node.interval], node.arrival, following.low) +
                         (following.soft_collision ? 1 : 0);
-  offer({node.cell, next, following.low, std::max(node.f, following.low + h), conflicts, index, 0,
-         false});
+  const int f = rules_ == SippRules::Reference ? node.f + following.low - node.arrival
+                                               : std::max(node.f, following.low + h);
+  offer({node.cell, next, following.low, f, conflicts, index, 0, false});
 }
 
 mapf::Path Sipp::extract(int index) const {

@@ -16,6 +16,13 @@ namespace pbs {
 
 enum class PlanOutcome { Found, NoPath, Timeout };
 
+// How the search weighs waiting. Reference: as J. Li's PBS, whose searches the paper's
+// PBS results come from (a node dominates a later one at the same safe interval when it
+// has no more collisions; a wait adds its length to f). Exact: waiting in a colliding run
+// counts its collisions in the dominance test, and a wait costs only what it delays the
+// arrival past the heuristic.
+enum class SippRules { Reference, Exact };
+
 struct PlanResult {
   PlanOutcome outcome = PlanOutcome::NoPath;
   mapf::Path path;  // start to goal, waits included, no trailing waits
@@ -28,7 +35,7 @@ struct PlanResult {
 class Sipp {
  public:
   Sipp(const mapf::Grid& grid, const mapf::DistanceTable& distances, const mapf::Deadline& deadline,
-       unsigned seed, int max_timestep);
+       unsigned seed, int max_timestep, SippRules rules);
 
   ReservationTable& table() { return table_; }
   PlanResult plan(int agent, int start, int goal);
@@ -66,6 +73,7 @@ class Sipp {
   const mapf::DistanceTable* distances_;
   const mapf::Deadline* deadline_;
   int max_timestep_;
+  SippRules rules_;
   ReservationTable table_;
   std::mt19937 rng_;
   long expanded_ = 0;

@@ -14,7 +14,8 @@ PbsSearch::PbsSearch(const mapf::Instance& instance, const PbsSettings& settings
       settings_(settings),
       deadline_(settings.time_limit),
       distances_(instance),
-      sipp_(*instance.grid, distances_, deadline_, settings.seed, settings.makespan_limit),
+      sipp_(*instance.grid, distances_, deadline_, settings.seed, settings.makespan_limit,
+            settings.low_level),
       graph_(instance.num_agents()) {}
 
 mapf::SolverResult PbsSearch::solve() {

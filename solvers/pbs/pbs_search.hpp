@@ -16,9 +16,10 @@
 namespace pbs {
 
 struct PbsSettings {
-  double time_limit = 60.0;   // CPU seconds, checked in the high and the low level
-  int makespan_limit = 1000;  // no path may reach beyond this timestep
-  unsigned seed = 0;          // low-level tie-breaking among equally good nodes
+  double time_limit = 60.0;                    // CPU seconds, checked in the high and the low level
+  int makespan_limit = 1000;                   // no path may reach beyond this timestep
+  unsigned seed = 0;                           // low-level tie-breaking among equally good nodes
+  SippRules low_level = SippRules::Reference;  // how the low level weighs waiting
 };
 
 // PBS (Ma et al., AAAI 2019): the root plans every agent alone; each expansion takes a
