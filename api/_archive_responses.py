@@ -19,11 +19,13 @@ class ArchiveResponses:
     Parameters
     ----------
     max_entries : int
-        Bodies kept at most (each at most one archive's JSON).
+        Keys (an archive, or one of its cells) whose latest body is kept, at most.
     """
 
     def __init__(self, max_entries: int = 256) -> None:
-        self._bodies: OrderedDict[tuple, bytes] = OrderedDict()
+        # One body per key, the newest version seen: an archive rewritten during a run does
+        # not leave its older versions behind.
+        self._bodies: OrderedDict[tuple, tuple[int, bytes]] = OrderedDict()
         self._max_entries = max_entries
         self._lock = threading.Lock()
 
@@ -32,15 +34,18 @@ class ArchiveResponses:
         etag = f'"{"-".join(str(part) for part in key)}-v{version}"'
         if request.headers.get("if-none-match") == etag:
             return Response(status_code=304, headers={"ETag": etag})
-        entry = (*key, version)
         with self._lock:
-            body = self._bodies.get(entry)
+            stored = self._bodies.get(key)
+            body = stored[1] if stored is not None and stored[0] == version else None
             if body is not None:
-                self._bodies.move_to_end(entry)
+                self._bodies.move_to_end(key)
         if body is None:
             body = await run_in_threadpool(build)  # off the event loop and outside the lock: hits go on meanwhile
             with self._lock:
-                self._bodies[entry] = body
+                stored = self._bodies.get(key)
+                if stored is None or stored[0] <= version:
+                    self._bodies[key] = (version, body)
+                    self._bodies.move_to_end(key)
                 while len(self._bodies) > self._max_entries:
                     self._bodies.popitem(last=False)
         return Response(content=body, media_type="application/json", headers={"ETag": etag})

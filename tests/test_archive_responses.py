@@ -57,3 +57,32 @@ def test_a_rewritten_archive_is_served_anew(copied):
     assert [c["index"] for c in after.json()] == [c["index"] for c in cells[1:]]
     assert client.get(f"/experiments/{experiment_id}/archive/{dropped}").status_code == 404
     assert client.get(f"/experiments/{experiment_id}/archive/{cells[1]['index']}").json()["index"] == cells[1]["index"]
+
+
+def test_one_body_is_kept_per_key_and_the_oldest_key_goes_first():
+    import asyncio
+
+    from starlette.requests import Request
+
+    from api._archive_responses import ArchiveResponses
+
+    responses = ArchiveResponses(max_entries=2)
+    request = Request({"type": "http", "headers": []})
+    built = []
+
+    def build(text):
+        return lambda: built.append(text) or text.encode()
+
+    async def serve(key, version, text):
+        return (await responses.respond(request, key, version, build(text))).body
+
+    async def scenario():
+        assert await serve(("archive", 1), 1, "a1") == b"a1"
+        assert await serve(("archive", 1), 1, "unused") == b"a1"  # a hit: not built again
+        assert await serve(("archive", 1), 2, "a2") == b"a2"  # a new version replaces the old
+        assert await serve(("cell", 1, 5), 2, "c5") == b"c5"
+        assert await serve(("cell", 1, 6), 2, "c6") == b"c6"  # the third key: the least recent goes
+        assert await serve(("archive", 1), 2, "a2 again") == b"a2 again"
+
+    asyncio.run(scenario())
+    assert built == ["a1", "a2", "c5", "c6", "a2 again"]
