@@ -1,5 +1,6 @@
 """Serialised archive answers kept per archive version: many clients polling one archive cost one serialisation per rewrite."""
 
+import asyncio
 import threading
 from collections import OrderedDict
 from typing import Callable
@@ -28,6 +29,9 @@ class ArchiveResponses:
         self._bodies: OrderedDict[tuple, tuple[int, bytes]] = OrderedDict()
         self._max_entries = max_entries
         self._lock = threading.Lock()
+        # Builds under way by (key, version), on the event loop: when a new version appears,
+        # the clients polling it wait for one build instead of each making its own.
+        self._building: dict[tuple, asyncio.Future] = {}
 
     async def respond(self, request: Request, key: tuple, version: int, build: Callable[[], bytes]) -> Response:
         """The body stored for ``key`` at ``version`` (``build()`` it in a worker thread on a miss), or 304 when the client has it."""
@@ -40,12 +44,30 @@ class ArchiveResponses:
             if body is not None:
                 self._bodies.move_to_end(key)
         if body is None:
-            body = await run_in_threadpool(build)  # off the event loop and outside the lock: hits go on meanwhile
-            with self._lock:
-                stored = self._bodies.get(key)
-                if stored is None or stored[0] <= version:
-                    self._bodies[key] = (version, body)
-                    self._bodies.move_to_end(key)
-                while len(self._bodies) > self._max_entries:
-                    self._bodies.popitem(last=False)
+            body = await self._build_once(key, version, build)
         return Response(content=body, media_type="application/json", headers={"ETag": etag})
+
+    async def _build_once(self, key: tuple, version: int, build: Callable[[], bytes]) -> bytes:
+        """``build()`` in a worker thread, once for all requests that miss ``key`` at ``version`` meanwhile."""
+        building = self._building.get((key, version))
+        if building is not None:
+            return await asyncio.shield(building)
+        building = asyncio.get_running_loop().create_future()
+        self._building[(key, version)] = building
+        try:
+            body = await run_in_threadpool(build)  # off the event loop: hits go on meanwhile
+        except Exception as error:
+            building.set_exception(error)
+            building.exception()  # retrieved: nobody else need be waiting
+            raise
+        finally:
+            del self._building[(key, version)]
+        building.set_result(body)
+        with self._lock:
+            stored = self._bodies.get(key)
+            if stored is None or stored[0] <= version:
+                self._bodies[key] = (version, body)
+                self._bodies.move_to_end(key)
+            while len(self._bodies) > self._max_entries:
+                self._bodies.popitem(last=False)
+        return body

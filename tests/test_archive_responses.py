@@ -86,3 +86,30 @@ def test_one_body_is_kept_per_key_and_the_oldest_key_goes_first():
 
     asyncio.run(scenario())
     assert built == ["a1", "a2", "c5", "c6", "a2 again"]
+
+
+def test_requests_that_miss_one_version_together_share_one_build():
+    import asyncio
+    import threading
+
+    from starlette.requests import Request
+
+    from api._archive_responses import ArchiveResponses
+
+    responses = ArchiveResponses()
+    request = Request({"type": "http", "headers": []})
+    builds, release = [], threading.Event()
+
+    def slow_build():
+        builds.append(1)
+        release.wait(10)
+        return b"body"
+
+    async def scenario():
+        waiting = [asyncio.create_task(responses.respond(request, ("archive", 1), 3, slow_build)) for _ in range(20)]
+        await asyncio.sleep(0.2)
+        release.set()
+        return [(await task).body for task in waiting]
+
+    assert asyncio.run(scenario()) == [b"body"] * 20
+    assert len(builds) == 1
