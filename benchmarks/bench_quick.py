@@ -36,6 +36,7 @@ def run_config(config: dict, cores: int) -> dict:
         path = Path(folder) / "config.yaml"
         path.write_text(yaml.safe_dump(config))
         env = dict(os.environ, QDMAPPER_NUM_CPUS=str(cores))
+        started_at = datetime.datetime.now(datetime.timezone.utc).replace(tzinfo=None)  # stored times are naive UTC
         start = time.perf_counter()
         done = subprocess.run([sys.executable, "-m", "api.cli", "run", str(path), "--data-dir", folder],
                               cwd=REPO, env=env, capture_output=True, text=True)  # fmt: skip
@@ -56,6 +57,7 @@ def run_config(config: dict, cores: int) -> dict:
         "status": status, "error": error, "maps": len(rows), "succeeded": sum(bool(r[0]) for r in rows),
         "system_failures": sum(bool(r[1]) for r in rows), "wall": wall, "stage": stage,
         "evaluating": (stamps[-1] - stamps[0]).total_seconds() if len(stamps) > 1 else 0.0,
+        "before_first": (stamps[0] - started_at).total_seconds() if stamps else wall,
         "repair_median": float(np.median(repairs)), "repair_p99": float(np.percentile(repairs, 99)),
         "repair_max": float(repairs.max()), "optimal": float(np.mean([bool(r[3]) for r in rows if r[3] is not None])),
     }  # fmt: skip
@@ -76,7 +78,11 @@ def report(name: str, command_config: str, figures: dict, cores: int) -> list[st
         f"- **maps per core-second: {rate:.3f}** ({figures['maps'] / figures['wall']:.2f} maps/s on {cores} cores); "
         f"**{rate / PAPER_RATE:.0f}x the paper's rate** ({PAPER_RATE:.4f})",
         f"- workers' utilisation: {total / (figures['wall'] * cores):.1%} of wall x cores "
-        f"({total:.1f} of {figures['wall'] * cores:.1f} core-seconds in the stages)",
+        f"({total:.1f} of {figures['wall'] * cores:.1f} core-seconds in the stages); "
+        f"{total / (max(figures['evaluating'], 1e-9) * cores):.1%} from the first stored map to the last",
+        f"- wall time: {figures['before_first']:.1f} s to the first stored map (interpreter, imports, Ray start-up, "
+        f"workers' start, the first map), {figures['evaluating']:.1f} s evaluating, "
+        f"{figures['wall'] - figures['before_first'] - figures['evaluating']:.1f} s after the last (results export, Ray shutdown)",
         "- stage shares of the workers' time: "
         + ", ".join(f"{key} {value / total:.1%} ({value / figures['maps'] * 1000:.0f} ms/map)" for key, value in figures["stage"].items()),
         f"- repair seconds: median {figures['repair_median']:.4f}, p99 {figures['repair_p99']:.3f}, "
@@ -112,7 +118,7 @@ def main() -> None:
     for name, described, config in runs:
         figures = run_config(config, args.cores)
         lines += report(name, described, figures, args.cores)
-        print("\n".join(lines[-9:]), flush=True)
+        print("\n".join(lines[-10:]), flush=True)
         # Written after each run, so a long paper run leaves the quick figures behind.
         load = os.getloadavg()
         RESULTS.write_text("\n".join(lines + [f"Load average after it: {load[0]:.2f} (1 min), {load[1]:.2f} (5 min)."]) + "\n")
