@@ -23,6 +23,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Callable
 
 import ray
 from ray._private import ray_constants
@@ -36,6 +37,7 @@ _LOOPBACK = "127.0.0.1"
 _LOOPBACK_NAMES = {"127.0.0.1", "localhost", "::1"}
 _AGENTS = {"ray::DashboardAgent", "ray::RuntimeEnvAgent"}
 _AGENT_WAIT_SECONDS = 10.0
+_DRIVER_POLL_SECONDS = 1.0
 _REAPER = Path(__file__).with_name("_reaper.py")
 
 
@@ -152,9 +154,42 @@ def ensure_ray(settings: Settings) -> None:
     if ray.is_initialized():
         return
     if settings.ray_address:
-        join_ray(settings.ray_address)
+        start = lambda: join_ray(settings.ray_address)  # noqa: E731
     else:
-        start_local_ray(settings.num_cpus)
+        start = lambda: start_local_ray(settings.num_cpus)  # noqa: E731
+    if threading.current_thread() is threading.main_thread():
+        start()
+    else:
+        _start_on_driver_thread(start)
+
+
+def _start_on_driver_thread(start: Callable[[], object]) -> None:
+    """Run ``start`` (a ``ray.init``) on a thread that lives as long as the connection.
+
+    Ray's driver polls the GCS for error messages on a thread of its own; once the thread
+    that called ``ray.init`` has exited, that poll returns at once, every time, and the
+    loop spins a whole core for as long as the process lives (Ray 2.61, measured). A
+    server starts Ray from an experiment's or a validation's thread, which ends with its
+    job, so the call runs here instead, on a thread that waits for ``ray.shutdown``.
+    """
+    started = threading.Event()
+    failure: list[BaseException] = []
+
+    def host() -> None:
+        try:
+            start()
+        except BaseException as error:  # handed to the caller's thread
+            failure.append(error)
+            return
+        finally:
+            started.set()
+        while ray.is_initialized():
+            time.sleep(_DRIVER_POLL_SECONDS)
+
+    threading.Thread(target=host, name="ray-driver", daemon=True).start()
+    started.wait()
+    if failure:
+        raise failure[0]
 
 
 def join_ray(address: str) -> None:

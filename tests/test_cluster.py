@@ -68,6 +68,24 @@ print(json.dumps({"pids": local.pids, "gcs": ray.get_runtime_context().gcs_addre
 sys.stdin.read()
 """
 
+# Ray started from a job's thread that then ends, as a served coordinator starts it; then
+# the driver's CPU over 3 idle seconds (Ray's error listener spun a core once that thread
+# was gone).
+RAY_FROM_A_THREAD = r"""
+import json, threading, time
+import ray
+from services import Settings, ensure_ray
+job = threading.Thread(target=ensure_ray, args=(Settings(num_cpus=1),))
+job.start()
+job.join()
+assert ray.is_initialized()
+assert ray.get(ray.remote(lambda: 1).remote()) == 1
+time.sleep(1.0)
+cpu = time.process_time()
+time.sleep(3.0)
+print(json.dumps({"idle_cpu": time.process_time() - cpu}), flush=True)
+"""
+
 JOIN = r"""
 import sys
 from services import ClusterError
@@ -249,6 +267,16 @@ def test_a_local_ray_listens_on_loopback_asks_for_its_token_and_stops_with_the_c
     left = alive(watched)
     reap(watched)
     assert not left, f"left behind after {stop.name}: {left}"
+
+
+def test_ray_started_from_a_job_thread_that_ends_leaves_the_coordinator_idle(tmp_path):
+    home = tmp_path / "home"
+    home.mkdir()
+    run = subprocess.run([sys.executable, "-c", RAY_FROM_A_THREAD], env=ray_env(home), cwd=REPO,
+                         capture_output=True, text=True, timeout=180)  # fmt: skip
+    assert run.returncode == 0, run.stderr[-2000:]
+    idle_cpu = json.loads(run.stdout.strip().splitlines()[-1])["idle_cpu"]
+    assert idle_cpu < 1.0, f"the idle driver used {idle_cpu:.2f} CPU seconds in 3 s (a spinning thread)"
 
 
 def test_a_served_coordinator_stopped_mid_run_leaves_no_ray_behind(tmp_path):
