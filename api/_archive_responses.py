@@ -1,4 +1,4 @@
-"""Serialised archive answers kept per archive version: many clients polling one archive cost one serialisation per rewrite."""
+"""Serialised archive answers kept per version: many clients polling one archive cost one serialisation per change."""
 
 import asyncio
 import threading
@@ -10,11 +10,13 @@ from starlette.concurrency import run_in_threadpool
 
 
 class ArchiveResponses:
-    """JSON bodies of archive reads by (what, experiment, archive version), least recently used out first.
+    """JSON bodies of archive reads by key and version, least recently used out first.
 
-    An archive's version changes with every rewrite of its cells, and an elite's map,
-    runs and instances never change, so a body stored under a version stays right for
-    it. Bodies carry that version as their ETag; a client that sends it back in
+    A key names an answer (an experiment's archive, or one of its cells); its version
+    changes whenever the answer may: the archive's version at every rewrite of its
+    cells, a cell's with its elite (the elite's evaluation id, since an elite's map,
+    runs and instances never change). A body stored under a version stays right for it.
+    Bodies carry key and version as their ETag; a client that sends it back in
     ``If-None-Match`` gets 304 without a body.
 
     Parameters

@@ -13,6 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import aiohttp
 import httpx
 import numpy as np
 import yaml
@@ -88,11 +89,14 @@ def wait_for_cells(client: httpx.Client, experiment_id: int, cells: int, seconds
     raise RuntimeError(f"the archive did not reach {cells} cells within {seconds:g} s")
 
 
-async def load(url: str, experiment_id: int, cells: list[int], clients: int, requests: int, think: float = 0.0) -> dict[str, list]:
+async def load(url: str, experiment_id: int, cells: list[int], clients: int, requests: int, think: float = 0.0,
+               library: str = "aiohttp") -> dict[str, list]:  # fmt: skip
     """``requests`` GETs spread over ``clients`` concurrent connections, half archive, half one cell.
 
     Each client waits ``think`` seconds after each answer (0: a closed loop, the next request at once;
-    a dashboard polls about once a second), starting at a random point of its first wait.
+    a dashboard polls about once a second), starting at a random point of its first wait. ``library``
+    is the HTTP client, aiohttp or httpx (httpx costs about 4 ms of CPU per request on this machine,
+    aiohttp about 1 ms, on the cores the server shares).
     Returns the latencies in ms per endpoint, and under "errors" the requests whose connection failed.
     """
     latencies: dict[str, list[float]] = {"archive": [], "cell": [], "errors": []}
@@ -101,27 +105,50 @@ async def load(url: str, experiment_id: int, cells: list[int], clients: int, req
     for number in range(requests):
         queue.put_nowait(("archive", f"/experiments/{experiment_id}/archive") if number % 2 == 0
                          else ("cell", f"/experiments/{experiment_id}/archive/{picker.choice(cells)}"))  # fmt: skip
-    limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
 
-    async def client_loop(client: httpx.AsyncClient, offset: float) -> None:
+    async def client_loop(get, offset: float) -> None:
         await asyncio.sleep(offset)
         while not queue.empty():
             kind, path = queue.get_nowait()
             start = time.perf_counter()
             try:
-                response = await client.get(path)
-            except httpx.TransportError as error:  # a dropped connection is a failed request, reported
+                status, text = await get(path)
+            except (httpx.TransportError, aiohttp.ClientConnectionError) as error:  # a dropped connection: reported
                 latencies["errors"].append(f"GET {path}: {type(error).__name__} {error}")
                 continue
             elapsed = (time.perf_counter() - start) * 1000
-            if response.status_code != 200:
-                raise RuntimeError(f"GET {path}: {response.status_code} {response.text[:200]}")
+            if status != 200:
+                raise RuntimeError(f"GET {path}: {status} {text[:200]}")
             latencies[kind].append(elapsed)
             await asyncio.sleep(think)
 
-    async with httpx.AsyncClient(base_url=url, limits=limits, timeout=60.0) as client:
-        await asyncio.gather(*(client_loop(client, picker.uniform(0, think)) for _ in range(clients)))
+    offsets = [picker.uniform(0, think) for _ in range(clients)]
+    if library == "aiohttp":
+        timeout = aiohttp.ClientTimeout(total=60.0)
+        async with aiohttp.ClientSession(url, connector=aiohttp.TCPConnector(limit=clients), timeout=timeout) as session:
+
+            async def get(path: str) -> tuple[int, str]:
+                async with session.get(path) as response:
+                    body = await response.read()
+                    return response.status, body.decode(errors="replace")
+
+            await asyncio.gather(*(client_loop(get, offset) for offset in offsets))
+    else:
+        limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
+        async with httpx.AsyncClient(base_url=url, limits=limits, timeout=60.0) as client:
+
+            async def get(path: str) -> tuple[int, str]:
+                response = await client.get(path)
+                return response.status_code, response.text
+
+            await asyncio.gather(*(client_loop(get, offset) for offset in offsets))
     return latencies
+
+
+def process_cpu_seconds(pid: int) -> float:
+    """User and system CPU seconds of a process so far (all its threads), from /proc."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def code_version() -> str:
@@ -150,6 +177,8 @@ def main() -> None:
     parser.add_argument("--num-cpus", type=int, default=2, help="the coordinator's local Ray")
     parser.add_argument("--warmup-seconds", type=float, default=900)
     parser.add_argument("--server-log", type=Path, help="keep the coordinator's log here (default: with its data, removed)")
+    parser.add_argument("--libraries", type=lambda text: text.split(","), default=["aiohttp", "httpx"],
+                        help="the clients' HTTP libraries, comma-separated; the first one's phases decide the verdict")
     parser.add_argument("--no-write", action="store_true", help="print the report only")
     args = parser.parse_args()
 
@@ -169,10 +198,14 @@ def main() -> None:
                 start_view = client.get(f"/experiments/{experiment_id}").json()
                 baseline = asyncio.run(load(server.url, experiment_id, cells, 1, args.baseline_requests))
                 phases = {}
-                for name, think in (("polling", args.think_seconds), ("closed loop", 0.0)):
-                    started = time.perf_counter()
-                    latencies = asyncio.run(load(server.url, experiment_id, cells, args.clients, args.requests, think))
-                    phases[name] = (latencies, time.perf_counter() - started)
+                for library in args.libraries:
+                    for name, think in (("polling", args.think_seconds), ("closed loop", 0.0)):
+                        started, client_cpu = time.perf_counter(), time.process_time()
+                        server_cpu = process_cpu_seconds(server.process.pid)
+                        latencies = asyncio.run(load(server.url, experiment_id, cells, args.clients, args.requests, think, library))
+                        cpu = ((time.process_time() - client_cpu) * 1000 / args.requests,
+                               (process_cpu_seconds(server.process.pid) - server_cpu) * 1000 / args.requests)
+                        phases[(library, name)] = (latencies, time.perf_counter() - started, cpu)
                 end_view = client.get(f"/experiments/{experiment_id}").json()
                 filled_after = len(client.get(f"/experiments/{experiment_id}/archive").json())
                 client.post(f"/experiments/{experiment_id}/cancel")
@@ -183,20 +216,22 @@ def main() -> None:
             server.stop()
 
     rows, summaries, errors = [], [], list(baseline["errors"])
-    for name, (latencies, seconds) in phases.items():
+    for (library, name), (latencies, seconds, (client_cpu, server_cpu)) in phases.items():
         for kind in ("archive", "cell"):
             one, many = percentiles(baseline[kind]), percentiles(latencies[kind])
-            rows.append(f"| {name} | {kind} | {len(latencies[kind])} | {many[0]:.1f} | {many[1]:.1f} | {many[2]:.1f} | "
+            rows.append(f"| {library} | {name} | {kind} | {len(latencies[kind])} | {many[0]:.1f} | {many[1]:.1f} | {many[2]:.1f} | "
                         f"{one[0]:.1f} | {one[2]:.1f} | {many[0] / one[0]:.2f} |")  # fmt: skip
         both = percentiles(latencies["archive"] + latencies["cell"])
         verdict = "met" if both[2] < TARGET_P99_MS and not latencies["errors"] else "NOT met"
-        summaries.append(f"- {name}: p50 {both[0]:.1f} ms, p95 {both[1]:.1f} ms, p99 {both[2]:.1f} ms; {args.requests / seconds:.0f} "
-                         f"requests/s over {seconds:.1f} s; {len(latencies['errors'])} failed connections; "
-                         f"p99 < {TARGET_P99_MS:g} ms {verdict}.")  # fmt: skip
+        summaries.append(f"- {library}, {name}: p50 {both[0]:.1f} ms, p95 {both[1]:.1f} ms, p99 {both[2]:.1f} ms; "
+                         f"{args.requests / seconds:.0f} requests/s over {seconds:.1f} s; {len(latencies['errors'])} failed "
+                         f"connections; CPU per request: clients {client_cpu:.2f} ms, coordinator {server_cpu:.2f} ms (its "
+                         f"experiment's share included); p99 < {TARGET_P99_MS:g} ms {verdict}.")  # fmt: skip
         errors += latencies["errors"]
     command = (f"python benchmarks/bench_api_load.py --config {args.config.relative_to(REPO)} --evaluations {args.evaluations} "
                f"--clients {args.clients} --requests {args.requests} --think-seconds {args.think_seconds:g} "
-               f"--baseline-requests {args.baseline_requests} --min-cells {args.min_cells} --num-cpus {args.num_cpus}")  # fmt: skip
+               f"--baseline-requests {args.baseline_requests} --min-cells {args.min_cells} --num-cpus {args.num_cpus} "
+               f"--libraries {','.join(args.libraries)}")  # fmt: skip
     report = "\n".join([
         "# API under load: archive and cell endpoints during a run",
         "",
@@ -209,14 +244,17 @@ def main() -> None:
         f"runs `{args.config.name}` with {args.evaluations} evaluations while the load runs. The load starts once the archive "
         f"holds {filled} cells ({start_view['evaluations_done']} maps evaluated) and the experiment was still "
         f"`{end_view['status']}` at its end ({end_view['evaluations_done']} maps, {filled_after} cells). In each phase "
-        f"{args.clients} concurrent asyncio/httpx clients share {args.requests} GETs, alternately the whole archive "
+        f"{args.clients} concurrent asyncio clients (one process, one connection each) share {args.requests} GETs, "
+        "alternately the whole archive "
         f"(`/experiments/{{id}}/archive`) and one random filled cell (`/experiments/{{id}}/archive/{{cell}}`): 'polling' "
         f"clients wait {args.think_seconds:g} s after each answer, as a dashboard does; 'closed loop' clients send the next "
-        f"request at once. The baseline is {args.baseline_requests} GETs by one client just before, in the same process, "
+        f"request at once. Each pair of phases runs with one HTTP client library ({', '.join(args.libraries)}); the clients "
+        "share the 2 cores with the server and the experiment, so their own CPU per request is reported. "
+        f"The baseline is {args.baseline_requests} GETs by one aiohttp client just before, in the same process, "
         "against the same server. Latencies in ms, from request to full body.",
         "",
-        "| phase | endpoint | requests | p50 | p95 | p99 | 1-client p50 | 1-client p99 | p50 / 1-client p50 |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| client | phase | endpoint | requests | p50 | p95 | p99 | 1-client p50 | 1-client p99 | p50 / 1-client p50 |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         *rows,
         "",
         *summaries,

@@ -28,6 +28,7 @@ from typing import Callable
 import ray
 from ray._private import ray_constants
 
+from services._memory import freeze_long_lived_objects
 from services._reaper import command_line, descendants, reap, start_ticks
 from services._settings import Settings
 
@@ -161,6 +162,7 @@ def ensure_ray(settings: Settings) -> None:
         start()
     else:
         _start_on_driver_thread(start)
+    freeze_long_lived_objects()  # Ray's own objects live as long as the connection
 
 
 def _start_on_driver_thread(start: Callable[[], object]) -> None:

@@ -12,6 +12,7 @@ from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmRegistry, load_sol
 from services._config import ExperimentConfig, read_stored
 from services._experiment_runner import ExperimentRunner, build_objective_rule, evaluation_rate
 from services._figures import archive_heatmap_png, render_map_png
+from services._memory import freeze_long_lived_objects
 from services._queue import ExperimentQueue
 from services._settings import Settings
 from services._storage import ArchiveCellRow, EvaluationRow, ExperimentRow, JobStatus, RunRow, Store, ValidationJobRow
@@ -57,6 +58,7 @@ class Coordinator:
 
     def start(self) -> None:
         """Start the background work: the experiment queue and unfinished validations."""
+        freeze_long_lived_objects()  # a serving process: its set-up is done
         self.queue.start()
         self.validations.resume_unfinished()
 
@@ -157,6 +159,18 @@ class Coordinator:
         if version is None:
             raise NotFoundError(f"no experiment {experiment_id}")
         return version
+
+    def elite_evaluation_id(self, experiment_id: int, cell_index: int) -> int:
+        """The id of the evaluation that is the elite of ``cell_index`` now; NotFoundError when absent or empty.
+
+        An elite's map, runs and instances never change, so this id versions the cell's answer.
+        """
+        exists, evaluation_id = self.store.elite_evaluation_id(experiment_id, cell_index)
+        if not exists:
+            raise NotFoundError(f"no experiment {experiment_id}")
+        if evaluation_id is None:
+            raise NotFoundError(f"cell {cell_index} of experiment {experiment_id} is empty")
+        return evaluation_id
 
     def archive(self, experiment_id: int, maps: bool = True) -> list[tuple[ArchiveCellRow, EvaluationRow]]:
         """The elites of an experiment with their evaluations (``maps=False``: their summary columns only)."""

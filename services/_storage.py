@@ -328,8 +328,35 @@ class Store:
 
     def archive_version(self, experiment_id: int) -> int | None:
         """The experiment's archive version (bumped by every ``replace_archive``), or None when there is no such experiment."""
-        with self.session() as session:
-            return session.scalar(select(ExperimentRow.archive_version).where(ExperimentRow.id == experiment_id))
+        row = self._read_row("SELECT archive_version FROM experiments WHERE id = ?", (experiment_id,))
+        return None if row is None else row[0]
+
+    def elite_evaluation_id(self, experiment_id: int, cell_index: int) -> tuple[bool, int | None]:
+        """Whether the experiment exists, and the evaluation id of its elite in ``cell_index`` (None: empty cell)."""
+        row = self._read_row(
+            "SELECT archive_cells.evaluation_id FROM experiments LEFT JOIN archive_cells"
+            " ON archive_cells.experiment_id = experiments.id AND archive_cells.cell_index = ?"
+            " WHERE experiments.id = ?",
+            (cell_index, experiment_id),
+        )
+        return (False, None) if row is None else (True, row[0])
+
+    def _read_row(self, sql: str, parameters: tuple) -> tuple | None:
+        """One row of a single-statement read on a pooled DB-API connection.
+
+        The archive endpoints read a version on every request; through a session this
+        costs about 1 ms of the server's CPU (ORM, statement cache, transaction events),
+        this about 50 us. One statement is its own read transaction: no write lock.
+        """
+        connection = self.engine.raw_connection()
+        try:
+            cursor = connection.cursor()
+            try:
+                return cursor.execute(sql, parameters).fetchone()
+            finally:
+                cursor.close()
+        finally:
+            connection.close()
 
     def archive(self, experiment_id: int, cell_index: int | None = None,
                 maps: bool = True) -> list[tuple[ArchiveCellRow, EvaluationRow]]:  # fmt: skip

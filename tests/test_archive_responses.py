@@ -1,4 +1,4 @@
-"""Archive reads served from a body kept per archive version: ETag, 304, and a fresh body after every rewrite."""
+"""Archive reads served from a body kept per version: ETag, 304, a fresh listing after every rewrite, a fresh cell with a new elite."""
 
 import sqlite3
 
@@ -59,6 +59,30 @@ def test_a_rewritten_archive_is_served_anew(copied):
     assert client.get(f"/experiments/{experiment_id}/archive/{cells[1]['index']}").json()["index"] == cells[1]["index"]
 
 
+def test_a_cell_keeps_its_etag_while_its_elite_stays_and_changes_it_with_the_elite(copied):
+    client, experiment_id = copied
+    coordinator = client.app.state.coordinator
+    rows = coordinator.archive(experiment_id, maps=False)
+    assert len(rows) >= 2
+    (first, _), (second, _) = rows[0], rows[1]
+    url = f"/experiments/{experiment_id}/archive/{first.cell_index}"
+    kept_url = f"/experiments/{experiment_id}/archive/{second.cell_index}"
+    before, kept_before = client.get(url), client.get(kept_url)
+    # A rewrite that gives the first cell another elite (the second's evaluation) and keeps the second's.
+    elite = {c.cell_index: c.evaluation_id for c, _ in rows} | {first.cell_index: second.evaluation_id}
+    cells = [ArchiveCellRow(experiment_id=experiment_id, cell_index=c.cell_index, grid_index=c.grid_index, measures=c.measures,
+                            objective=c.objective, evaluation_id=elite[c.cell_index])
+             for c, _ in rows]  # fmt: skip
+    coordinator.store.replace_archive(experiment_id, cells)
+
+    assert client.get(kept_url, headers={"If-None-Match": kept_before.headers["etag"]}).status_code == 304
+    after = client.get(url, headers={"If-None-Match": before.headers["etag"]})
+    assert after.status_code == 200 and after.headers["etag"] != before.headers["etag"]
+    assert after.json()["evaluation_id"] == second.evaluation_id != before.json()["evaluation_id"]
+    assert client.get(f"/experiments/{experiment_id}/archive/99999999").status_code == 404
+    assert client.get("/experiments/99999999/archive/0").status_code == 404
+
+
 def test_one_body_is_kept_per_key_and_the_oldest_key_goes_first():
     import asyncio
 
@@ -113,3 +137,14 @@ def test_requests_that_miss_one_version_together_share_one_build():
 
     assert asyncio.run(scenario()) == [b"body"] * 20
     assert len(builds) == 1
+
+
+def test_a_serving_coordinator_keeps_its_start_up_objects_out_of_full_collections(tmp_path):
+    import gc
+
+    gc.unfreeze()  # whatever an earlier test froze: this one sees its own start-up
+    assert gc.get_freeze_count() == 0
+    with TestClient(create_app(Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=1))) as client:
+        assert client.get("/health").status_code == 200
+        # The imports' objects (torch, SQLAlchemy, FastAPI: hundreds of thousands) are frozen.
+        assert gc.get_freeze_count() > 100_000

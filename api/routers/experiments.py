@@ -87,8 +87,8 @@ async def archive(experiment_id: ExperimentId, request: Request, coordinator: Co
 @router.get("/{experiment_id}/archive/{cell_index}", response_model=EliteOut)
 async def elite(experiment_id: ExperimentId, cell_index: CellIndex, request: Request, coordinator: CoordinatorDep,
                 responses: ArchiveResponsesDep) -> Response:  # fmt: skip
-    """One cell's elite: its map, repair record, instances and solver runs (ETag: the archive's version)."""
-    version = coordinator.archive_version(experiment_id)
+    """One cell's elite: its map, repair record, instances and solver runs (ETag: the elite's evaluation)."""
+    version = coordinator.elite_evaluation_id(experiment_id, cell_index)  # a rewrite that keeps this elite keeps this body
 
     def build() -> bytes:
         cell, evaluation = coordinator.elite(experiment_id, cell_index)
