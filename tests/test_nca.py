@@ -57,3 +57,16 @@ def test_wrong_parameter_length_is_an_error():
         assert "1730" in str(error)
     else:
         raise AssertionError("expected ValueError")
+
+
+def test_read_only_parameters_grow_the_same_maps_without_a_warning():
+    import warnings
+
+    generator = NCAGenerator(iterations=5, hidden_channels=8)
+    params = np.random.default_rng(3).normal(0, 0.5, (4, generator.num_params)).astype(np.float32)
+    frozen = params.copy()
+    frozen.setflags(write=False)  # as a search may hand its solutions over
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        maps = generator.generate(frozen, seed_map(16, 16))
+    assert np.array_equal(maps, generator.generate(params, seed_map(16, 16)))

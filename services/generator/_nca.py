@@ -86,7 +86,8 @@ class NCAGenerator:
         if params.shape[1] != self.num_params:
             raise ValueError(f"expected {self.num_params} parameters, got {params.shape[1]}")
         batch = params.shape[0]
-        w1, b1, w2, b2, w3, b3 = self._batched_weights(torch.from_numpy(params))
+        # A copy: the search may hand over a read-only view, which torch would share and warn about.
+        w1, b1, w2, b2, w3, b3 = self._batched_weights(torch.tensor(params))
         one_hot = np.stack([~seed, seed]).astype(np.float32)
         state = torch.from_numpy(np.tile(one_hot, (batch, 1, 1)))[None]
         for _ in range(self.iterations):
