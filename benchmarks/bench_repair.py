@@ -70,6 +70,9 @@ def load_baseline(commit: str) -> Callable:
         if name.endswith(".py"):
             text = subprocess.run(["git", "show", f"{commit}:workers/repair/{name}"], cwd=REPO,
                                   check=True, capture_output=True, text=True).stdout
+            # The package imports its own modules absolutely: point them at the copy,
+            # or the baseline would run the current modules.
+            text = text.replace("workers.repair.", "baseline_repair.")
             (folder / name).write_text(text)
     spec = importlib.util.spec_from_file_location(
         "baseline_repair", folder / "__init__.py", submodule_search_locations=[str(folder)])

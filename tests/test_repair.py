@@ -12,7 +12,8 @@ from scipy import ndimage
 
 from conftest import shared_data
 from workers.repair import RepairError, RepairResult, repair_map
-from workers.repair._greedy import greedy_choice
+from workers.repair._greedy import greedy_choice, grow_from
+from workers.repair._lp import CutLp, rounded_choice
 from workers.repair._problem import ContractedGraph, candidates, cost_of, count_bounds, realize
 from workers.repair._steiner import SteinerTimeout, solve_steiner
 
@@ -45,7 +46,7 @@ def assert_valid(result: RepairResult, original: np.ndarray, bounds: tuple[int, 
     assert result.hamming == int((obst != original).sum())
     assert 0 <= result.lower_bound <= result.hamming
     assert result.optimal == (result.hamming == result.lower_bound)
-    assert result.method in {"unchanged", "steiner", "greedy", "cpsat"}
+    assert result.method in {"unchanged", "steiner", "greedy", "lp", "cpsat"}
 
 
 def greedy_hamming(obst: np.ndarray, bounds: tuple[int, int]) -> int:
@@ -318,9 +319,11 @@ class FakeClock:
 def use_clock(monkeypatch: pytest.MonkeyPatch, clock: FakeClock) -> None:
     """Every clock the repair package reads is ``clock`` (the safety cap's and the DP's)."""
     import workers.repair._budget as budget_module
+    import workers.repair._lp as lp_module
     import workers.repair._steiner as steiner_module
 
     monkeypatch.setattr(budget_module, "time", clock)
+    monkeypatch.setattr(lp_module, "time", clock)
     monkeypatch.setattr(steiner_module, "time", clock)
 
 
@@ -416,3 +419,94 @@ def test_released_maps_unchanged_and_perturbed_repairable() -> None:
         noisy = obst ^ (rng.random(obst.shape) < 0.03)
         result = repair_map(noisy, bounds, time_limit=5.0)
         assert_valid(result, noisy, bounds)
+
+
+# ----------------------------------------------------------------------------- cut LP
+def lp_cases(seed: int, count: int) -> list[tuple[np.ndarray, tuple[int, int]]]:
+    """Small maps for the exact DP, rooted and unrooted, with binding count bounds too."""
+    rng = np.random.default_rng(seed)
+    cases = []
+    for i in range(count):
+        size = int(rng.integers(7, 11))
+        kind = i % 4
+        if kind == 0:
+            obst, bounds = blobby_map(rng, size, size, 0.5, sigma=0.8), paper_bounds(size * size)
+        elif kind == 1:
+            obst, bounds = noise_map(rng, size, size, 0.55), paper_bounds(size * size)
+        elif kind == 2:  # the lower obstacle bound binds (deficit term)
+            obst, bounds = noise_map(rng, size, size, 0.2), (int(0.6 * size * size), size * size)
+        else:  # the upper obstacle bound binds (surplus term)
+            obst, bounds = noise_map(rng, size, size, 0.8), (0, int(0.5 * size * size))
+        cases.append((obst, bounds))
+    return cases
+
+
+@pytest.mark.parametrize("seed", [51, 52])
+def test_cut_lp_bound_never_exceeds_the_exact_optimum(seed: int) -> None:
+    """The LP, run to its end (no violated cut), is a lower bound on the DP's optimum of
+    J on the same candidate graph, on rooted and unrooted problems alike; it is often
+    tight, and a rounded integral LP optimum is a repair of that cost."""
+    checked = tight = 0
+    rooted = set()
+    for obst, bounds in lp_cases(seed, 16):
+        graph = ContractedGraph(obst)
+        if graph.n_regions < 2:
+            continue
+        limits = count_bounds(obst.size, bounds)
+        greedy = greedy_choice(graph, limits)
+        upper = cost_of(graph, limits, greedy)
+        cands = candidates(graph, upper)
+        exact = solve_steiner(cands, limits, graph.total_free, upper).cost
+        lp = CutLp(cands, limits, graph.total_free)
+        out = lp.solve(500, 1e9, float("inf"), time.perf_counter() + 60.0)
+        assert out.status in ("optimal", "stalled"), out
+        assert out.bound <= exact, (out, exact)
+        assert out.value <= exact + 1e-6
+        rounded = grow_from(graph, limits, rounded_choice(cands, out.y))
+        assert cost_of(graph, limits, rounded) >= exact  # a feasible choice
+        if np.all((out.y < 1e-6) | (out.y > 1 - 1e-6)):
+            assert cost_of(graph, limits, rounded) <= round(out.value)
+        rooted.add(lp.rooted)
+        tight += out.bound == exact
+        checked += 1
+    assert checked >= 10 and rooted == {False, True}
+    assert tight >= checked // 2, (tight, checked)
+
+
+def test_cut_lp_stops_at_its_work_limit() -> None:
+    """A work limit below the first solve: no LP value, bound 0 ("failed"); a little
+    more: a bound, and the same one every time (the limit counts iterations)."""
+    rng = np.random.default_rng(61)
+    obst = noise_map(rng, 24, 24, 0.5)
+    graph = ContractedGraph(obst)
+    limits = count_bounds(obst.size, paper_bounds(obst.size))
+    upper = cost_of(graph, limits, greedy_choice(graph, limits))
+    cands = candidates(graph, upper)
+    far = time.perf_counter() + 60.0
+    none = CutLp(cands, limits, graph.total_free).solve(100, 1e-3, upper, far)
+    assert none.status == "failed" and none.bound == 0
+    runs = [CutLp(cands, limits, graph.total_free).solve(100, 0.2, upper, far)
+            for _ in range(2)]
+    assert runs[0].status == "work" and 0 < runs[0].bound < upper
+    assert (runs[0].bound, runs[0].iterations, runs[0].cuts) == \
+        (runs[1].bound, runs[1].iterations, runs[1].cuts)
+
+
+def LP_PROOF_MAP() -> tuple[np.ndarray, tuple[int, int]]:  # noqa: N802 - a constant
+    """A 24x24 noise map of 19 regions (found by a search over seeds)."""
+    rng = np.random.default_rng(1)
+    blobby_map(rng, 24, 24, rng.uniform(0.4, 0.6), sigma=0.8)  # the search's first draw
+    obst = rng.random((24, 24)) < rng.uniform(0.3, 0.45)
+    return obst, (round(0.3 * 576), int(0.7 * 576))
+
+
+def test_cut_lp_proves_what_the_dp_relaxation_cannot() -> None:
+    """A map with too many regions for the exact DP: the relaxed DP's bound leaves a
+    gap, the cut LP closes it (and its rounding finds the optimum)."""
+    obst, bounds = LP_PROOF_MAP()
+    result = repair_map(obst, bounds, time_limit=1.0)
+    assert_valid(result, obst, bounds)
+    assert result.optimal and "cut LP" in result.message, result.message
+    relaxed = result.message.split("steiner bound over")[1].split(",")[0]
+    assert int(relaxed.split()[-1]) < result.hamming, result.message
+    assert result.hamming <= greedy_hamming(obst, bounds)

@@ -17,6 +17,18 @@ CPSAT_UNITS_PER_SECOND = 0.1
 #: improves on the greedy or proves anything on graphs of thousands of edges.
 CPSAT_BUILD_SECONDS_PER_EDGE = 1.2e-4
 CPSAT_MIN_SEARCH = 0.2
+#: The cut LP's cost model (HiGHS, 1 thread; measured per solve on 32x32 NCA and noise
+#: maps, idle machine): each re-solve after new cuts has a set-up growing with the
+#: square of the row count (18-22 ms at 2,700 rows, 0.08-0.28 s at 6,500; 64x64 maps
+#: not measured, so extrapolated), and each simplex iteration
+#: costs about 50 us with no cuts, slower as cuts accumulate (to ~1 ms at 600 cuts on
+#: noise maps). Model building per candidate edge: 4-7 ms for 900-1,600 edges.
+LP_SECONDS_PER_ROW_SQUARED = 2.6e-9
+LP_SECONDS_PER_ITERATION = 5e-5
+LP_CUTS_PER_DOUBLING = 50.0
+LP_BUILD_SECONDS_PER_EDGE = 5e-6
+#: The least LP search worth building the model for (nominal seconds).
+LP_MIN_SEARCH = 0.1
 #: The wall-clock cap is this multiple of the budget plus ``WALL_CAP_MARGIN`` seconds:
 #: generous, so that it fires only on a badly overloaded machine (measured: at load 7
 #: on 2 cores a 1 s repair took up to 4.6 s; 5 x 1 + 1 = 6 s stays under a 10 s stall).
@@ -38,16 +50,27 @@ class WorkBudget:
         """DP element operations worth ``fraction`` of the budget."""
         return STEINER_OPS_PER_SECOND * fraction * self.seconds
 
-    def left_after(self, steiner_ops: float, n_edges: int) -> float:
-        """Nominal CP-SAT search seconds left after a DP of ``steiner_ops`` and the build
-        of a model over ``n_edges`` candidate edges (negative: nothing left)."""
-        return self.seconds - steiner_ops / STEINER_OPS_PER_SECOND \
+    def left_after(self, steiner_ops: float, n_edges: int, lp_seconds: float = 0.0) -> float:
+        """Nominal CP-SAT search seconds left after a DP of ``steiner_ops``, an LP stage
+        of ``lp_seconds`` and the build of a model over ``n_edges`` candidate edges
+        (negative: nothing left)."""
+        return self.seconds - steiner_ops / STEINER_OPS_PER_SECOND - lp_seconds \
             - CPSAT_BUILD_SECONDS_PER_EDGE * n_edges
 
     @staticmethod
     def cpsat_units(seconds: float) -> float:
         """CP-SAT deterministic time for ``seconds`` nominal seconds of search."""
         return CPSAT_UNITS_PER_SECOND * seconds
+
+    @staticmethod
+    def lp_iteration_seconds(cuts: int) -> float:
+        """Nominal seconds of one simplex iteration of the cut LP holding ``cuts`` cuts."""
+        return LP_SECONDS_PER_ITERATION * (1.0 + cuts / LP_CUTS_PER_DOUBLING)
+
+    @staticmethod
+    def lp_solve_seconds(rows: int) -> float:
+        """Nominal seconds of setting up one LP re-solve over ``rows`` rows."""
+        return LP_SECONDS_PER_ROW_SQUARED * rows * rows
 
 
 class WallCap:

@@ -1,11 +1,19 @@
-"""repair_map: greedy incumbent, then exact subset DP or CP-SAT, then a validity check."""
+"""repair_map: greedy incumbent, then exact subset DP or (cut LP, CP-SAT), then a validity check."""
 from __future__ import annotations
 
 import numpy as np
 
-from workers.repair._budget import CPSAT_BUILD_SECONDS_PER_EDGE, CPSAT_MIN_SEARCH, WallCap, WorkBudget
+from workers.repair._budget import (
+    CPSAT_BUILD_SECONDS_PER_EDGE,
+    CPSAT_MIN_SEARCH,
+    LP_BUILD_SECONDS_PER_EDGE,
+    LP_MIN_SEARCH,
+    WallCap,
+    WorkBudget,
+)
 from workers.repair._cpsat import solve_cpsat
 from workers.repair._greedy import greedy_choice, grow_from
+from workers.repair._lp import CutLp, lp_available, rounded_choice
 from workers.repair._problem import Candidates, ContractedGraph, candidates, cost_of, count_bounds, invalid_reason, realize
 from workers.repair._result import RepairError, RepairResult
 from workers.repair._steiner import SteinerTimeout, solve_steiner, steiner_work
@@ -16,6 +24,13 @@ DEFAULT_STEINER_WORK = 1.5e9
 #: the largest regions (a relaxation, for a bound and a start) gets 0.3 of that.
 _EXACT_SHARE = 0.5
 _RELAXED_SHARE = 0.3
+#: The cut LP gets this share of what the DP leaves (CP-SAT the rest, plus what the LP
+#: does not use), and at most this many separation rounds. Most of it: its bound and
+#: its rounded solutions beat what CP-SAT reaches in the same time on the non-trivial
+#: nca32-s0.5 and noise32 maps (measured), and CP-SAT still gets what a converged LP
+#: leaves (it then often closes the last unit of gap).
+_LP_SHARE = 0.9
+_LP_ROUNDS = 200
 
 
 def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float = 1.0,
@@ -33,8 +48,9 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
         least two free cells.
     time_limit : float
         The repair's budget in nominal seconds of one core: it sets the work limits of
-        the stages (DP element operations, CP-SAT deterministic time; ``_budget``), so
-        the result depends only on the input, the parameters and the seed. A wall-clock
+        the stages (DP element operations, the cut LP's simplex iterations, CP-SAT
+        deterministic time; ``_budget``), so the result depends only on the input, the
+        parameters and the seed. A wall-clock
         cap of ``5 * time_limit + 1`` seconds stops a stage on an overloaded machine
         (the result says so: ``wall_capped``). A repair not proved optimal within the
         budget is the best found; its ``gap`` says by how much it may exceed the optimum.
@@ -118,7 +134,27 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                                f"{relaxed.cost}, seeded greedy {seeded_cost}")
                     if seeded_cost < upper:
                         incumbent, upper, method = seeded, seeded_cost, "steiner"
-            left = budget.left_after(spent, cands.edges.shape[0])
+            lp_spent = 0.0
+            lp_search = _LP_SHARE * budget.left_after(spent, 0) \
+                - LP_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0]
+            if upper > lower and not capped and lp_search >= LP_MIN_SEARCH \
+                    and lp_available():
+                lp = CutLp(cands, limits, graph.total_free)
+                out = lp.solve(_LP_ROUNDS, lp_search, upper, cap.deadline)
+                lp_spent = LP_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0] + out.seconds
+                lower = max(lower, min(out.bound, upper))
+                detail += (f"; cut LP {out.value:.2f} ({out.status}, {out.rounds} rounds, "
+                           f"{out.iterations} iterations, {out.cuts} cuts)")
+                if out.status == "capped":
+                    detail += f" (wall-clock cap {cap.seconds:.1f} s)"
+                    capped = True
+                if out.rounds and out.status != "failed" and upper > lower:
+                    rounded = grow_from(graph, limits, rounded_choice(cands, out.y))
+                    rounded_cost = cost_of(graph, limits, rounded)
+                    detail += f", rounded {rounded_cost}"
+                    if rounded_cost < upper:
+                        incumbent, upper, method = rounded, rounded_cost, "lp"
+            left = budget.left_after(spent, cands.edges.shape[0], lp_spent)
             build = CPSAT_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0]
             if upper > lower and (capped or left < CPSAT_MIN_SEARCH + 3 * build):
                 detail += f"; cpsat skipped ({left:.2f} s of budget left, model build ~{build:.2f} s)"
