@@ -2,6 +2,7 @@
 
 import asyncio
 import threading
+import time
 from collections import OrderedDict
 from typing import Callable
 
@@ -25,6 +26,12 @@ class ArchiveResponses:
         Keys (an archive, or one of its cells) whose latest body is kept, at most.
     """
 
+    #: A key whose last build took at most this much CPU is rebuilt on the event loop:
+    #: under load a build in a worker thread competes for the interpreter with the loop
+    #: that serves everyone else, and took ten times its CPU time (measured: 7 ms of CPU,
+    #: 100+ ms of wall time for a listing of 100 cells at 700 requests/s).
+    INLINE_BUILD_SECONDS = 0.02
+
     def __init__(self, max_entries: int = 256) -> None:
         # One body per key, the newest version seen: an archive rewritten during a run does
         # not leave its older versions behind.
@@ -34,9 +41,11 @@ class ArchiveResponses:
         # Builds under way by (key, version), on the event loop: when a new version appears,
         # the clients polling it wait for one build instead of each making its own.
         self._building: dict[tuple, asyncio.Future] = {}
+        # CPU seconds of each key's last build: decides where its next build runs.
+        self._build_cpu: dict[tuple, float] = {}
 
     async def respond(self, request: Request, key: tuple, version: int, build: Callable[[], bytes]) -> Response:
-        """The body stored for ``key`` at ``version`` (``build()`` it in a worker thread on a miss), or 304 when the client has it."""
+        """The body stored for ``key`` at ``version`` (``build()`` on a miss), or 304 when the client has it."""
         etag = f'"{"-".join(str(part) for part in key)}-v{version}"'
         if request.headers.get("if-none-match") == etag:
             return Response(status_code=304, headers={"ETag": etag})
@@ -50,14 +59,21 @@ class ArchiveResponses:
         return Response(content=body, media_type="application/json", headers={"ETag": etag})
 
     async def _build_once(self, key: tuple, version: int, build: Callable[[], bytes]) -> bytes:
-        """``build()`` in a worker thread, once for all requests that miss ``key`` at ``version`` meanwhile."""
+        """``build()`` once for all requests that miss ``key`` at ``version`` meanwhile.
+
+        In a worker thread, unless the key's last build took at most ``INLINE_BUILD_SECONDS``
+        of CPU: then on the event loop, which it holds that long.
+        """
         building = self._building.get((key, version))
         if building is not None:
             return await asyncio.shield(building)
         building = asyncio.get_running_loop().create_future()
         self._building[(key, version)] = building
         try:
-            body = await run_in_threadpool(build)  # off the event loop: hits go on meanwhile
+            if self._build_cpu.get(key, float("inf")) <= self.INLINE_BUILD_SECONDS:
+                body, cpu = _timed(build)
+            else:
+                body, cpu = await run_in_threadpool(_timed, build)  # off the event loop: hits go on meanwhile
         except Exception as error:
             building.set_exception(error)
             building.exception()  # retrieved: nobody else need be waiting
@@ -66,10 +82,19 @@ class ArchiveResponses:
             del self._building[(key, version)]
         building.set_result(body)
         with self._lock:
+            self._build_cpu[key] = cpu
             stored = self._bodies.get(key)
             if stored is None or stored[0] <= version:
                 self._bodies[key] = (version, body)
                 self._bodies.move_to_end(key)
             while len(self._bodies) > self._max_entries:
-                self._bodies.popitem(last=False)
+                evicted, _ = self._bodies.popitem(last=False)
+                self._build_cpu.pop(evicted, None)
         return body
+
+
+def _timed(build: Callable[[], bytes]) -> tuple[bytes, float]:
+    """``build()`` and the CPU seconds it took on its thread."""
+    start = time.thread_time()
+    body = build()
+    return body, time.thread_time() - start

@@ -148,3 +148,38 @@ def test_a_serving_coordinator_keeps_its_start_up_objects_out_of_full_collection
         assert client.get("/health").status_code == 200
         # The imports' objects (torch, SQLAlchemy, FastAPI: hundreds of thousands) are frozen.
         assert gc.get_freeze_count() > 100_000
+
+
+def test_a_key_whose_last_build_was_cheap_is_rebuilt_on_the_event_loop_and_a_costly_one_in_a_thread():
+    import asyncio
+    import threading
+    import time
+
+    from starlette.requests import Request
+
+    from api._archive_responses import ArchiveResponses
+
+    responses = ArchiveResponses()
+    request = Request({"type": "http", "headers": []})
+    threads: dict[str, list[str]] = {"cheap": [], "costly": []}
+
+    def build(name: str, cpu_seconds: float):
+        def run() -> bytes:
+            threads[name].append(threading.current_thread().name)
+            end = time.thread_time() + cpu_seconds
+            while time.thread_time() < end:  # CPU, not sleep: the cost is CPU time
+                pass
+            return name.encode()
+
+        return run
+
+    async def scenario() -> str:
+        for version in (1, 2, 3):
+            await responses.respond(request, ("cheap",), version, build("cheap", 0.0))
+            await responses.respond(request, ("costly",), version, build("costly", 2 * ArchiveResponses.INLINE_BUILD_SECONDS))
+        return threading.current_thread().name
+
+    loop_thread = asyncio.run(scenario())
+    assert threads["cheap"][0] != loop_thread  # the first build of a key: its cost is unknown
+    assert threads["cheap"][1:] == [loop_thread, loop_thread]
+    assert loop_thread not in threads["costly"]
