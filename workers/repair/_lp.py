@@ -38,15 +38,11 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+# HiGHS keeps its basis when rows are added; GLOP and CLP through OR-Tools re-factorise
+# on every solve, about 0.1 s each on these LPs (measured).
+import highspy
 import numba
 import numpy as np
-
-try:  # HiGHS as SciPy ships it: the only bundled LP solver that keeps its basis when
-    # rows are added (GLOP and CLP through OR-Tools re-factorise on every solve, about
-    # 0.1 s each on these LPs, measured).
-    from scipy.optimize._highspy import _core as _highs
-except ImportError:  # pragma: no cover - depends on the SciPy build
-    _highs = None
 
 from workers.repair._budget import WorkBudget
 from workers.repair._problem import Candidates, Choice, CountBounds, neighbour_lists
@@ -95,11 +91,6 @@ class LpOutcome:
     seconds: float = 0.0  # nominal seconds of LP work done
 
 
-def lp_available() -> bool:
-    """Whether the LP solver (SciPy's HiGHS) could be imported."""
-    return _highs is not None
-
-
 class CutLp:
     """The directed-cut LP of a candidate graph, with its separation loop (see module).
 
@@ -108,8 +99,6 @@ class CutLp:
     """
 
     def __init__(self, cands: Candidates, bounds: CountBounds, total_free: int) -> None:
-        if _highs is None:
-            raise RuntimeError("the HiGHS LP solver is not available")
         self.cands = cands
         self.bounds = bounds
         self.total_free = int(total_free)
@@ -133,7 +122,7 @@ class CutLp:
     def _build(self) -> None:
         cands, n, k = self.cands, self.n, self.cands.n_regions
         m = self.tail.size
-        inf = _highs.kHighsInf
+        inf = highspy.kHighsInf
         x0 = n  # column of arc 0
         surplus, deficit = n + m, n + m + 1
         after0 = n + m + 2  # unrooted: after_j = sum_{r > j} z_r
@@ -148,7 +137,7 @@ class CutLp:
         cost[:k] = -sizes[:k]
         cost[k:n] = 1.0
         cost[surplus] = cost[deficit] = 1.0
-        h = _highs._Highs()
+        h = highspy.Highs()
         h.setOptionValue("output_flag", False)
         h.setOptionValue("presolve", "off")  # keeps the basis between rounds
         h.setOptionValue("threads", 1)
@@ -248,8 +237,8 @@ class CutLp:
             iterations += done
             spent += setup + done * per_iteration
             rounds += 1
-            if h.getModelStatus() != _highs.HighsModelStatus.kOptimal:
-                status = "capped" if h.getModelStatus() == _highs.HighsModelStatus.kTimeLimit \
+            if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+                status = "capped" if h.getModelStatus() == highspy.HighsModelStatus.kTimeLimit \
                     else "work"
                 break
             best_value = float(info.objective_function_value)
@@ -298,7 +287,7 @@ class CutLp:
             inside[nodes] = False
             if x[arcs].sum() >= y[targets[c]] - _VIOLATION:
                 continue
-            rows.add_one(0.0, _highs.kHighsInf, np.r_[self.x0 + arcs, targets[c]],
+            rows.add_one(0.0, highspy.kHighsInf, np.r_[self.x0 + arcs, targets[c]],
                          np.r_[np.ones(arcs.size), -1.0])
             added += 1
         if added:

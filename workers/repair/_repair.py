@@ -13,7 +13,7 @@ from workers.repair._budget import (
 )
 from workers.repair._cpsat import solve_cpsat
 from workers.repair._greedy import greedy_choice, grow_from
-from workers.repair._lp import CutLp, lp_available, rounded_choice
+from workers.repair._lp import CutLp, rounded_choice
 from workers.repair._problem import Candidates, ContractedGraph, candidates, cost_of, count_bounds, invalid_reason, realize
 from workers.repair._result import RepairError, RepairResult
 from workers.repair._steiner import SteinerTimeout, solve_steiner, steiner_work
@@ -137,8 +137,7 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
             lp_spent = 0.0
             lp_search = _LP_SHARE * budget.left_after(spent, 0) \
                 - LP_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0]
-            if upper > lower and not capped and lp_search >= LP_MIN_SEARCH \
-                    and lp_available():
+            if upper > lower and not capped and lp_search >= LP_MIN_SEARCH:
                 lp = CutLp(cands, limits, graph.total_free)
                 out = lp.solve(_LP_ROUNDS, lp_search, upper, cap.deadline)
                 lp_spent = LP_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0] + out.seconds
