@@ -182,6 +182,15 @@ def test_matches_cpsat_oracle(size: int, seed: int) -> None:
             assert result.optimal, result.message
 
 
+def contracted(obst: np.ndarray, bounds: tuple[int, int]):
+    """A map's contracted problem: graph, count limits, greedy choice, its cost J, candidates."""
+    graph = ContractedGraph(obst)
+    limits = count_bounds(obst.size, bounds)
+    greedy = greedy_choice(graph, limits)
+    upper = cost_of(graph, limits, greedy)
+    return graph, limits, greedy, upper, candidates(graph, upper)
+
+
 @pytest.mark.parametrize("seed", [21, 22, 23])
 def test_relaxed_steiner_bound_is_a_lower_bound(seed: int) -> None:
     """The DP over only the largest regions never exceeds the true optimum."""
@@ -190,13 +199,9 @@ def test_relaxed_steiner_bound_is_a_lower_bound(seed: int) -> None:
     for _ in range(8):
         obst = noise_map(rng, 7, 7, rng.uniform(0.35, 0.6))
         bounds = paper_bounds(obst.size)
-        graph = ContractedGraph(obst)
+        graph, limits, greedy, upper, cands = contracted(obst, bounds)
         if graph.n_regions < 4:
             continue
-        limits = count_bounds(obst.size, bounds)
-        greedy = greedy_choice(graph, limits)
-        upper = cost_of(graph, limits, greedy)
-        cands = candidates(graph, upper)
         best = oracle_cpsat(obst, bounds, upper=int((realize(graph, limits, greedy)
                                                      != obst).sum()))
         for terminals in (2, graph.n_regions // 2, graph.n_regions):
@@ -449,13 +454,9 @@ def test_cut_lp_bound_never_exceeds_the_exact_optimum(seed: int) -> None:
     checked = tight = 0
     rooted = set()
     for obst, bounds in lp_cases(seed, 16):
-        graph = ContractedGraph(obst)
+        graph, limits, _, upper, cands = contracted(obst, bounds)
         if graph.n_regions < 2:
             continue
-        limits = count_bounds(obst.size, bounds)
-        greedy = greedy_choice(graph, limits)
-        upper = cost_of(graph, limits, greedy)
-        cands = candidates(graph, upper)
         exact = solve_steiner(cands, limits, graph.total_free, upper).cost
         lp = CutLp(cands, limits, graph.total_free)
         out = lp.solve(500, 1e9, float("inf"), time.perf_counter() + 60.0)
@@ -478,10 +479,7 @@ def test_cut_lp_stops_at_its_work_limit() -> None:
     more: a bound, and the same one every time (the limit counts iterations)."""
     rng = np.random.default_rng(61)
     obst = noise_map(rng, 24, 24, 0.5)
-    graph = ContractedGraph(obst)
-    limits = count_bounds(obst.size, paper_bounds(obst.size))
-    upper = cost_of(graph, limits, greedy_choice(graph, limits))
-    cands = candidates(graph, upper)
+    graph, limits, _, upper, cands = contracted(obst, paper_bounds(obst.size))
     far = time.perf_counter() + 60.0
     none = CutLp(cands, limits, graph.total_free).solve(100, 1e-3, upper, far)
     assert none.status == "failed" and none.bound == 0
