@@ -346,7 +346,8 @@ class Store:
 
         The archive endpoints read a version on every request; through a session this
         costs about 1 ms of the server's CPU (ORM, statement cache, transaction events),
-        this about 50 us. One statement is its own read transaction: no write lock.
+        this about 50 us. One statement is its own read transaction: no write lock. The
+        SQL is SQLite's (``?`` parameters), the coordinator's database.
         """
         connection = self.engine.raw_connection()
         try:
