@@ -42,7 +42,12 @@ def precompile_kernels(side: int = 16, seed: int = 0) -> int:
         generate_even_instances(repaired, 8, 1, seed)
         for measure in measures:
             measure(repaired)
-    return len(maps)
+    # Dozens of regions on a larger map: more than the exact DP affords, so the cut LP's
+    # separation kernel runs too (the small maps above are solved before it).
+    many_regions = rng.random((2 * side, 2 * side)) < 0.45
+    cells = many_regions.size
+    repair_map(many_regions, (int(0.3 * cells), int(0.7 * cells)), time_limit=1.0, seed=seed)
+    return len(maps) + 1
 
 
 if __name__ == "__main__":
