@@ -7,10 +7,11 @@
 
 namespace {
 
-void check_low_level(const mapf::ArgParser& parser) {
+pbs::SippRules low_level(const mapf::ArgParser& parser) {
   const std::string rules = parser.get_string("low-level");
-  if (rules != "reference" && rules != "exact")
-    throw mapf::UsageError("--low-level must be reference or exact");
+  if (rules == "reference") return pbs::SippRules::Reference;
+  if (rules == "exact") return pbs::SippRules::Exact;
+  throw mapf::UsageError("--low-level must be reference or exact");
 }
 
 }  // namespace
@@ -26,13 +27,10 @@ int main(int argc, char** argv) {
     settings.time_limit = options.time_limit;
     settings.makespan_limit = options.makespan_limit;
     settings.seed = options.seed;
-    settings.low_level = parser.get_string("low-level") == "exact" ? pbs::SippRules::Exact
-                                                                   : pbs::SippRules::Reference;
+    settings.low_level = low_level(parser);
     pbs::PbsSearch search(instance, settings);
     return search.solve();
   };
-  auto check = [](const mapf::CommonOptions&, const mapf::ArgParser& parser) {
-    check_low_level(parser);
-  };
+  auto check = [](const mapf::CommonOptions&, const mapf::ArgParser& parser) { low_level(parser); };
   return mapf::run_solver(argc, argv, "pbs", declare, solve, check);
 }

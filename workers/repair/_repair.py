@@ -141,7 +141,7 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                 lp = CutLp(cands, limits, graph.total_free)
                 out = lp.solve(_LP_ROUNDS, lp_search, upper, cap.deadline)
                 lp_spent = LP_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0] + out.seconds
-                lower = max(lower, min(out.bound, upper))
+                lower = max(lower, out.bound)  # never above upper (the final check raises if it were)
                 detail += (f"; cut LP {out.value:.2f} ({out.status}, {out.rounds} rounds, "
                            f"{out.iterations} iterations, {out.cuts} cuts)")
                 if out.status == "capped":
