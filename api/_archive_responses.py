@@ -33,16 +33,15 @@ class ArchiveResponses:
     INLINE_BUILD_SECONDS = 0.02
 
     def __init__(self, max_entries: int = 256) -> None:
-        # One body per key, the newest version seen: an archive rewritten during a run does
-        # not leave its older versions behind.
-        self._bodies: OrderedDict[tuple, tuple[int, bytes]] = OrderedDict()
+        # One body per key, the newest version seen, with the CPU seconds its build took
+        # (where the key's next build runs): an archive rewritten during a run does not
+        # leave its older versions behind.
+        self._bodies: OrderedDict[tuple, tuple[int, bytes, float]] = OrderedDict()
         self._max_entries = max_entries
         self._lock = threading.Lock()
         # Builds under way by (key, version), on the event loop: when a new version appears,
         # the clients polling it wait for one build instead of each making its own.
         self._building: dict[tuple, asyncio.Future] = {}
-        # CPU seconds of each key's last build: decides where its next build runs.
-        self._build_cpu: dict[tuple, float] = {}
 
     async def respond(self, request: Request, key: tuple, version: int, build: Callable[[], bytes]) -> Response:
         """The body stored for ``key`` at ``version`` (``build()`` on a miss), or 304 when the client has it."""
@@ -69,8 +68,10 @@ class ArchiveResponses:
             return await asyncio.shield(building)
         building = asyncio.get_running_loop().create_future()
         self._building[(key, version)] = building
+        with self._lock:
+            stored = self._bodies.get(key)
         try:
-            if self._build_cpu.get(key, float("inf")) <= self.INLINE_BUILD_SECONDS:
+            if stored is not None and stored[2] <= self.INLINE_BUILD_SECONDS:
                 body, cpu = _timed(build)
             else:
                 body, cpu = await run_in_threadpool(_timed, build)  # off the event loop: hits go on meanwhile
@@ -82,14 +83,12 @@ class ArchiveResponses:
             del self._building[(key, version)]
         building.set_result(body)
         with self._lock:
-            self._build_cpu[key] = cpu
             stored = self._bodies.get(key)
             if stored is None or stored[0] <= version:
-                self._bodies[key] = (version, body)
+                self._bodies[key] = (version, body, cpu)
                 self._bodies.move_to_end(key)
             while len(self._bodies) > self._max_entries:
-                evicted, _ = self._bodies.popitem(last=False)
-                self._build_cpu.pop(evicted, None)
+                self._bodies.popitem(last=False)
         return body
 
 
