@@ -142,13 +142,14 @@ def alive(watched: list[tuple[int, int]]) -> list[int]:
     return [pid for pid, ticks in watched if start_ticks(pid) == ticks]
 
 
-def evaluations_on(data_dir: Path, node: str) -> int:
-    """Evaluations a running coordinator has stored for one Ray node (a read-only look at its SQLite)."""
+def evaluations_on(data_dir: Path, experiment_id: int, node: str) -> int:
+    """Evaluations of one experiment a running coordinator has stored for one Ray node (a read-only look at its SQLite)."""
     database = data_dir / "qdmapper.db"
     if not database.exists():
         return 0
     with closing(sqlite3.connect(f"file:{database}?mode=ro", uri=True, timeout=10)) as connection:
-        return connection.execute("select count(*) from evaluations where node = ?", (node,)).fetchone()[0]
+        query = "select count(*) from evaluations where experiment_id = ? and node = ?"
+        return connection.execute(query, (experiment_id, node)).fetchone()[0]
 
 
 def free_port() -> int:
@@ -330,15 +331,22 @@ def test_an_experiment_runs_on_both_nodes_and_survives_losing_one(cluster, tmp_p
     data_dir = tmp_path / "data"
     server = Server(cluster.home, data_dir, cluster.info["address"])
     try:
+        # A first experiment warms both nodes: a node's first Ray worker takes a while to
+        # import, and on a slow machine the head alone could otherwise finish the measured run
+        # before the worker node delivered anything.
+        warm_up = server.client.post("/experiments", json=tiny_config("warm-up", evaluations=16)).json()["id"]
+        server.wait(warm_up, lambda v: v["status"] not in ("queued", "running"), 180)
         config = tiny_config("two-nodes", evaluations=48)
         response = server.client.post("/experiments", json=config)
         assert response.status_code == 201, response.text
         experiment_id = response.json()["id"]
-        # The worker node's first Ray worker takes a while to import; kill it once it has delivered.
-        server.wait(experiment_id, lambda v: evaluations_on(data_dir, worker) >= 1 or v["status"] not in ("queued", "running"), 120)
-        killed = cluster.kill_worker()
-        assert killed["running"] >= 1  # the worker node was evaluating a map when it died
+        def worker_delivered_or_ended(view: dict) -> bool:
+            return evaluations_on(data_dir, experiment_id, worker) >= 1 or view["status"] not in ("queued", "running")
+
+        server.wait(experiment_id, worker_delivered_or_ended, 120)
         before = server.client.get(f"/experiments/{experiment_id}").json()
+        killed = cluster.kill_worker()
+        assert killed["running"] >= 1, f"the worker node ran no evaluation in 60 s; the run at its first: {before}"
         assert before["evaluations_done"] < before["evaluations_total"], "killed too late: the run was over"
         view = server.wait(experiment_id, lambda v: v["status"] not in ("queued", "running"), 180)
         assert view["status"] == "done", view
