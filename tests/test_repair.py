@@ -13,7 +13,7 @@ from scipy import ndimage
 from conftest import shared_data
 from workers.repair import RepairError, RepairResult, repair_map
 from workers.repair._greedy import greedy_choice, grow_from
-from workers.repair._lp import CutLp, rounded_choice
+from workers.repair._lp import _SPARSE_CAPACITY, CutLp, _separate, rounded_choice
 from workers.repair._problem import ContractedGraph, candidates, cost_of, count_bounds, realize
 from workers.repair._steiner import SteinerTimeout, solve_steiner
 
@@ -378,8 +378,9 @@ def test_wall_clock_cap_stops_the_repair_and_says_so(monkeypatch: pytest.MonkeyP
 
 def test_unproved_repair_stands_with_its_gap() -> None:
     """A map too hard to prove in the budget: the best repair found, with its gap, the
-    work budget (not the clock) having stopped it."""
-    rng = np.random.default_rng(31)
+    work budget (not the clock) having stopped it (seed 31's map is proved since the
+    LP's sparse cuts)."""
+    rng = np.random.default_rng(32)
     obst = noise_map(rng, 32, 32, 0.5)
     bounds = paper_bounds(obst.size)
     result = repair_map(obst, bounds, time_limit=0.5)
@@ -488,6 +489,42 @@ def test_cut_lp_stops_at_its_work_limit() -> None:
     assert runs[0].status == "work" and 0 < runs[0].bound < upper
     assert (runs[0].bound, runs[0].iterations, runs[0].cuts) == \
         (runs[1].bound, runs[1].iterations, runs[1].cuts)
+
+
+def test_sparse_cuts_cross_fewer_arcs_and_prove_what_back_cuts_alone_do_not() -> None:
+    """The separation's second flow (a little capacity on every arc) finds violated cuts
+    that cross fewer arcs than the support's back cuts; with them a 32x32 noise map of
+    66 regions is proved within 0.5 s (its gap was 12 with back cuts alone)."""
+    rng = np.random.default_rng(31)
+    obst = noise_map(rng, 32, 32, 0.5)
+    bounds = paper_bounds(obst.size)
+    graph, limits, _, upper, cands = contracted(obst, bounds)
+    lp = CutLp(cands, limits, graph.total_free)
+    lp.highs.run()
+    col = np.asarray(lp.highs.getSolution().col_value)
+    y, x = np.r_[col[:lp.n], 0.0], col[lp.x0:lp.x0 + lp.tail.size]
+    crossed = {}
+    for extra in (0.0, _SPARSE_CAPACITY):
+        ptr, members, targets, _ = _separate(lp.tail, lp.head, x, y, lp.root, lp.n + 1,
+                                             cands.n_regions, 100, extra, 1 << 40)
+        assert targets.size > 10
+        inside = np.zeros(lp.n + 1, dtype=bool)
+        counts = []
+        for c in range(targets.size):
+            inside[members[ptr[c]:ptr[c + 1]]] = True
+            arcs = inside[lp.head] & ~inside[lp.tail]
+            inside[:] = False
+            assert x[arcs].sum() < y[targets[c]], "a reported cut is not violated"
+            counts.append(arcs.sum())
+        crossed[extra] = np.mean(counts)
+    assert crossed[_SPARSE_CAPACITY] < 0.8 * crossed[0.0], crossed
+    # Out of scans before the first target: no cut, and the scans say why (not "optimal").
+    _, _, targets, scans = _separate(lp.tail, lp.head, x, y, lp.root, lp.n + 1,
+                                     cands.n_regions, 100, _SPARSE_CAPACITY, 1)
+    assert targets.size == 0 and scans >= 1
+    result = repair_map(obst, bounds, time_limit=0.5)
+    assert_valid(result, obst, bounds)
+    assert result.optimal and "cut LP" in result.message, result.message
 
 
 def LP_PROOF_MAP() -> tuple[np.ndarray, tuple[int, int]]:  # noqa: N802 - a constant

@@ -17,15 +17,17 @@ CPSAT_UNITS_PER_SECOND = 0.1
 #: improves on the greedy or proves anything on graphs of thousands of edges.
 CPSAT_BUILD_SECONDS_PER_EDGE = 1.2e-4
 CPSAT_MIN_SEARCH = 0.2
-#: The cut LP's cost model (HiGHS, 1 thread; measured per solve on 32x32 NCA and noise
-#: maps, idle machine): each re-solve after new cuts has a set-up growing with the
-#: square of the row count (18-22 ms at 2,700 rows, 0.08-0.28 s at 6,500; 64x64 maps
-#: not measured, so extrapolated), and each simplex iteration
-#: costs about 50 us with no cuts, slower as cuts accumulate (to ~1 ms at 600 cuts on
-#: noise maps). Model building per candidate edge: 4-7 ms for 900-1,600 edges.
-LP_SECONDS_PER_ROW_SQUARED = 2.6e-9
-LP_SECONDS_PER_ITERATION = 5e-5
-LP_CUTS_PER_DOUBLING = 50.0
+#: The cut LP's cost model (HiGHS, 1 thread), fitted on 190 solves of 16 noise, NCA
+#: (32x32 and 64x64) and blobby maps (idle machine, 2026-12-20; per-map totals within
+#: 0.3-2.3x of the model, median 1.15): each re-solve after new cuts has a set-up
+#: proportional to the LP's non-zeros, and each simplex iteration costs a part growing
+#: with the row count and one with the cuts' non-zeros (cut rows in the basis make its
+#: factors dense). The separation's max flows cost per residual arc scanned.
+LP_SETUP_SECONDS_PER_NONZERO = 4.3e-7
+LP_ITERATION_SECONDS_PER_ROW = 3.0e-8
+LP_ITERATION_SECONDS_PER_CUT_NONZERO = 1.0e-7
+LP_SECONDS_PER_SCAN = 4e-9
+#: Model building per candidate edge: 4-7 ms for 900-1,600 edges.
 LP_BUILD_SECONDS_PER_EDGE = 5e-6
 #: The least LP search worth building the model for (nominal seconds).
 LP_MIN_SEARCH = 0.1
@@ -63,14 +65,16 @@ class WorkBudget:
         return CPSAT_UNITS_PER_SECOND * seconds
 
     @staticmethod
-    def lp_iteration_seconds(cuts: int) -> float:
-        """Nominal seconds of one simplex iteration of the cut LP holding ``cuts`` cuts."""
-        return LP_SECONDS_PER_ITERATION * (1.0 + cuts / LP_CUTS_PER_DOUBLING)
+    def lp_iteration_seconds(rows: int, cut_nonzeros: int) -> float:
+        """Nominal seconds of one simplex iteration of the cut LP of ``rows`` rows whose
+        cuts hold ``cut_nonzeros`` non-zeros."""
+        return LP_ITERATION_SECONDS_PER_ROW * rows \
+            + LP_ITERATION_SECONDS_PER_CUT_NONZERO * cut_nonzeros
 
     @staticmethod
-    def lp_solve_seconds(rows: int) -> float:
-        """Nominal seconds of setting up one LP re-solve over ``rows`` rows."""
-        return LP_SECONDS_PER_ROW_SQUARED * rows * rows
+    def lp_solve_seconds(nonzeros: int) -> float:
+        """Nominal seconds of setting up one LP re-solve over ``nonzeros`` non-zeros."""
+        return LP_SETUP_SECONDS_PER_NONZERO * nonzeros
 
 
 class WallCap:

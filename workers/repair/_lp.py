@@ -24,9 +24,12 @@ the LP and taken into the bound separately.
 
 The cut family is exponential; it is separated for the regions (the cells' own rows
 above stand in for their cuts: fewer, lighter cuts, measured to converge as fast): a
-max flow from the root to every region with y_v > 0 on the support of x (capacities x), a violated flow giving the "back cut"
-(the nodes that still reach v in the residual graph), and nested cuts (the cut's arcs
-set to capacity 1, then the flow repeated) so that one round adds several cuts per
+max flow from the root to every region with y_v > 0 on the support of x (capacities x);
+where it is below y_v, a second flow with a little capacity added to every arc looks
+for a violated cut crossing few arcs (sparse cuts: the LP rises several times faster
+per round and stays lighter). A violated flow gives the "back cut" (the nodes that
+still reach v in the residual graph), and nested cuts (the cut's arcs set to capacity
+1, then the flow repeated) let one round add several cuts per
 target. The LP is then solved again (HiGHS, dual simplex from the previous basis). Every
 LP on a subset of the cuts is a relaxation, so each optimal LP value is a lower bound;
 ceil(value) equal to a known repair's J proves it optimal. The work is bounded by
@@ -44,7 +47,7 @@ import highspy
 import numba
 import numpy as np
 
-from workers.repair._budget import WorkBudget
+from workers.repair._budget import LP_SECONDS_PER_SCAN, WorkBudget
 from workers.repair._problem import Candidates, Choice, CountBounds, neighbour_lists
 
 #: A cut is added when violated by more than this (LP values are exact to ~1e-9).
@@ -53,6 +56,11 @@ _VIOLATION = 1e-4
 _SUPPORT = 1e-7
 #: The LP value is rounded up after subtracting this (the LP solver's objective error).
 _ROUND_SLACK = 1e-5
+#: Capacity added to every arc when a violated cut is looked for again among those that
+#: cross few arcs (measured on the nca32-s0.5 map #54: the LP reaches 50.0 in 25
+#: rounds with 26 k non-zeros, against 38.7 after 26 rounds and 90 k non-zeros with the
+#: support's back cuts alone).
+_SPARSE_CAPACITY = 1e-2
 #: Nested cuts per target and round.
 _NESTED = 5
 #: Residual capacity below this counts as saturated (no augmentations by crumbs).
@@ -117,6 +125,7 @@ class CutLp:
         self._keep = keep
         self.tail, self.head = tail[keep], head[keep]
         self.cuts = 0
+        self.cut_nonzeros = 0
         self._build()
 
     def _build(self) -> None:
@@ -203,7 +212,7 @@ class CutLp:
         a work limit or ``deadline`` (perf_counter, the wall-clock cap) stops it.
 
         The work limit is ``max_rounds`` rounds and ``seconds`` nominal seconds, counted
-        from the row count of every solve and its simplex iterations
+        from every solve's non-zeros and simplex iterations
         (``WorkBudget.lp_solve_seconds``, ``lp_iteration_seconds``), never the clock,
         so where it stops is reproducible.
         """
@@ -221,9 +230,9 @@ class CutLp:
         # HiGHS keeps to the time left by its own clock between reads).
         wall_left = deadline - time.perf_counter()
         while rounds < max_rounds:
-            per_iteration = WorkBudget.lp_iteration_seconds(self.cuts)
+            per_iteration = WorkBudget.lp_iteration_seconds(h.getNumRow(), self.cut_nonzeros)
             # A re-solve sets up its warm start (the first solve starts cold).
-            setup = WorkBudget.lp_solve_seconds(h.getNumRow()) if rounds else 0.0
+            setup = WorkBudget.lp_solve_seconds(h.getNumNz()) if rounds else 0.0
             left = int((seconds - spent - setup) / per_iteration)
             if left <= 0:
                 status = "work"
@@ -250,13 +259,13 @@ class CutLp:
                 status = "proved"
                 break
             xv = col[self.x0:self.x0 + self.tail.size]
-            ptr, members, targets = _separate(self.tail, self.head, xv,
-                                              np.r_[y_best, 0.0], self.root, n + 1,
-                                              self.cands.n_regions)
-            if targets.size == 0:
-                status = "optimal"
+            max_scans = int((seconds - spent) / LP_SECONDS_PER_SCAN)
+            found, scans = self._separate_and_add(xv, y_best, max_scans)
+            spent += scans * LP_SECONDS_PER_SCAN
+            if found is None:
+                status = "optimal" if scans < max_scans else "work"
                 break
-            if not self._add_cuts(ptr, members, targets, xv, y_best):
+            if not found:
                 status = "stalled"  # only cuts a truncated max flow took for violated
                 break
             if rounds % _CLOCK_ROUNDS == 0:
@@ -270,6 +279,18 @@ class CutLp:
         bound = min(int(np.ceil(best_value - _ROUND_SLACK)), empty)
         return LpOutcome(bound, best_value, y_best, reduced, rounds, iterations,
                          self.cuts, status, spent)
+
+    def _separate_and_add(self, x: np.ndarray, y: np.ndarray,
+                          max_scans: int) -> tuple[int | None, int]:
+        """Separate (``_separate``, at most about ``max_scans`` residual arcs scanned) and
+        add the violated cuts. Returns (cuts added, None when no cut was found; arcs
+        scanned)."""
+        ptr, members, targets, scans = _separate(self.tail, self.head, x, np.r_[y, 0.0],
+                                                 self.root, self.n + 1, self.cands.n_regions,
+                                                 _CUTS_PER_ROUND, _SPARSE_CAPACITY, max_scans)
+        if targets.size == 0:
+            return None, int(scans)
+        return self._add_cuts(ptr, members, targets, x, y), int(scans)
 
     def _add_cuts(self, ptr: np.ndarray, members: np.ndarray, targets: np.ndarray,
                   x: np.ndarray, y: np.ndarray) -> int:
@@ -290,6 +311,7 @@ class CutLp:
             rows.add_one(0.0, highspy.kHighsInf, np.r_[self.x0 + arcs, targets[c]],
                          np.r_[np.ones(arcs.size), -1.0])
             added += 1
+            self.cut_nonzeros += arcs.size + 1
         if added:
             rows.flush(self.highs)
             self.cuts += added
@@ -333,12 +355,12 @@ class _Rows:
                   index.size, starts, index, value)
 
 
-def rounded_choice(cands: Candidates, y: np.ndarray) -> Choice:
-    """The connected part of {v : y_v >= 1/2} around the root (region 0 when fixed, else
-    the region of largest y), as a choice of graph nodes: a start for the greedy growth.
-    An integral LP optimum comes back whole."""
+def rounded_choice(cands: Candidates, y: np.ndarray, threshold: float = 0.5) -> Choice:
+    """The connected part of {v : y_v >= threshold} around the root (region 0 when fixed,
+    else the region of largest y), as a choice of graph nodes: a start for the greedy
+    growth. An integral LP optimum comes back whole."""
     k = cands.n_regions
-    picked = y >= 0.5
+    picked = y >= threshold
     root = 0 if cands.fixed[0] else int(np.argmax(y[:k]))
     picked[root] = True
     ptr, idx = neighbour_lists(cands.edges.astype(np.int64), cands.nodes.size)
@@ -357,98 +379,126 @@ def rounded_choice(cands: Candidates, y: np.ndarray) -> Choice:
 
 
 @numba.njit(cache=True, nogil=True)
-def _separate(tail, head, x, y, root, n, n_targets):  # pragma: no cover - compiled
-    """Violated cuts x(delta_in(W)) >= y_v: for each node v < n_targets (the regions)
-    with y_v > 0 (largest first), max flows from the root on the support of x, nested (after a cut, its arcs
-    get capacity 1 and the flow is repeated). Returns (ptr, members, targets): cut c is
-    the node set members[ptr[c]:ptr[c+1]] with target targets[c]."""
-    # Support arcs with their reverse residual arcs, as CSR over nodes.
-    sup = np.flatnonzero(x > _SUPPORT)
-    ns = sup.size
+def _augment(start, r_to, r_pair, cap, root, v, need, prev, queue, mark, stamp, work):  # pragma: no cover - compiled
+    """Augment along shortest residual paths root -> v (capacities ``cap``, changed in
+    place) until the flow reaches ``need`` or no path is left; ``work[0]`` counts the
+    residual arcs scanned. Returns (flow, stamp)."""
+    value = 0.0
+    paths = 0
+    while value < need and paths < _MAX_PATHS:
+        paths += 1
+        stamp += 1
+        mark[root] = stamp
+        prev[root] = -1
+        qh, qt = 0, 1
+        queue[0] = root
+        reached = False
+        while qh < qt and not reached:
+            u = queue[qh]
+            qh += 1
+            work[0] += start[u + 1] - start[u]
+            for e in range(start[u], start[u + 1]):
+                w = r_to[e]
+                if cap[e] > _RESIDUAL and mark[w] != stamp:
+                    mark[w] = stamp
+                    prev[w] = e
+                    if w == v:
+                        reached = True
+                        break
+                    queue[qt] = w
+                    qt += 1
+        if not reached:
+            break
+        bottleneck = need - value + 2 * _VIOLATION
+        w = v
+        while w != root:
+            e = prev[w]
+            if cap[e] < bottleneck:
+                bottleneck = cap[e]
+            w = r_to[r_pair[e]]
+        w = v
+        while w != root:
+            e = prev[w]
+            cap[e] -= bottleneck
+            cap[r_pair[e]] += bottleneck
+            w = r_to[r_pair[e]]
+        value += bottleneck
+    return value, stamp
+
+
+@numba.njit(cache=True, nogil=True)
+def _separate(tail, head, x, y, root, n, n_targets, max_cuts, extra, max_scans):  # pragma: no cover - compiled
+    """Violated cuts x(delta_in(W)) >= y_v, for each node v < n_targets (the regions)
+    with y_v > 0, largest first, until ``max_cuts`` cuts are found.
+
+    A max flow from the root on capacities x tells whether v has a violated cut. If it
+    has and ``extra`` > 0, a second flow on capacities x + extra over every arc looks
+    for one that crosses few arcs (each crossed arc costs ``extra``); the cut is the back
+    cut of the last flow that stayed below y_v (the nodes still reaching v in its
+    residual graph). Nested: the cut's arcs then get capacity 1 and v is tried again.
+    No target is started once ``max_scans`` residual arcs have been scanned.
+    Returns (ptr, members, targets, scans): cut c is the node set
+    members[ptr[c]:ptr[c+1]] with target targets[c]; scans, the arcs scanned."""
+    # Arcs (all of them when extra > 0, else the support) with their reverse residual
+    # arcs, as CSR over nodes. Nested capacities stay raised for the later targets too
+    # (their cuts then differ from the earlier ones).
+    arcs = np.flatnonzero(x > _SUPPORT) if extra <= 0.0 else np.arange(x.size)
+    ns = arcs.size
     deg = np.zeros(n + 1, np.int64)
     for i in range(ns):
-        a = sup[i]
+        a = arcs[i]
         deg[tail[a] + 1] += 1
         deg[head[a] + 1] += 1
     start = np.cumsum(deg)
     fill = start[:-1].copy()
     r_to = np.empty(2 * ns, np.int64)
     r_pair = np.empty(2 * ns, np.int64)  # index of the reverse residual arc
-    r_base = np.empty(2 * ns, np.float64)  # capacity (forward: x; reverse: 0)
+    plain = np.zeros(2 * ns, np.float64)  # capacities x (reverse entries: 0)
+    padded = np.zeros(2 * ns, np.float64)  # capacities x + extra
     r_arc = np.empty(2 * ns, np.int64)  # the LP arc (forward entries) or -1
     for i in range(ns):
-        a = sup[i]
+        a = arcs[i]
         u, v = tail[a], head[a]
         fu, fv = fill[u], fill[v]
         fill[u] += 1
         fill[v] += 1
         r_to[fu], r_to[fv] = v, u
         r_pair[fu], r_pair[fv] = fv, fu
-        r_base[fu], r_base[fv] = x[a], 0.0
+        plain[fu] = x[a] if x[a] > _SUPPORT else 0.0
+        padded[fu] = x[a] + extra
         r_arc[fu], r_arc[fv] = a, -1
     cap = np.empty(2 * ns, np.float64)
-    flow_cap = r_base.copy()
     prev = np.empty(n, np.int64)
     queue = np.empty(n, np.int64)
     mark = np.zeros(n, np.int64)
     stamp = 0
-    # in-adjacency of the residual graph for the back cut: scan entries whose r_to is u
+    work = np.zeros(1, np.int64)
+    work[0] = 2 * ns
     order = np.argsort(-y[:n])
+    nested_plain = plain.copy()
+    nested_padded = padded.copy()
     out_ptr = [0]
     out_members = []
     out_targets = []
     for oi in range(n):
         v = order[oi]
-        if y[v] <= _VIOLATION:
+        if y[v] <= _VIOLATION or len(out_targets) >= max_cuts or work[0] >= max_scans:
             break
         if v == root or v >= n_targets:
             continue
         for _ in range(_NESTED):
-            cap[:] = flow_cap
-            value = 0.0
             need = y[v] - _VIOLATION
-            reached = False
-            paths = 0
-            while value < need and paths < _MAX_PATHS:
-                paths += 1
-                # BFS for an augmenting path root -> v.
-                stamp += 1
-                mark[root] = stamp
-                prev[root] = -1
-                qh, qt = 0, 1
-                queue[0] = root
-                reached = False
-                while qh < qt and not reached:
-                    u = queue[qh]
-                    qh += 1
-                    for e in range(start[u], start[u + 1]):
-                        w = r_to[e]
-                        if cap[e] > _RESIDUAL and mark[w] != stamp:
-                            mark[w] = stamp
-                            prev[w] = e
-                            if w == v:
-                                reached = True
-                                break
-                            queue[qt] = w
-                            qt += 1
-                if not reached:
-                    break
-                bottleneck = need - value + 2 * _VIOLATION
-                w = v
-                while w != root:
-                    e = prev[w]
-                    if cap[e] < bottleneck:
-                        bottleneck = cap[e]
-                    w = r_to[r_pair[e]]
-                w = v
-                while w != root:
-                    e = prev[w]
-                    cap[e] -= bottleneck
-                    cap[r_pair[e]] += bottleneck
-                    w = r_to[r_pair[e]]
-                value += bottleneck
+            cap[:] = nested_plain
+            value, stamp = _augment(start, r_to, r_pair, cap, root, v, need, prev, queue,
+                                    mark, stamp, work)
             if value >= need:
                 break
+            if extra > 0.0:
+                sparse = nested_padded.copy()
+                value, stamp = _augment(start, r_to, r_pair, sparse, root, v, need, prev,
+                                        queue, mark, stamp, work)
+                if value < need:
+                    cap[:] = sparse
             # Back cut: nodes that reach v in the residual graph (reverse BFS).
             stamp += 1
             mark[v] = stamp
@@ -468,14 +518,14 @@ def _separate(tail, head, x, y, root, n, n_targets):  # pragma: no cover - compi
                 out_members.append(queue[i])
             out_ptr.append(out_ptr[-1] + qt)
             out_targets.append(v)
-            # Nested: the cut's support arcs get capacity 1 for the next flow.
+            # Nested: the cut's arcs get capacity 1 for the next flow.
             for i in range(qt):
                 u = queue[i]
                 for e in range(start[u], start[u + 1]):
-                    if r_arc[e] < 0:  # reverse entry of an arc w -> u
+                    if r_arc[e] < 0 and mark[r_to[e]] != stamp:  # an arc w -> u entering
                         f = r_pair[e]
-                        if mark[r_to[e]] != stamp:
-                            flow_cap[f] = 1.0
+                        nested_plain[f] = 1.0
+                        nested_padded[f] = 1.0
     members = np.empty(len(out_members), np.int64)
     for i in range(len(out_members)):
         members[i] = out_members[i]
@@ -485,4 +535,4 @@ def _separate(tail, head, x, y, root, n, n_targets):  # pragma: no cover - compi
     targets = np.empty(len(out_targets), np.int64)
     for i in range(len(out_targets)):
         targets[i] = out_targets[i]
-    return ptr, members, targets
+    return ptr, members, targets, work[0]

@@ -31,6 +31,9 @@ _RELAXED_SHARE = 0.3
 #: leaves (it then often closes the last unit of gap).
 _LP_SHARE = 0.9
 _LP_ROUNDS = 200
+#: The LP's node values are rounded at each of these (a fractional optimum rounds
+#: better at one or another; each rounding and growth costs about a greedy run).
+_ROUNDING_THRESHOLDS = (0.5, 0.25, 0.75)
 
 
 def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float = 1.0,
@@ -148,11 +151,14 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                     detail += f" (wall-clock cap {cap.seconds:.1f} s)"
                     capped = True
                 if out.rounds and out.status != "failed" and upper > lower:
-                    rounded = grow_from(graph, limits, rounded_choice(cands, out.y))
-                    rounded_cost = cost_of(graph, limits, rounded)
+                    roundings = [grow_from(graph, limits, rounded_choice(cands, out.y, t))
+                                 for t in _ROUNDING_THRESHOLDS]
+                    costs = [cost_of(graph, limits, choice) for choice in roundings]
+                    rounded_cost = min(costs)
                     detail += f", rounded {rounded_cost}"
                     if rounded_cost < upper:
-                        incumbent, upper, method = rounded, rounded_cost, "lp"
+                        incumbent, upper, method = roundings[costs.index(rounded_cost)], \
+                            rounded_cost, "lp"
             left = budget.left_after(spent, cands.edges.shape[0], lp_spent)
             build = CPSAT_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0]
             if upper > lower and (capped or left < CPSAT_MIN_SEARCH + 3 * build):
