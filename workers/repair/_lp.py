@@ -440,8 +440,7 @@ def _separate(tail, head, x, y, root, n, n_targets, max_cuts, extra, max_scans):
     Returns (ptr, members, targets, scans): cut c is the node set
     members[ptr[c]:ptr[c+1]] with target targets[c]; scans, the arcs scanned."""
     # Arcs (all of them when extra > 0, else the support) with their reverse residual
-    # arcs, as CSR over nodes. Nested capacities stay raised for the later targets too
-    # (their cuts then differ from the earlier ones).
+    # arcs, as CSR over nodes.
     arcs = np.flatnonzero(x > _SUPPORT) if extra <= 0.0 else np.arange(x.size)
     ns = arcs.size
     deg = np.zeros(n + 1, np.int64)
@@ -475,6 +474,8 @@ def _separate(tail, head, x, y, root, n, n_targets, max_cuts, extra, max_scans):
     work = np.zeros(1, np.int64)
     work[0] = 2 * ns
     order = np.argsort(-y[:n])
+    # Nested capacities stay raised for the later targets too (their cuts then differ
+    # from the earlier ones).
     nested_plain = plain.copy()
     nested_padded = padded.copy()
     out_ptr = [0]
