@@ -343,10 +343,10 @@ def test_an_experiment_runs_on_both_nodes_and_survives_losing_one(cluster, tmp_p
         def worker_delivered_or_ended(view: dict) -> bool:
             return evaluations_on(data_dir, experiment_id, worker) >= 1 or view["status"] not in ("queued", "running")
 
-        server.wait(experiment_id, worker_delivered_or_ended, 120)
-        before = server.client.get(f"/experiments/{experiment_id}").json()
+        at_first = server.wait(experiment_id, worker_delivered_or_ended, 120)
         killed = cluster.kill_worker()
-        assert killed["running"] >= 1, f"the worker node ran no evaluation in 60 s; the run at its first: {before}"
+        assert killed["running"] >= 1, f"the worker node ran no evaluation in 60 s; the run at its first: {at_first}"
+        before = server.client.get(f"/experiments/{experiment_id}").json()
         assert before["evaluations_done"] < before["evaluations_total"], "killed too late: the run was over"
         view = server.wait(experiment_id, lambda v: v["status"] not in ("queued", "running"), 180)
         assert view["status"] == "done", view

@@ -78,9 +78,7 @@ _CLOCK_ROUNDS = 8
 @dataclass(frozen=True)
 class LpOutcome:
     """The LP's proven bound (an integer: ceil of the last optimal LP value, or of the
-    empty choice's J when lower), the node values y and their reduced costs in that LP
-    (for reduced-cost fixing: a node whose reduced cost exceeds incumbent - value is in
-    no better repair), and the work done.
+    empty choice's J when lower), the node values y in that LP, and the work done.
 
     ``status``: "optimal" (no violated cut left), "stalled" (none found: only max
     flows cut short reported some), "proved" (the bound reached the target), "rounds" /
@@ -91,7 +89,6 @@ class LpOutcome:
     bound: int
     value: float
     y: np.ndarray
-    reduced: np.ndarray
     rounds: int
     iterations: int
     cuts: int
@@ -221,7 +218,6 @@ class CutLp:
         empty = self.total_free + max(0, self.bounds.free_lo)  # J of choosing nothing
         best_value = None
         y_best = np.zeros(n)
-        reduced = np.zeros(n)
         iterations = 0
         rounds = 0
         spent = 0.0
@@ -251,10 +247,8 @@ class CutLp:
                     else "work"
                 break
             best_value = float(info.objective_function_value)
-            solution = h.getSolution()
-            col = np.asarray(solution.col_value)
+            col = np.asarray(h.getSolution().col_value)
             y_best = col[:n].copy()
-            reduced = np.asarray(solution.col_dual)[:n].copy()
             if np.ceil(best_value - _ROUND_SLACK) >= target:
                 status = "proved"
                 break
@@ -274,10 +268,10 @@ class CutLp:
                     status = "capped"
                     break
         if best_value is None:
-            return LpOutcome(0, 0.0, y_best, reduced, rounds, iterations, self.cuts,
+            return LpOutcome(0, 0.0, y_best, rounds, iterations, self.cuts,
                              "failed" if status != "capped" else status, spent)
         bound = min(int(np.ceil(best_value - _ROUND_SLACK)), empty)
-        return LpOutcome(bound, best_value, y_best, reduced, rounds, iterations,
+        return LpOutcome(bound, best_value, y_best, rounds, iterations,
                          self.cuts, status, spent)
 
     def _separate_and_add(self, x: np.ndarray, y: np.ndarray,

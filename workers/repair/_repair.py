@@ -51,8 +51,8 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
         least two free cells.
     time_limit : float
         The repair's budget in nominal seconds of one core: it sets the work limits of
-        the stages (DP element operations, the cut LP's simplex iterations, CP-SAT
-        deterministic time; ``_budget``), so the result depends only on the input, the
+        the stages (DP element operations, the cut LP's simplex iterations and
+        max-flow arc scans, CP-SAT deterministic time; ``_budget``), so the result depends only on the input, the
         parameters and the seed. A wall-clock
         cap of ``5 * time_limit + 1`` seconds stops a stage on an overloaded machine
         (the result says so: ``wall_capped``). A repair not proved optimal within the
@@ -138,12 +138,12 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                     if seeded_cost < upper:
                         incumbent, upper, method = seeded, seeded_cost, "steiner"
             lp_spent = 0.0
-            lp_search = _LP_SHARE * budget.left_after(spent, 0) \
-                - LP_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0]
+            lp_build = LP_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0]
+            lp_search = _LP_SHARE * budget.left_after(spent, 0) - lp_build
             if upper > lower and not capped and lp_search >= LP_MIN_SEARCH:
                 lp = CutLp(cands, limits, graph.total_free)
                 out = lp.solve(_LP_ROUNDS, lp_search, upper, cap.deadline)
-                lp_spent = LP_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0] + out.seconds
+                lp_spent = lp_build + out.seconds
                 lower = max(lower, out.bound)  # never above upper (the final check raises if it were)
                 detail += (f"; cut LP {out.value:.2f} ({out.status}, {out.rounds} rounds, "
                            f"{out.iterations} iterations, {out.cuts} cuts)")
