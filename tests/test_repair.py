@@ -12,6 +12,7 @@ from scipy import ndimage
 
 from conftest import shared_data
 from workers.repair import RepairError, RepairResult, repair_map
+from workers.repair._dual import ascend, dual_bound
 from workers.repair._greedy import greedy_choice, grow_from
 from workers.repair._lp import _SPARSE_CAPACITY, CutLp, _separate, rounded_choice
 from workers.repair._problem import ContractedGraph, candidates, cost_of, count_bounds, realize
@@ -46,7 +47,7 @@ def assert_valid(result: RepairResult, original: np.ndarray, bounds: tuple[int, 
     assert result.hamming == int((obst != original).sum())
     assert 0 <= result.lower_bound <= result.hamming
     assert result.optimal == (result.hamming == result.lower_bound)
-    assert result.method in {"unchanged", "steiner", "greedy", "lp", "cpsat"}
+    assert result.method in {"unchanged", "steiner", "greedy", "dual", "lp", "cpsat"}
 
 
 def greedy_hamming(obst: np.ndarray, bounds: tuple[int, int]) -> int:
@@ -214,22 +215,27 @@ def test_relaxed_steiner_bound_is_a_lower_bound(seed: int) -> None:
 
 
 def test_steiner_claims_are_exact_on_blobby_maps() -> None:
-    """Where the DP claims optimality, the forced-CP-SAT path (a different model) agrees."""
+    """The DP's optimum equals what the forced-CP-SAT path (a different model) proves, and
+    the whole repair (the dual ascent often proving the greedy optimal first) agrees."""
     rng = np.random.default_rng(11)
     checked = 0
     for _ in range(6):
         obst = blobby_map(rng, 12, 12, rng.uniform(0.4, 0.6), sigma=1.0)
         bounds = paper_bounds(obst.size)
-        dp = repair_map(obst, bounds)
+        graph, limits, _, upper, cands = contracted(obst, bounds)
+        if graph.n_regions < 2:
+            continue
+        exact = solve_steiner(cands, limits, graph.total_free, upper).cost
+        repaired = repair_map(obst, bounds)
         cp = repair_map(obst, bounds, time_limit=30.0, max_steiner_work=0.0)
-        assert_valid(dp, obst, bounds)
-        if dp.method == "steiner" and cp.optimal:
-            assert dp.hamming == cp.hamming
+        assert_valid(repaired, obst, bounds)
+        if cp.optimal:
+            assert exact == cp.hamming == repaired.hamming
+            assert repaired.optimal
             checked += 1
     assert checked >= 3
 
 
-# ----------------------------------------------------------------------------- bounds
 def test_lower_bound_binds_on_mostly_empty_map() -> None:
     rng = np.random.default_rng(3)
     obst = rng.random((20, 20)) < 0.05
@@ -335,7 +341,8 @@ def use_clock(monkeypatch: pytest.MonkeyPatch, clock: FakeClock) -> None:
 def reproducibility_maps() -> list[tuple[np.ndarray, tuple[int, int]]]:
     """A map per path: exact DP (blobby), relaxed DP then CP-SAT stopped unproved (noise)."""
     rng = np.random.default_rng(9)
-    maps = [blobby_map(rng, 24, 24, 0.5), noise_map(rng, 32, 32, 0.5)]
+    blobby_map(rng, 24, 24, 0.5, sigma=0.8)  # proved by the dual ascent alone
+    maps = [blobby_map(rng, 24, 24, 0.5, sigma=0.8), noise_map(rng, 32, 32, 0.5)]
     return [(obst, paper_bounds(obst.size)) for obst in maps]
 
 
@@ -545,3 +552,82 @@ def test_cut_lp_proves_what_the_dp_relaxation_cannot() -> None:
     relaxed = result.message.split("steiner bound over")[1].split(",")[0]
     assert int(relaxed.split()[-1]) < result.hamming, result.message
     assert result.hamming <= greedy_hamming(obst, bounds)
+
+
+# ------------------------------------------------------------------------ dual ascent
+@pytest.mark.parametrize("seed", [71, 72])
+def test_dual_bound_never_exceeds_the_exact_optimum(seed: int) -> None:
+    """The dual-ascent bound (every weight mu, split by the largest kept region) is a
+    lower bound on the DP's optimum on rooted and unrooted problems with and without
+    binding count bounds, and it is often tight."""
+    checked = tight = 0
+    kinds = set()
+    for number, (obst, bounds) in enumerate(lp_cases(seed, 16)):
+        graph, limits, _, upper, cands = contracted(obst, bounds)
+        if graph.n_regions < 2:
+            continue
+        exact = solve_steiner(cands, limits, graph.total_free, upper).cost
+        out = dual_bound(cands, limits, graph.total_free, upper, 10**9)
+        assert out.complete
+        assert out.bound <= exact, (number, out, exact)
+        kinds.add((number % 4, bool(cands.fixed[0])))
+        tight += out.bound == exact
+        checked += 1
+    assert checked >= 10 and {k for k, _ in kinds} == {0, 1, 2, 3}
+    assert {f for _, f in kinds} == {False, True}
+    assert tight >= checked // 3, (tight, checked)
+
+
+def test_dual_ascent_is_a_dual_of_the_cut_lp() -> None:
+    """Rooted at a region every optimum keeps, the ascent's bound never exceeds the cut
+    LP's optimum (which holds every cut the ascent raises, and more rows)."""
+    checked = 0
+    for obst, bounds in lp_cases(73, 16):
+        graph, limits, _, upper, cands = contracted(obst, bounds)
+        if graph.n_regions < 2 or not cands.fixed[0]:
+            continue
+        if limits.free_lo > graph.total_free or graph.total_free > limits.free_hi:
+            continue  # the count terms are outside the ascent with mu = 0
+        ascent = ascend(cands, 1.0, 10**9)
+        lp = CutLp(cands, limits, graph.total_free).solve(500, 1e9, float("inf"),
+                                                          time.perf_counter() + 60.0)
+        assert ascent.done and lp.status in ("optimal", "stalled")
+        assert ascent.value <= lp.value + 1e-6, (ascent.value, lp.value)
+        # The zero-reduced-cost tree around the root is connected and grows to a repair.
+        assert cost_of(graph, limits, grow_from(graph, limits, ascent.start)) >= lp.bound
+        checked += 1
+    assert checked >= 3
+
+
+def test_dual_bound_stops_at_its_work_limit_and_stays_a_bound() -> None:
+    """A work limit below what the ascents need: the bound says so, is at most the
+    full one, and is the same every time (the limit counts arc scans)."""
+    rng = np.random.default_rng(74)
+    obst = noise_map(rng, 24, 24, 0.75)  # the deficit side: three weights, many branches
+    bounds = paper_bounds(obst.size)
+    graph, limits, _, upper, cands = contracted(obst, bounds)
+    assert not cands.fixed[0] and limits.free_lo > graph.total_free
+    full = dual_bound(cands, limits, graph.total_free, upper, 10**10)
+    assert full.complete
+    runs = [dual_bound(cands, limits, graph.total_free, upper, full.scans // 4)
+            for _ in range(2)]
+    assert not runs[0].complete and runs[0].bound <= full.bound
+    assert runs[0] == runs[1]
+
+
+def DUAL_PROOF_MAP() -> tuple[np.ndarray, tuple[int, int]]:  # noqa: N802 - a constant
+    """A 32x32 blobby map of 30 regions (found by a search over seeds)."""
+    rng = np.random.default_rng(23)
+    obst = blobby_map(rng, 32, 32, rng.uniform(0.45, 0.6), sigma=0.7)
+    return obst, paper_bounds(obst.size)
+
+
+def test_dual_ascent_proves_a_many_region_map_in_milliseconds() -> None:
+    """A 32x32 NCA-like map (blobs of many sizes) of many regions: the dual bound meets
+    the repair found, so no LP or CP-SAT runs."""
+    obst, bounds = DUAL_PROOF_MAP()
+    result = repair_map(obst, bounds, time_limit=1.0)
+    assert_valid(result, obst, bounds)
+    assert result.optimal, result.message
+    assert "dual ascent" in result.message and "cut LP" not in result.message, result.message
+    assert ContractedGraph(obst).n_regions >= 20

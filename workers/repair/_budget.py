@@ -27,6 +27,9 @@ LP_SETUP_SECONDS_PER_NONZERO = 4.3e-7
 LP_ITERATION_SECONDS_PER_ROW = 3.0e-8
 LP_ITERATION_SECONDS_PER_CUT_NONZERO = 1.0e-7
 LP_SECONDS_PER_SCAN = 4e-9
+#: Dual ascent (``_dual``), per residual arc scanned, arc building included (measured
+#: 15-25 ns on the non-trivial nca32-s0.5 maps, idle machine).
+DUAL_SECONDS_PER_SCAN = 2.5e-8
 #: Model building per candidate edge: 4-7 ms for 900-1,600 edges.
 LP_BUILD_SECONDS_PER_EDGE = 5e-6
 #: The least LP search worth building the model for (nominal seconds).
@@ -52,12 +55,16 @@ class WorkBudget:
         """DP element operations worth ``fraction`` of the budget."""
         return STEINER_OPS_PER_SECOND * fraction * self.seconds
 
-    def left_after(self, steiner_ops: float, n_edges: int, lp_seconds: float = 0.0) -> float:
-        """Nominal CP-SAT search seconds left after a DP of ``steiner_ops``, an LP stage
-        of ``lp_seconds`` and the build of a model over ``n_edges`` candidate edges
-        (negative: nothing left)."""
-        return self.seconds - steiner_ops / STEINER_OPS_PER_SECOND - lp_seconds \
+    def left_after(self, steiner_ops: float, n_edges: int, spent: float = 0.0) -> float:
+        """Nominal CP-SAT search seconds left after a DP of ``steiner_ops``, ``spent``
+        nominal seconds of the other stages (dual ascent, cut LP) and the build of a
+        model over ``n_edges`` candidate edges (negative: nothing left)."""
+        return self.seconds - steiner_ops / STEINER_OPS_PER_SECOND - spent \
             - CPSAT_BUILD_SECONDS_PER_EDGE * n_edges
+
+    def dual_scans(self, fraction: float) -> int:
+        """Dual-ascent arc scans worth ``fraction`` of the budget."""
+        return int(fraction * self.seconds / DUAL_SECONDS_PER_SCAN)
 
     @staticmethod
     def cpsat_units(seconds: float) -> float:

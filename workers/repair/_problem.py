@@ -286,6 +286,17 @@ def candidates(graph: ContractedGraph, upper: int) -> Candidates:
                       fixed=graph.region_sizes > upper)
 
 
+def rooted_at(cands: Candidates, first: int) -> Candidates:
+    """The candidate graph without regions 0..first-1 (filled), region ``first`` the
+    root (``fixed``): the branch of the solutions whose largest kept region is ``first``."""
+    keep = cands.edges.min(axis=1) >= first
+    fixed = np.zeros(cands.n_regions - first, dtype=bool)
+    fixed[0] = True
+    return Candidates(nodes=cands.nodes[first:], n_regions=cands.n_regions - first,
+                      weights=cands.weights[first:], edges=cands.edges[keep] - first,
+                      sizes=cands.sizes[first:], fixed=fixed)
+
+
 @numba.njit(cache=True, nogil=True)
 def _two_nearest_regions(ptr, idx, w, k):  # pragma: no cover - compiled
     """Obstacle cells on a cheapest path from the nearest and the second-nearest distinct

@@ -1,4 +1,4 @@
-"""repair_map: greedy incumbent, then exact subset DP or (cut LP, CP-SAT), then a validity check."""
+"""repair_map: greedy incumbent, dual-ascent bound, then exact subset DP or (cut LP, CP-SAT), then a validity check."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,12 +6,14 @@ import numpy as np
 from workers.repair._budget import (
     CPSAT_BUILD_SECONDS_PER_EDGE,
     CPSAT_MIN_SEARCH,
+    DUAL_SECONDS_PER_SCAN,
     LP_BUILD_SECONDS_PER_EDGE,
     LP_MIN_SEARCH,
     WallCap,
     WorkBudget,
 )
 from workers.repair._cpsat import solve_cpsat
+from workers.repair._dual import dual_bound
 from workers.repair._greedy import greedy_choice, grow_from
 from workers.repair._lp import CutLp, rounded_choice
 from workers.repair._problem import Candidates, ContractedGraph, candidates, cost_of, count_bounds, invalid_reason, realize
@@ -20,6 +22,10 @@ from workers.repair._steiner import SteinerTimeout, solve_steiner, steiner_work
 
 #: DP element-operation cap (about 1.5 s on one core); larger problems go to CP-SAT.
 DEFAULT_STEINER_WORK = 1.5e9
+#: Share of the budget the dual ascent may use first: milliseconds on most maps, where
+#: it often proves the greedy repair optimal; unrooted many-region maps (split by the
+#: largest kept region) can take seconds and stop at this share with a weaker bound.
+_DUAL_SHARE = 0.2
 #: Shares of the budget: the exact DP may use half of it; when it cannot, a DP over
 #: the largest regions (a relaxation, for a bound and a start) gets 0.3 of that.
 _EXACT_SHARE = 0.5
@@ -51,9 +57,9 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
         least two free cells.
     time_limit : float
         The repair's budget in nominal seconds of one core: it sets the work limits of
-        the stages (DP element operations, the cut LP's simplex iterations and
-        max-flow arc scans, CP-SAT deterministic time; ``_budget``), so the result depends only on the input, the
-        parameters and the seed. A wall-clock
+        the stages (dual-ascent arc scans, DP element operations, the cut LP's simplex
+        iterations and max-flow arc scans, CP-SAT deterministic time; ``_budget``), so
+        the result depends only on the input, the parameters and the seed. A wall-clock
         cap of ``5 * time_limit + 1`` seconds stops a stage on an overloaded machine
         (the result says so: ``wall_capped``). A repair not proved optimal within the
         budget is the best found; its ``gap`` says by how much it may exceed the optimum.
@@ -99,15 +105,27 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
     method = "greedy"
     detail = f"{graph.n_regions} regions; greedy {best_ham}"
     capped = False
+    incumbent = greedy
     if best_ham > lower:
         cands = candidates(graph, upper)
         detail += f"; {cands.nodes.size - cands.n_regions} candidate cells"
+        dual = dual_bound(cands, limits, graph.total_free, upper,
+                          budget.dual_scans(_DUAL_SHARE))
+        dual_spent = dual.scans * DUAL_SECONDS_PER_SCAN
+        lower = max(lower, dual.bound)
+        detail += f"; dual ascent {dual.bound}" + ("" if dual.complete else " (work limit)")
+        if dual.start is not None and upper > lower:
+            seeded = grow_from(graph, limits, dual.start)
+            seeded_cost = cost_of(graph, limits, seeded)
+            detail += f", seeded greedy {seeded_cost}"
+            if seeded_cost < upper:
+                incumbent, upper, method = seeded, seeded_cost, "dual"
+    if best_ham > lower and upper > lower:
         exact_budget = min(max_steiner_work, budget.steiner_ops(_EXACT_SHARE))
         terminals = _affordable_terminals(cands, exact_budget) if upper < 16000 else 0
         spent = 0.0
         if terminals < graph.n_regions:  # only a relaxation: spend less on it
             terminals = _affordable_terminals(cands, _RELAXED_SHARE * exact_budget)
-        incumbent = greedy
         if terminals == graph.n_regions:
             try:
                 outcome = solve_steiner(cands, limits, graph.total_free, upper,
@@ -139,7 +157,7 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                         incumbent, upper, method = seeded, seeded_cost, "steiner"
             lp_spent = 0.0
             lp_build = LP_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0]
-            lp_search = _LP_SHARE * budget.left_after(spent, 0) - lp_build
+            lp_search = _LP_SHARE * budget.left_after(spent, 0, dual_spent) - lp_build
             if upper > lower and not capped and lp_search >= LP_MIN_SEARCH:
                 lp = CutLp(cands, limits, graph.total_free)
                 out = lp.solve(_LP_ROUNDS, lp_search, upper, cap.deadline)
@@ -159,7 +177,7 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                     if rounded_cost < upper:
                         incumbent, upper, method = roundings[costs.index(rounded_cost)], \
                             rounded_cost, "lp"
-            left = budget.left_after(spent, cands.edges.shape[0], lp_spent)
+            left = budget.left_after(spent, cands.edges.shape[0], dual_spent + lp_spent)
             build = CPSAT_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0]
             if upper > lower and (capped or left < CPSAT_MIN_SEARCH + 3 * build):
                 detail += f"; cpsat skipped ({left:.2f} s of budget left, model build ~{build:.2f} s)"
@@ -175,13 +193,13 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                     capped = True
                 if cp.choice is not None and cp.cost is not None and cp.cost < upper:
                     incumbent, upper, method = cp.choice, cp.cost, "cpsat"
-        if incumbent is not greedy:
-            candidate_map = realize(graph, limits, incumbent)
-            candidate_ham = _hamming(candidate_map, obst)
-            if candidate_ham <= best_ham:
-                best, best_ham = candidate_map, candidate_ham
-            else:
-                method = "greedy"
+    if incumbent is not greedy:
+        candidate_map = realize(graph, limits, incumbent)
+        candidate_ham = _hamming(candidate_map, obst)
+        if candidate_ham <= best_ham:
+            best, best_ham = candidate_map, candidate_ham
+        else:
+            method = "greedy"
     reason = invalid_reason(best, bounds)
     if reason is not None:
         raise RepairError(f"repair produced an invalid map ({reason}); {detail}")

@@ -28,7 +28,8 @@ class RepairResult:
     seconds : float
         Wall-clock time of the repair.
     method : str
-        ``"unchanged"``, ``"steiner"``, ``"greedy"``, ``"lp"`` (the cut LP's rounded
+        ``"unchanged"``, ``"steiner"``, ``"greedy"``, ``"dual"`` (the dual ascent's
+        zero-reduced-cost tree, grown greedily), ``"lp"`` (the cut LP's rounded
         solution, grown greedily) or ``"cpsat"``: what produced the map.
     message : str
         Human-readable detail (solver status, region count, gap).

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from workers.repair._problem import Candidates, Choice, CountBounds, neighbour_lists
+from workers.repair._problem import Candidates, Choice, CountBounds, neighbour_lists, rooted_at
 
 #: Largest DP table kept in memory (bytes); a problem above it is not run exactly.
 MAX_TABLE_BYTES = 256 << 20
@@ -98,23 +98,13 @@ def solve_steiner(cands: Candidates, bounds: CountBounds, total_free: int,
         filled = int(cands.sizes[:first].sum())
         if filled > best_cost or (best is not None and filled >= best_cost):
             break
-        outcome = _solve(_rooted_at(cands, first), bounds, total_free, best_cost,
+        outcome = _solve(rooted_at(cands, first), bounds, total_free, best_cost,
                          deadline=deadline)
         if outcome is not None and (best is None or outcome.cost < best_cost):
             best, best_cost = outcome, outcome.cost
     if best is None:
         raise ValueError(f"no repair of cost <= {upper} on the candidate graph")
     return best
-
-
-def _rooted_at(cands: Candidates, first: int) -> Candidates:
-    """The candidate graph without regions 0..first-1, region ``first`` the root."""
-    keep = cands.edges.min(axis=1) >= first
-    fixed = np.zeros(cands.n_regions - first, dtype=bool)
-    fixed[0] = True
-    return Candidates(nodes=cands.nodes[first:], n_regions=cands.n_regions - first,
-                      weights=cands.weights[first:], edges=cands.edges[keep] - first,
-                      sizes=cands.sizes[first:], fixed=fixed)
 
 
 def _solve(cands: Candidates, bounds: CountBounds, total_free: int, upper: int,
