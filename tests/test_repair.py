@@ -15,7 +15,7 @@ from workers.repair import RepairError, RepairResult, repair_map
 from workers.repair._dual import ascend, dual_bound
 from workers.repair._greedy import greedy_choice, grow_from
 from workers.repair._lp import _SPARSE_CAPACITY, CutLp, _separate, rounded_choice
-from workers.repair._problem import ContractedGraph, candidates, cost_of, count_bounds, realize
+from workers.repair._problem import ContractedGraph, candidates, cost_of, count_bounds, realize, restricted
 from workers.repair._steiner import SteinerTimeout, solve_steiner
 
 
@@ -341,8 +341,10 @@ def use_clock(monkeypatch: pytest.MonkeyPatch, clock: FakeClock) -> None:
 def reproducibility_maps() -> list[tuple[np.ndarray, tuple[int, int]]]:
     """A map per path: exact DP (blobby), relaxed DP then CP-SAT stopped unproved (noise)."""
     rng = np.random.default_rng(9)
-    blobby_map(rng, 24, 24, 0.5, sigma=0.8)  # proved by the dual ascent alone
-    maps = [blobby_map(rng, 24, 24, 0.5, sigma=0.8), noise_map(rng, 32, 32, 0.5)]
+    for _ in range(5):  # maps the dual ascent proves alone
+        blobby_map(rng, 24, 24, 0.5, sigma=0.8)
+    maps = [blobby_map(rng, 24, 24, 0.5, sigma=0.8),
+            noise_map(np.random.default_rng(100), 24, 24, 0.5)]
     return [(obst, paper_bounds(obst.size)) for obst in maps]
 
 
@@ -359,8 +361,9 @@ def test_result_depends_on_the_input_only(monkeypatch: pytest.MonkeyPatch) -> No
     wall-clock cap (5 s + 1 s here, not reached) may."""
     cases = reproducibility_maps()
     reference = [repair_map(obst, bounds, seed=1) for obst, bounds in cases]
-    assert {r.method for r in reference} >= {"steiner"}
-    assert any("cpsat" in r.message and not r.optimal for r in reference), \
+    assert any("steiner optimum" in r.message for r in reference), \
+        [r.message for r in reference]
+    assert any("cpsat FEASIBLE" in r.message and not r.optimal for r in reference), \
         [r.message for r in reference]
     for clock in (FakeClock(0.0), FakeClock(2.5), FakeClock(1.0, jump=0.3)):
         with monkeypatch.context() as patch:
@@ -631,3 +634,23 @@ def test_dual_ascent_proves_a_many_region_map_in_milliseconds() -> None:
     assert result.optimal, result.message
     assert "dual ascent" in result.message and "cut LP" not in result.message, result.message
     assert ContractedGraph(obst).n_regions >= 20
+
+
+def test_reduced_cost_exclusion_keeps_the_optimum() -> None:
+    """With a region every good repair keeps, the ascent's reduced costs exclude nodes
+    (often many); the exact optimum on what is left is the optimum of the whole graph."""
+    checked = excluded = 0
+    for seed in (75, 76):
+        for obst, bounds in lp_cases(seed, 16):
+            graph, limits, _, upper, cands = contracted(obst, bounds)
+            if graph.n_regions < 2 or not cands.fixed[0]:
+                continue
+            out = dual_bound(cands, limits, graph.total_free, upper, 10**9)
+            assert out.excluded is not None and not out.excluded[0]
+            reduced = restricted(cands, out.excluded)
+            assert reduced.n_regions >= 1 and reduced.fixed[0]
+            exact = solve_steiner(cands, limits, graph.total_free, upper).cost
+            assert solve_steiner(reduced, limits, graph.total_free, upper).cost == exact
+            excluded += int(out.excluded.sum())
+            checked += 1
+    assert checked >= 5 and excluded > 0, (checked, excluded)

@@ -154,7 +154,9 @@ def _add_hint(built: _Model, cands: Candidates, bounds: CountBounds, hint: Choic
     n = cands.nodes.size
     k = cands.n_regions
     index = {int(node): i for i, node in enumerate(cands.nodes)}
-    picked = {index[r] for r in hint.kept} | {index[c] for c in hint.tunnel}
+    # A hint can hold nodes the candidate graph was reduced by (a leaf cell the reduced-
+    # cost tests excluded): the hint is then the part the model has.
+    picked = {index[v] for v in (*hint.kept, *hint.tunnel) if v in index}
     m = built.model
     for v, var in enumerate(built.chosen):
         m.AddHint(var, v in picked)

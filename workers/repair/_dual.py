@@ -24,6 +24,13 @@ kept region (as the exact DP does): branch i roots the ascent at region i with r
 0..i-1 filled, and branches whose fill alone reaches the best bound so far are bounded
 by that fill (at once after branch 0 when region 0 is larger than a known repair).
 
+Two by-products serve the other stages. The fewest-cell tree that the root reaches over
+arcs of zero reduced cost seeds a greedy repair. When every repair of cost <= a known
+J keeps region 0 (it is larger), the reduced costs also bound every repair holding a
+node v: the ascent's bound plus the reduced costs of a path root -> v and one from v to
+a terminal (arc-disjoint in an arborescence where v is no leaf); nodes whose bound
+exceeds the known J are excluded from the candidate graph (every optimum stays).
+
 Measured on the bench_repair families: on many-region maps the bound is close to or
 above what the cut LP reaches in a one-second budget, in milliseconds (nca32-s0.5 map
 #54: 50, the optimum, where the LP stood at 37 after 1 s); on maps of few regions the LP
@@ -54,23 +61,27 @@ class DualOutcome:
     """A proven lower bound on J, the residual arcs scanned, whether every ascent ran to
     its end (False: a work limit stopped one; the bound is still valid), and a start for
     the greedy growth: the nodes the weakest branch's root reaches over arcs of zero
-    reduced cost (where an optimum is likeliest; None when no ascent ran)."""
+    reduced cost (where an optimum is likeliest; None when no ascent ran). ``excluded``
+    marks the candidate nodes in no repair of J <= upper (reduced-cost tests, only with
+    a region every such repair keeps; None without)."""
 
     bound: int
     scans: int
     complete: bool
     start: Choice | None
+    excluded: np.ndarray | None
 
 
 @dataclass(frozen=True)
 class _Branch:
-    """One split's result for one mu: its bound, work, completeness and the weakest
-    branch's zero-reduced-cost tree."""
+    """One split's result for one mu: its bound, work, completeness, the weakest
+    branch's zero-reduced-cost tree and the nodes its tests excluded."""
 
     value: float
     scans: int
     complete: bool
     start: Choice | None
+    excluded: np.ndarray | None = None
 
 
 def dual_bound(cands: Candidates, bounds: CountBounds, total_free: int, upper: int,
@@ -99,28 +110,33 @@ def dual_bound(cands: Candidates, bounds: CountBounds, total_free: int, upper: i
     elif surplus > 0:
         mus += list(_MU)
     best: _Branch | None = None
+    excluded = None
     scans = 0
     complete = True
     for number, mu in enumerate(mus):
         share = (max_scans - scans) // (len(mus) - number)
         split = _split_bound(cands, mu, surplus if mu > 0 else deficit,
-                             min(float(upper), float(empty)), share)
+                             min(float(upper), float(empty)), share, upper)
         scans += split.scans
         complete = complete and split.complete
+        if split.excluded is not None:  # each weight's tests hold on their own
+            excluded = split.excluded if excluded is None else excluded | split.excluded
         if best is None or split.value > best.value:
             best = split
     value = best.value if best is not None else 0.0
     bound = min(int(np.ceil(value - _ROUND_SLACK)), empty)
     return DualOutcome(max(0, bound), scans, complete,
-                       best.start if best is not None else None)
+                       best.start if best is not None else None, excluded)
 
 
 def _split_bound(cands: Candidates, mu: float, excess: int, cap: float,
-                 max_scans: int) -> _Branch:
+                 max_scans: int, upper: int) -> _Branch:
     """min over the largest kept region i of the bound of branch i, for one mu; values
     at or above ``cap`` (a known repair's J) are only kept as ``cap``. A branch's ascent
     stops once its bound reaches the least found so far (it cannot lower the minimum):
-    most branches are stronger than the first, so this saves most of the split's work."""
+    most branches are stronger than the first, so this saves most of the split's work.
+    When every repair of J <= ``upper`` keeps region 0 (``fixed``), the first ascent's
+    reduced costs also exclude the nodes no such repair can hold."""
     alpha = (1.0 - mu) / (1.0 + mu)
     const = abs(mu) * excess if mu != 0.0 else 0.0
     best = cap
@@ -133,11 +149,17 @@ def _split_bound(cands: Candidates, mu: float, excess: int, cap: float,
             return _Branch(best, scans, True, start)
         branch = cands if first == 0 else rooted_at(cands, first)
         target = (best - const) / (1.0 + mu) - alpha * filled
-        ascent = ascend(branch, alpha, max_scans - scans, target)
+        tested = first == 0 and bool(cands.fixed[0])
+        ascent = ascend(branch, alpha, max_scans - scans, target, tested)
         scans += ascent.scans
         value = (1.0 + mu) * (alpha * filled + ascent.value) + const
         if value < best:
             best, start = value, ascent.start
+        if tested:
+            # J of any repair holding node v is at least (1 + mu) * through_v + const.
+            excluded = (1.0 + mu) * ascent.through + const > upper + _ROUND_SLACK
+            excluded[0] = False
+            return _Branch(best, scans, ascent.done, start, excluded)
         filled += int(cands.sizes[first])
         if not ascent.done:  # later branches: only their fill is known
             return _Branch(min(best, (1.0 + mu) * alpha * filled + const), scans, False,
@@ -148,46 +170,52 @@ def _split_bound(cands: Candidates, mu: float, excess: int, cap: float,
 @dataclass(frozen=True)
 class Ascent:
     """One dual ascent: its bound, arcs scanned (building counted), whether it ran to
-    its end or reached its target, and the nodes its root reaches over arcs of zero
-    reduced cost (a connected choice)."""
+    its end or reached its target, the fewest-cell tree its root reaches over arcs of
+    zero reduced cost (a connected choice), and when asked, per candidate node v a lower
+    bound on alpha * fill + t of every repair holding v (None otherwise)."""
 
     value: float
     scans: int
     done: bool
     start: Choice
+    through: np.ndarray | None = None
 
 
 def ascend(cands: Candidates, alpha: float, max_scans: int,
-           target: float = np.inf) -> Ascent:
-    """Dual ascent rooted at region 0 with prizes ``alpha * size``."""
+           target: float = np.inf, through: bool = False) -> Ascent:
+    """Dual ascent rooted at region 0 with prizes ``alpha * size``; with ``through``,
+    the reduced-cost test bounds (an arborescence holding v costs at least the bound
+    plus the reduced costs of its path root -> v and of a path from v to a terminal:
+    arc-disjoint, as v is no leaf; two shortest-path passes)."""
     tail, head, cost, terminals = prize_arcs(cands, alpha)
     n = cands.nodes.size
     in_ptr, in_arc = _by_node(head, n + cands.n_regions)
     rc = cost.copy()
     lower, scans, done = _ascend(in_ptr, in_arc, tail, rc, 0, terminals,
                                  max(0, int(max_scans)), float(target) - _ROUND_SLACK)
-    reached = _zero_reach(tail, head, rc, n)
     k = cands.n_regions
+    reached = _zero_tree(tail, head, rc, cands.weights, k)
     start = Choice(frozenset(int(cands.nodes[v]) for v in reached[reached < k]),
                    frozenset(int(cands.nodes[v]) for v in reached[reached >= k]))
-    return Ascent(float(lower), int(scans) + tail.size, bool(done), start)
+    scans = int(scans) + tail.size
+    bounds = None
+    if through:
+        out_ptr, out_arc = _by_node(tail, n + k)
+        from_root = _shortest(out_ptr, out_arc, head, rc, np.zeros(1, np.int64))
+        to_terminal = _shortest(in_ptr, in_arc, tail, rc, terminals)
+        bounds = (float(lower) + from_root + to_terminal)[:n]
+        scans += 2 * tail.size
+    return Ascent(float(lower), scans, bool(done), start, bounds)
 
 
-def _zero_reach(tail: np.ndarray, head: np.ndarray, rc: np.ndarray, n: int) -> np.ndarray:
-    """Candidate nodes (< n) that node 0 reaches over arcs of zero reduced cost."""
+def _zero_tree(tail: np.ndarray, head: np.ndarray, rc: np.ndarray,
+               weights: np.ndarray, k: int) -> np.ndarray:
+    """Candidate nodes on the fewest-cell paths from node 0 to every region it reaches
+    over arcs of zero reduced cost (a tree: the paths share their parents)."""
+    n = weights.size
     zero = (rc <= _ZERO) & (head < n)
     ptr, order = _by_node(tail[zero], n)
-    idx = head[zero][order]
-    seen = np.zeros(n, dtype=bool)
-    seen[0] = True
-    stack = [0]
-    while stack:
-        v = stack.pop()
-        for u in idx[ptr[v]:ptr[v + 1]].tolist():
-            if not seen[u]:
-                seen[u] = True
-                stack.append(u)
-    return np.flatnonzero(seen)
+    return np.flatnonzero(_fewest_cell_tree(ptr, head[zero][order], weights, k))
 
 
 def prize_arcs(cands: Candidates, alpha: float) -> tuple[np.ndarray, np.ndarray,
@@ -280,3 +308,66 @@ def _ascend(in_ptr, in_arc, tail, rc, root, terminals, max_scans, target):  # pr
         lower += delta
         heapq.heappush(heap, (float(count), i))
     return lower, scans, True
+
+
+@numba.njit(cache=True, nogil=True)
+def _fewest_cell_tree(ptr, idx, w, k):  # pragma: no cover - compiled
+    """0-1 BFS from node 0 (weights ``w``: cells 1, regions 0) over the CSR arcs; the
+    union of the parent paths of the reached regions 0..k-1, as a mask."""
+    n = w.size
+    dist = np.full(n, 1 << 40, np.int64)
+    parent = np.full(n, -1, np.int64)
+    cap = 2 * (idx.size + n) + 8
+    queue = np.empty(cap, np.int64)
+    head, tail = 0, 1
+    queue[0] = 0
+    dist[0] = 0
+    while head != tail:
+        v = queue[head]
+        head = (head + 1) % cap
+        for j in range(ptr[v], ptr[v + 1]):
+            u = idx[j]
+            d = dist[v] + w[u]
+            if d < dist[u]:
+                dist[u] = d
+                parent[u] = v
+                if w[u] == 0:
+                    head = (head - 1) % cap
+                    queue[head] = u
+                else:
+                    queue[tail] = u
+                    tail = (tail + 1) % cap
+    tree = np.zeros(n, np.bool_)
+    tree[0] = True
+    for r in range(1, k):
+        v = r
+        while v >= 0 and dist[v] < (1 << 40) and not tree[v]:
+            tree[v] = True
+            v = parent[v]
+    return tree
+
+
+@numba.njit(cache=True, nogil=True)
+def _shortest(ptr, arc, other, rc, sources):  # pragma: no cover - compiled
+    """Dijkstra over reduced costs from ``sources``: node v's arcs are ``arc[ptr[v]:
+    ptr[v + 1]]`` leading to ``other[a]`` (out-arcs: distances from the sources; in-arcs:
+    distances to them)."""
+    n = ptr.size - 1
+    dist = np.full(n, np.inf)
+    heap = [(0.0, np.int64(0)) for _ in range(0)]
+    for s in sources:
+        dist[s] = 0.0
+        heap.append((0.0, np.int64(s)))
+    heapq.heapify(heap)
+    while len(heap) > 0:
+        d, v = heapq.heappop(heap)
+        if d > dist[v]:
+            continue
+        for j in range(ptr[v], ptr[v + 1]):
+            a = arc[j]
+            u = other[a]
+            nd = d + rc[a]
+            if nd < dist[u]:
+                dist[u] = nd
+                heapq.heappush(heap, (nd, u))
+    return dist

@@ -286,6 +286,24 @@ def candidates(graph: ContractedGraph, upper: int) -> Candidates:
                       fixed=graph.region_sizes > upper)
 
 
+def restricted(cands: Candidates, excluded: np.ndarray) -> Candidates:
+    """The candidate graph without the ``excluded`` nodes (a mask over candidates; region
+    0 stays), then without the cells left with fewer than two neighbours. Regions keep
+    their order (largest first), so the first remains the first."""
+    keep = ~np.asarray(excluded, dtype=bool)
+    keep[0] = True
+    k = cands.n_regions
+    ptr, idx = neighbour_lists(cands.edges.astype(np.int64), cands.nodes.size)
+    peel_dead_ends(keep, ptr, idx, k)
+    index = np.full(cands.nodes.size, -1, dtype=np.int64)
+    index[keep] = np.arange(int(keep.sum()))
+    edges = cands.edges[keep[cands.edges[:, 0]] & keep[cands.edges[:, 1]]]
+    regions = keep[:k]
+    return Candidates(nodes=cands.nodes[keep], n_regions=int(regions.sum()),
+                      weights=cands.weights[keep], edges=index[edges],
+                      sizes=cands.sizes[:k][regions], fixed=cands.fixed[:k][regions])
+
+
 def rooted_at(cands: Candidates, first: int) -> Candidates:
     """The candidate graph without regions 0..first-1 (filled), region ``first`` the
     root (``fixed``): the branch of the solutions whose largest kept region is ``first``."""

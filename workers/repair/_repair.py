@@ -16,7 +16,16 @@ from workers.repair._cpsat import solve_cpsat
 from workers.repair._dual import dual_bound
 from workers.repair._greedy import greedy_choice, grow_from
 from workers.repair._lp import CutLp, rounded_choice
-from workers.repair._problem import Candidates, ContractedGraph, candidates, cost_of, count_bounds, invalid_reason, realize
+from workers.repair._problem import (
+    Candidates,
+    ContractedGraph,
+    candidates,
+    cost_of,
+    count_bounds,
+    invalid_reason,
+    realize,
+    restricted,
+)
 from workers.repair._result import RepairError, RepairResult
 from workers.repair._steiner import SteinerTimeout, solve_steiner, steiner_work
 
@@ -114,6 +123,10 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
         dual_spent = dual.scans * DUAL_SECONDS_PER_SCAN
         lower = max(lower, dual.bound)
         detail += f"; dual ascent {dual.bound}" + ("" if dual.complete else " (work limit)")
+        if dual.excluded is not None and dual.excluded.any() and upper > lower:
+            before = cands.nodes.size
+            cands = restricted(cands, dual.excluded)
+            detail += f", {before - cands.nodes.size} candidates excluded by reduced costs"
         if dual.start is not None and upper > lower:
             seeded = grow_from(graph, limits, dual.start)
             seeded_cost = cost_of(graph, limits, seeded)
@@ -124,9 +137,9 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
         exact_budget = min(max_steiner_work, budget.steiner_ops(_EXACT_SHARE))
         terminals = _affordable_terminals(cands, exact_budget) if upper < 16000 else 0
         spent = 0.0
-        if terminals < graph.n_regions:  # only a relaxation: spend less on it
+        if terminals < cands.n_regions:  # only a relaxation: spend less on it
             terminals = _affordable_terminals(cands, _RELAXED_SHARE * exact_budget)
-        if terminals == graph.n_regions:
+        if terminals == cands.n_regions:
             try:
                 outcome = solve_steiner(cands, limits, graph.total_free, upper,
                                         deadline=cap.deadline)
