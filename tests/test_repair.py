@@ -597,7 +597,7 @@ def test_dual_ascent_is_a_dual_of_the_cut_lp() -> None:
         assert ascent.done and lp.status in ("optimal", "stalled")
         assert ascent.value <= lp.value + 1e-6, (ascent.value, lp.value)
         # The zero-reduced-cost tree around the root is connected and grows to a repair.
-        assert cost_of(graph, limits, grow_from(graph, limits, ascent.start)) >= lp.bound
+        assert cost_of(graph, limits, grow_from(graph, limits, ascent.tree(cands))) >= lp.bound
         checked += 1
     assert checked >= 3
 

@@ -44,7 +44,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from workers.repair._problem import Candidates, Choice, CountBounds, rooted_at
+from workers.repair._greedy import cheapest_paths
+from workers.repair._problem import UNREACHABLE, Candidates, Choice, CountBounds, rooted_at
 
 #: Reduced costs at or below this count as zero (raises are sums of cell costs and
 #: prize multiples, exact to ~1e-12).
@@ -154,7 +155,8 @@ def _split_bound(cands: Candidates, mu: float, excess: int, cap: float,
         scans += ascent.scans
         value = (1.0 + mu) * (alpha * filled + ascent.value) + const
         if value < best:
-            best, start = value, ascent.start
+            best, start = value, ascent.tree(branch)
+            scans += ascent.tail.size
         if tested:
             # J of any repair holding node v is at least (1 + mu) * through_v + const.
             excluded = (1.0 + mu) * ascent.through + const > upper + _ROUND_SLACK
@@ -170,15 +172,25 @@ def _split_bound(cands: Candidates, mu: float, excess: int, cap: float,
 @dataclass(frozen=True)
 class Ascent:
     """One dual ascent: its bound, arcs scanned (building counted), whether it ran to
-    its end or reached its target, the fewest-cell tree its root reaches over arcs of
-    zero reduced cost (a connected choice), and when asked, per candidate node v a lower
-    bound on alpha * fill + t of every repair holding v (None otherwise)."""
+    its end or reached its target, when asked, per candidate node v a lower bound on
+    alpha * fill + t of every repair holding v (None otherwise), and its arcs with their
+    reduced costs (for ``tree``)."""
 
     value: float
     scans: int
     done: bool
-    start: Choice
-    through: np.ndarray | None = None
+    through: np.ndarray | None
+    tail: np.ndarray
+    head: np.ndarray
+    rc: np.ndarray
+
+    def tree(self, cands: Candidates) -> Choice:
+        """The fewest-cell tree the root reaches over arcs of zero reduced cost, as a
+        connected choice of graph nodes (``cands``: the graph ascended)."""
+        k = cands.n_regions
+        reached = _zero_tree(self.tail, self.head, self.rc, cands)
+        return Choice(frozenset(int(cands.nodes[v]) for v in reached[reached < k]),
+                      frozenset(int(cands.nodes[v]) for v in reached[reached >= k]))
 
 
 def ascend(cands: Candidates, alpha: float, max_scans: int,
@@ -189,14 +201,11 @@ def ascend(cands: Candidates, alpha: float, max_scans: int,
     arc-disjoint, as v is no leaf; two shortest-path passes)."""
     tail, head, cost, terminals = prize_arcs(cands, alpha)
     n = cands.nodes.size
-    in_ptr, in_arc = _by_node(head, n + cands.n_regions)
+    k = cands.n_regions
+    in_ptr, in_arc = _by_node(head, n + k)
     rc = cost.copy()
     lower, scans, done = _ascend(in_ptr, in_arc, tail, rc, 0, terminals,
                                  max(0, int(max_scans)), float(target) - _ROUND_SLACK)
-    k = cands.n_regions
-    reached = _zero_tree(tail, head, rc, cands.weights, k)
-    start = Choice(frozenset(int(cands.nodes[v]) for v in reached[reached < k]),
-                   frozenset(int(cands.nodes[v]) for v in reached[reached >= k]))
     scans = int(scans) + tail.size
     bounds = None
     if through:
@@ -205,17 +214,34 @@ def ascend(cands: Candidates, alpha: float, max_scans: int,
         to_terminal = _shortest(in_ptr, in_arc, tail, rc, terminals)
         bounds = (float(lower) + from_root + to_terminal)[:n]
         scans += 2 * tail.size
-    return Ascent(float(lower), scans, bool(done), start, bounds)
+    return Ascent(float(lower), scans, bool(done), bounds, tail, head, rc)
 
 
 def _zero_tree(tail: np.ndarray, head: np.ndarray, rc: np.ndarray,
-               weights: np.ndarray, k: int) -> np.ndarray:
-    """Candidate nodes on the fewest-cell paths from node 0 to every region it reaches
-    over arcs of zero reduced cost (a tree: the paths share their parents)."""
-    n = weights.size
+               cands: Candidates) -> np.ndarray:
+    """Candidate nodes on the fewest-cell paths (most region cells among those) from node
+    0 to every region it reaches over arcs of zero reduced cost: a tree, as the paths
+    share their predecessors."""
+    n = cands.nodes.size
+    k = cands.n_regions
     zero = (rc <= _ZERO) & (head < n)
     ptr, order = _by_node(tail[zero], n)
-    return np.flatnonzero(_fewest_cell_tree(ptr, head[zero][order], weights, k))
+    idx = head[zero][order]
+    chosen = np.zeros(n, dtype=np.bool_)
+    chosen[0] = True
+    dist = np.empty(n, np.int64)
+    gain = np.empty(n, np.int64)
+    pred = np.empty(n, np.int64)
+    sizes = np.r_[cands.sizes[:k], np.zeros(n - k, np.int64)].astype(np.int64)
+    cheapest_paths(chosen, ptr, idx, cands.weights.astype(np.int64), sizes, dist, gain,
+                   pred, np.empty(4 * idx.size + n + 8, np.int64))
+    tree = chosen.copy()
+    for region in range(1, k):
+        v = region
+        while v >= 0 and dist[region] < UNREACHABLE and not tree[v]:
+            tree[v] = True
+            v = pred[v]
+    return np.flatnonzero(tree)
 
 
 def prize_arcs(cands: Candidates, alpha: float) -> tuple[np.ndarray, np.ndarray,
@@ -308,43 +334,6 @@ def _ascend(in_ptr, in_arc, tail, rc, root, terminals, max_scans, target):  # pr
         lower += delta
         heapq.heappush(heap, (float(count), i))
     return lower, scans, True
-
-
-@numba.njit(cache=True, nogil=True)
-def _fewest_cell_tree(ptr, idx, w, k):  # pragma: no cover - compiled
-    """0-1 BFS from node 0 (weights ``w``: cells 1, regions 0) over the CSR arcs; the
-    union of the parent paths of the reached regions 0..k-1, as a mask."""
-    n = w.size
-    dist = np.full(n, 1 << 40, np.int64)
-    parent = np.full(n, -1, np.int64)
-    cap = 2 * (idx.size + n) + 8
-    queue = np.empty(cap, np.int64)
-    head, tail = 0, 1
-    queue[0] = 0
-    dist[0] = 0
-    while head != tail:
-        v = queue[head]
-        head = (head + 1) % cap
-        for j in range(ptr[v], ptr[v + 1]):
-            u = idx[j]
-            d = dist[v] + w[u]
-            if d < dist[u]:
-                dist[u] = d
-                parent[u] = v
-                if w[u] == 0:
-                    head = (head - 1) % cap
-                    queue[head] = u
-                else:
-                    queue[tail] = u
-                    tail = (tail + 1) % cap
-    tree = np.zeros(n, np.bool_)
-    tree[0] = True
-    for r in range(1, k):
-        v = r
-        while v >= 0 and dist[v] < (1 << 40) and not tree[v]:
-            tree[v] = True
-            v = parent[v]
-    return tree
 
 
 @numba.njit(cache=True, nogil=True)

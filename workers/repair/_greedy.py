@@ -64,7 +64,7 @@ def _cost(total_free, kept_size, n_tunnel, free_lo, free_hi):  # pragma: no cove
 
 
 @numba.njit(cache=True, nogil=True)
-def _cheapest_paths(chosen, ptr, idx, w, sizes, dist, gain, pred, queue):  # pragma: no cover
+def cheapest_paths(chosen, ptr, idx, w, sizes, dist, gain, pred, queue):  # pragma: no cover
     """From the chosen nodes: fewest obstacle cells to every node and, among such paths,
     the most region cells collected on the way (node counted); predecessors.
 
@@ -116,7 +116,7 @@ def _grow(chosen, ptr, idx, w, sizes, k, total_free, free_lo, free_hi):  # pragm
     queue = np.empty(4 * idx.size + n + 8, np.int64)
     size, n_tunnel = _counts(chosen, sizes, k)
     while True:
-        _cheapest_paths(chosen, ptr, idx, w, sizes, dist, gain, pred, queue)
+        cheapest_paths(chosen, ptr, idx, w, sizes, dist, gain, pred, queue)
         current = _cost(total_free, size, n_tunnel, free_lo, free_hi)
         pick = -1
         pick_cost = current
