@@ -339,7 +339,8 @@ def use_clock(monkeypatch: pytest.MonkeyPatch, clock: FakeClock) -> None:
 
 
 def reproducibility_maps() -> list[tuple[np.ndarray, tuple[int, int]]]:
-    """A map per path: exact DP (blobby), relaxed DP then CP-SAT stopped unproved (noise)."""
+    """A map per path: reduced-cost restriction then exact DP (blobby), relaxed DP then
+    CP-SAT stopped unproved (noise)."""
     rng = np.random.default_rng(9)
     for _ in range(5):  # maps the dual ascent proves alone
         blobby_map(rng, 24, 24, 0.5, sigma=0.8)
@@ -361,8 +362,8 @@ def test_result_depends_on_the_input_only(monkeypatch: pytest.MonkeyPatch) -> No
     wall-clock cap (5 s + 1 s here, not reached) may."""
     cases = reproducibility_maps()
     reference = [repair_map(obst, bounds, seed=1) for obst, bounds in cases]
-    assert any("steiner optimum" in r.message for r in reference), \
-        [r.message for r in reference]
+    assert any("excluded by reduced costs" in r.message and "steiner optimum" in r.message
+               for r in reference), [r.message for r in reference]
     assert any("cpsat FEASIBLE" in r.message and not r.optimal for r in reference), \
         [r.message for r in reference]
     for clock in (FakeClock(0.0), FakeClock(2.5), FakeClock(1.0, jump=0.3)):

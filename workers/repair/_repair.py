@@ -35,6 +35,13 @@ DEFAULT_STEINER_WORK = 1.5e9
 #: it often proves the greedy repair optimal; unrooted many-region maps (split by the
 #: largest kept region) can take seconds and stop at this share with a weaker bound.
 _DUAL_SHARE = 0.2
+#: The candidate graph is restricted to what the ascent's reduced costs leave only when
+#: that drops at least this share of it: a graph little smaller is as hard, but sends
+#: the cut LP down another path whose rounding is as often worse as better (measured on
+#: the bench_repair families: with every restriction, the non-trivial nca32-s0.5 repairs
+#: summed 1862 against 1823, map #92 159 against 131, nothing more proved; from a
+#: quarter on, nca64-s0.5 map #48 is still proved by it).
+_RESTRICT_SHARE = 0.25
 #: Shares of the budget: the exact DP may use half of it; when it cannot, a DP over
 #: the largest regions (a relaxation, for a bound and a start) gets 0.3 of that.
 _EXACT_SHARE = 0.5
@@ -123,7 +130,8 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
         dual_spent = dual.scans * DUAL_SECONDS_PER_SCAN
         lower = max(lower, dual.bound)
         detail += f"; dual ascent {dual.bound}" + ("" if dual.complete else " (work limit)")
-        if dual.excluded is not None and dual.excluded.any() and upper > lower:
+        if dual.excluded is not None and upper > lower \
+                and dual.excluded.sum() >= _RESTRICT_SHARE * cands.nodes.size:
             before = cands.nodes.size
             cands = restricted(cands, dual.excluded)
             detail += f", {before - cands.nodes.size} candidates excluded by reduced costs"
