@@ -135,7 +135,9 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
             before = cands.nodes.size
             cands = restricted(cands, dual.excluded)
             detail += f", {before - cands.nodes.size} candidates excluded by reduced costs"
-        if dual.start is not None and upper > lower:
+        # A truncated ascent's tree reaches few regions: growing it costs a greedy run
+        # (seconds on maps of a thousand regions) for a poor start.
+        if dual.start is not None and dual.complete and upper > lower:
             seeded = grow_from(graph, limits, dual.start)
             seeded_cost = cost_of(graph, limits, seeded)
             detail += f", seeded greedy {seeded_cost}"
