@@ -15,7 +15,15 @@ from workers.repair import RepairError, RepairResult, repair_map
 from workers.repair._dual import ascend, dual_bound
 from workers.repair._greedy import greedy_choice, grow_from
 from workers.repair._lp import _SPARSE_CAPACITY, CutLp, _separate, rounded_choice
-from workers.repair._problem import ContractedGraph, candidates, cost_of, count_bounds, realize, restricted
+from workers.repair._problem import (
+    ContractedGraph,
+    candidates,
+    cost_of,
+    count_bounds,
+    realize,
+    restricted,
+    rooted_at,
+)
 from workers.repair._steiner import SteinerTimeout, solve_steiner
 
 
@@ -236,6 +244,7 @@ def test_steiner_claims_are_exact_on_blobby_maps() -> None:
     assert checked >= 3
 
 
+# ----------------------------------------------------------------------------- bounds
 def test_lower_bound_binds_on_mostly_empty_map() -> None:
     rng = np.random.default_rng(3)
     obst = rng.random((20, 20)) < 0.05
@@ -626,7 +635,7 @@ def DUAL_PROOF_MAP() -> tuple[np.ndarray, tuple[int, int]]:  # noqa: N802 - a co
     return obst, paper_bounds(obst.size)
 
 
-def test_dual_ascent_proves_a_many_region_map_in_milliseconds() -> None:
+def test_dual_ascent_proves_a_many_region_map_before_the_lp() -> None:
     """A 32x32 NCA-like map (blobs of many sizes) of many regions: the dual bound meets
     the repair found, so no LP or CP-SAT runs."""
     obst, bounds = DUAL_PROOF_MAP()
@@ -655,3 +664,14 @@ def test_reduced_cost_exclusion_keeps_the_optimum() -> None:
             excluded += int(out.excluded.sum())
             checked += 1
     assert checked >= 5 and excluded > 0, (checked, excluded)
+
+
+def test_dual_ascent_with_one_region_has_nothing_to_raise() -> None:
+    """A branch holding only its root region (the split's last): bound 0, the root alone."""
+    obst = np.ones((6, 6), dtype=bool)
+    obst[1, 1] = obst[4, 4] = False
+    _, _, _, _, cands = contracted(obst, (0, 36))
+    last = rooted_at(cands, 1)
+    ascent = ascend(last, 1.0, 10**6)
+    assert (ascent.value, ascent.done) == (0.0, True)
+    assert ascent.tree(last).kept == {int(last.nodes[0])} and not ascent.tree(last).tunnel
