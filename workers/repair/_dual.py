@@ -60,16 +60,18 @@ _MU = (0.5, 0.8)
 @dataclass(frozen=True)
 class DualOutcome:
     """A proven lower bound on J, the residual arcs scanned, whether every ascent ran to
-    its end (False: a work limit stopped one; the bound is still valid), and a start for
-    the greedy growth: the nodes the weakest branch's root reaches over arcs of zero
-    reduced cost (where an optimum is likeliest; None when no ascent ran). ``excluded``
+    its end (False: a work limit stopped one; the bound is still valid), and starts for
+    the greedy growth, one per weight mu whose ascents all ran to their end: the tree
+    the weakest branch's root reaches over arcs of zero reduced cost (where an optimum
+    is likeliest; the weights' trees differ, and measured, the best weight's tree is not
+    always the best start). ``excluded``
     marks the candidate nodes in no repair of J <= upper (reduced-cost tests, only with
     a region every such repair keeps; None without)."""
 
     bound: int
     scans: int
     complete: bool
-    start: Choice | None
+    starts: tuple[Choice, ...]
     excluded: np.ndarray | None
 
 
@@ -111,6 +113,7 @@ def dual_bound(cands: Candidates, bounds: CountBounds, total_free: int, upper: i
     elif surplus > 0:
         mus += list(_MU)
     best: _Branch | None = None
+    starts: list[Choice] = []
     excluded = None
     scans = 0
     complete = True
@@ -122,12 +125,13 @@ def dual_bound(cands: Candidates, bounds: CountBounds, total_free: int, upper: i
         complete = complete and split.complete
         if split.excluded is not None:  # each weight's tests hold on their own
             excluded = split.excluded if excluded is None else excluded | split.excluded
+        if split.complete and split.start is not None:
+            starts.append(split.start)
         if best is None or split.value > best.value:
             best = split
     value = best.value if best is not None else 0.0
     bound = min(int(np.ceil(value - _ROUND_SLACK)), empty)
-    return DualOutcome(max(0, bound), scans, complete,
-                       best.start if best is not None else None, excluded)
+    return DualOutcome(max(0, bound), scans, complete, tuple(starts), excluded)
 
 
 def _split_bound(cands: Candidates, mu: float, excess: int, cap: float,

@@ -135,14 +135,15 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
             before = cands.nodes.size
             cands = restricted(cands, dual.excluded)
             detail += f", {before - cands.nodes.size} candidates excluded by reduced costs"
-        # A truncated ascent's tree reaches few regions: growing it costs a greedy run
-        # (seconds on maps of a thousand regions) for a poor start.
-        if dual.start is not None and dual.complete and upper > lower:
-            seeded = grow_from(graph, limits, dual.start)
-            seeded_cost = cost_of(graph, limits, seeded)
+        # Only trees of ascents run to their end: a truncated one reaches few regions,
+        # and growing it costs a greedy run (seconds on maps of a thousand regions).
+        if dual.starts and upper > lower:
+            grown = [grow_from(graph, limits, start) for start in dual.starts]
+            costs = [cost_of(graph, limits, choice) for choice in grown]
+            seeded_cost = min(costs)
             detail += f", seeded greedy {seeded_cost}"
             if seeded_cost < upper:
-                incumbent, upper, method = seeded, seeded_cost, "dual"
+                incumbent, upper, method = grown[costs.index(seeded_cost)], seeded_cost, "dual"
     if best_ham > lower and upper > lower:
         exact_budget = min(max_steiner_work, budget.steiner_ops(_EXACT_SHARE))
         terminals = _affordable_terminals(cands, exact_budget) if upper < 16000 else 0
