@@ -1,6 +1,8 @@
 """repair_map: greedy incumbent, dual-ascent bound, then exact subset DP or (cut LP, CP-SAT), then a validity check."""
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from workers.repair._budget import (
@@ -18,7 +20,9 @@ from workers.repair._greedy import greedy_choice, grow_from
 from workers.repair._lp import CutLp, rounded_choice
 from workers.repair._problem import (
     Candidates,
+    Choice,
     ContractedGraph,
+    CountBounds,
     candidates,
     cost_of,
     count_bounds,
@@ -138,12 +142,10 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
         # Only trees of ascents run to their end: a truncated one reaches few regions,
         # and growing it costs a greedy run (seconds on maps of a thousand regions).
         if dual.starts and upper > lower:
-            grown = [grow_from(graph, limits, start) for start in dual.starts]
-            costs = [cost_of(graph, limits, choice) for choice in grown]
-            seeded_cost = min(costs)
+            seeded, seeded_cost = _best_growth(graph, limits, dual.starts)
             detail += f", seeded greedy {seeded_cost}"
             if seeded_cost < upper:
-                incumbent, upper, method = grown[costs.index(seeded_cost)], seeded_cost, "dual"
+                incumbent, upper, method = seeded, seeded_cost, "dual"
     if best_ham > lower and upper > lower:
         exact_budget = min(max_steiner_work, budget.steiner_ops(_EXACT_SHARE))
         terminals = _affordable_terminals(cands, exact_budget) if upper < 16000 else 0
@@ -173,8 +175,7 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                     capped = True
                 else:
                     lower = max(lower, relaxed.cost)
-                    seeded = grow_from(graph, limits, relaxed.choice)
-                    seeded_cost = cost_of(graph, limits, seeded)
+                    seeded, seeded_cost = _best_growth(graph, limits, [relaxed.choice])
                     detail += (f"; steiner bound over {terminals} largest regions "
                                f"{relaxed.cost}, seeded greedy {seeded_cost}")
                     if seeded_cost < upper:
@@ -193,14 +194,12 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                     detail += f" (wall-clock cap {cap.seconds:.1f} s)"
                     capped = True
                 if out.rounds and out.status != "failed" and upper > lower:
-                    roundings = [grow_from(graph, limits, rounded_choice(cands, out.y, t))
-                                 for t in _ROUNDING_THRESHOLDS]
-                    costs = [cost_of(graph, limits, choice) for choice in roundings]
-                    rounded_cost = min(costs)
+                    rounded, rounded_cost = _best_growth(
+                        graph, limits, [rounded_choice(cands, out.y, t)
+                                        for t in _ROUNDING_THRESHOLDS])
                     detail += f", rounded {rounded_cost}"
                     if rounded_cost < upper:
-                        incumbent, upper, method = roundings[costs.index(rounded_cost)], \
-                            rounded_cost, "lp"
+                        incumbent, upper, method = rounded, rounded_cost, "lp"
             left = budget.left_after(spent, cands.edges.shape[0], dual_spent + lp_spent)
             build = CPSAT_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0]
             if upper > lower and (capped or left < CPSAT_MIN_SEARCH + 3 * build):
@@ -231,6 +230,15 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
         raise RepairError(f"inconsistent lower bound {lower} > hamming {best_ham}; {detail}")
     return RepairResult(best, best_ham, int(lower), best_ham == lower, cap.elapsed(),
                         method, detail, capped)
+
+
+def _best_growth(graph: ContractedGraph, limits: CountBounds,
+                 starts: Sequence[Choice]) -> tuple[Choice, int]:
+    """The greedy growth of each start with the least J (the first of equal ones), and J."""
+    grown = [grow_from(graph, limits, start) for start in starts]
+    costs = [cost_of(graph, limits, choice) for choice in grown]
+    best = int(np.argmin(costs))
+    return grown[best], costs[best]
 
 
 def _affordable_terminals(cands: Candidates, budget: float) -> int:
