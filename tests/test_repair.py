@@ -15,6 +15,7 @@ from workers.repair import RepairError, RepairResult, repair_map
 from workers.repair._dual import ascend, dual_bound
 from workers.repair._greedy import greedy_choice, grow_from
 from workers.repair._lp import _SPARSE_CAPACITY, CutLp, _separate, rounded_choice
+from workers.repair._mip import MAX_FRACTIONAL, complete_integral, fractional_count
 from workers.repair._problem import (
     ContractedGraph,
     candidates,
@@ -340,21 +341,23 @@ def use_clock(monkeypatch: pytest.MonkeyPatch, clock: FakeClock) -> None:
     """Every clock the repair package reads is ``clock`` (the safety cap's and the DP's)."""
     import workers.repair._budget as budget_module
     import workers.repair._lp as lp_module
+    import workers.repair._mip as mip_module
     import workers.repair._steiner as steiner_module
 
     monkeypatch.setattr(budget_module, "time", clock)
     monkeypatch.setattr(lp_module, "time", clock)
+    monkeypatch.setattr(mip_module, "time", clock)
     monkeypatch.setattr(steiner_module, "time", clock)
 
 
 def reproducibility_maps() -> list[tuple[np.ndarray, tuple[int, int]]]:
-    """A map per path: reduced-cost restriction then exact DP (blobby), relaxed DP then
-    CP-SAT stopped unproved (noise)."""
+    """A map per path: reduced-cost restriction then exact DP (blobby); relaxed DP, cut
+    LP, its integral completion, then CP-SAT stopped unproved (noise)."""
     rng = np.random.default_rng(9)
     for _ in range(5):  # maps the dual ascent proves alone
         blobby_map(rng, 24, 24, 0.5, sigma=0.8)
     maps = [blobby_map(rng, 24, 24, 0.5, sigma=0.8),
-            noise_map(np.random.default_rng(100), 24, 24, 0.5)]
+            noise_map(np.random.default_rng(141), 24, 24, 0.4)]
     return [(obst, paper_bounds(obst.size)) for obst in maps]
 
 
@@ -373,7 +376,8 @@ def test_result_depends_on_the_input_only(monkeypatch: pytest.MonkeyPatch) -> No
     reference = [repair_map(obst, bounds, seed=1) for obst, bounds in cases]
     assert any("excluded by reduced costs" in r.message and "steiner optimum" in r.message
                for r in reference), [r.message for r in reference]
-    assert any("cpsat FEASIBLE" in r.message and not r.optimal for r in reference), \
+    assert any("integral completion" in r.message and "cpsat FEASIBLE" in r.message
+               and not r.optimal for r in reference), \
         [r.message for r in reference]
     for clock in (FakeClock(0.0), FakeClock(2.5), FakeClock(1.0, jump=0.3)):
         with monkeypatch.context() as patch:
@@ -675,3 +679,101 @@ def test_dual_ascent_with_one_region_has_nothing_to_raise() -> None:
     ascent = ascend(last, 1.0, 10**6)
     assert (ascent.value, ascent.done) == (0.0, True)
     assert ascent.tree(last).kept == {int(last.nodes[0])} and not ascent.tree(last).tunnel
+
+
+# ----------------------------------------------------------------- integral completion
+def least_agreeing_cost(graph, limits, cands, y: np.ndarray) -> int | None:
+    """Brute force: the least J over the connected choices that agree with the integral
+    values of ``y`` (every assignment of the fractional ones), or None."""
+    fractional = np.flatnonzero(np.abs(y - np.round(y)) >= 1e-6)
+    base = np.round(y).astype(bool)
+    best = None
+    for bits in itertools.product((False, True), repeat=fractional.size):
+        chosen = base.copy()
+        chosen[fractional] = bits
+        part = rounded_choice(cands, chosen.astype(float))
+        if len(part.kept) != int(chosen[:cands.n_regions].sum()):
+            continue  # regions apart from the root (or no root)
+        cost = cost_of(graph, limits, part)
+        best = cost if best is None else min(best, cost)
+    return best
+
+
+def test_integral_completion_is_the_best_choice_agreeing_with_the_lp() -> None:
+    """At the converged LP, the completion's choice is connected, keeps the regions the
+    LP keeps and nothing the LP drops, and is the cheapest such choice (brute force over
+    the fractional values), or at most a unit above it (an opened cell kept as a leaf
+    is outside the MIP); never below the LP's bound. Noise maps of 12-18 cells a side:
+    smaller maps' LP optima are nearly always integral."""
+    rng = np.random.default_rng(81)
+    checked = exact_hits = 0
+    for _ in range(40):
+        size = int(rng.integers(12, 19))
+        obst, bounds = noise_map(rng, size, size, 0.5), paper_bounds(size * size)
+        graph, limits, _, upper, cands = contracted(obst, bounds)
+        lp = CutLp(cands, limits, graph.total_free)
+        out = lp.solve(500, 1e9, float("inf"), time.perf_counter() + 60.0)
+        fractional = fractional_count(out.y)
+        if not 0 < fractional <= 14:
+            continue
+        least = least_agreeing_cost(graph, limits, cands, out.y)
+        done = complete_integral(lp, out.y, time.perf_counter() + 60.0)
+        assert done.status == "connected" and done.fractional == fractional, done
+        regions = out.y[:cands.n_regions]
+        kept_regions = {int(v) for v in cands.nodes[:cands.n_regions][np.abs(regions - 1) < 1e-6]}
+        zeros = {int(v) for v in cands.nodes[np.abs(out.y) < 1e-6]}
+        assert kept_regions <= done.start.kept
+        assert not (done.start.kept | done.start.tunnel) & zeros
+        cost = cost_of(graph, limits, done.start)
+        assert least is not None and least <= cost <= least + 1, (cost, least)
+        assert cost >= out.bound
+        exact_hits += cost == least
+        checked += 1
+    assert checked >= 4, checked
+    assert exact_hits >= checked - 1, (exact_hits, checked)
+
+
+def test_integral_completion_adds_the_cuts_a_disconnected_optimum_violates() -> None:
+    """After a single LP round (no cut yet) the MIP's first optimum leaves regions apart
+    on some maps; the completion separates its cuts, runs again and ends connected
+    (a valid repair, never below the exact optimum). On others the values fixed from so
+    weak an LP admit no solution at all ("infeasible")."""
+    reran = 0
+    for obst, bounds in lp_cases(82, 24) + lp_cases(83, 24):
+        graph, limits, _, upper, cands = contracted(obst, bounds)
+        if graph.n_regions < 3:
+            continue
+        lp = CutLp(cands, limits, graph.total_free)
+        out = lp.solve(1, 1e9, float("inf"), time.perf_counter() + 60.0)
+        if fractional_count(out.y) > MAX_FRACTIONAL:
+            continue
+        done = complete_integral(lp, out.y, time.perf_counter() + 60.0)
+        if done.status == "connected":
+            repaired = realize(graph, limits, done.start)
+            assert ndimage.label(~repaired)[1] == 1
+            assert cost_of(graph, limits, done.start) >= \
+                solve_steiner(cands, limits, graph.total_free, upper).cost
+        reran += done.rounds >= 2 and done.status == "connected"
+    assert reran >= 2, reran
+
+
+def COMPLETION_PROOF_MAP() -> tuple[np.ndarray, tuple[int, int]]:  # noqa: N802 - a constant
+    """A 24x24 noise map of 34 regions (found by a search over seeds)."""
+    rng = np.random.default_rng(133)
+    obst = noise_map(rng, 24, 24, rng.uniform(0.35, 0.5))
+    return obst, paper_bounds(obst.size)
+
+
+def test_integral_completion_proves_what_the_roundings_do_not(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The LP converges at 23.5 with three fractional values: the roundings grow to 25,
+    the completion finds 24, which the LP's bound proves optimal."""
+    obst, bounds = COMPLETION_PROOF_MAP()
+    result = repair_map(obst, bounds, time_limit=1.0)
+    assert_valid(result, obst, bounds)
+    assert result.optimal and result.method == "lp", result.message
+    assert "integral completion over 3 values connected" in result.message, result.message
+    monkeypatch.setattr("workers.repair._repair.MAX_FRACTIONAL", -1)  # roundings only
+    rounded = repair_map(obst, bounds, time_limit=1.0)
+    assert rounded.hamming > result.hamming and rounded.lower_bound == result.hamming, \
+        rounded.message

@@ -254,7 +254,7 @@ class CutLp:
                 break
             xv = col[self.x0:self.x0 + self.tail.size]
             max_scans = int((seconds - spent) / LP_SECONDS_PER_SCAN)
-            found, scans = self._separate_and_add(xv, y_best, max_scans)
+            found, scans = self.separate_and_add(xv, y_best, max_scans)
             spent += scans * LP_SECONDS_PER_SCAN
             if found is None:
                 status = "optimal" if scans < max_scans else "work"
@@ -274,7 +274,7 @@ class CutLp:
         return LpOutcome(bound, best_value, y_best, rounds, iterations,
                          self.cuts, status, spent)
 
-    def _separate_and_add(self, x: np.ndarray, y: np.ndarray,
+    def separate_and_add(self, x: np.ndarray, y: np.ndarray,
                           max_scans: int) -> tuple[int | None, int]:
         """Separate (``_separate``, at most about ``max_scans`` residual arcs scanned) and
         add the violated cuts. Returns (cuts added, None when no cut was found; arcs

@@ -1,4 +1,4 @@
-"""repair_map: greedy incumbent, dual-ascent bound, then exact subset DP or (cut LP, CP-SAT), then a validity check."""
+"""repair_map: greedy, dual-ascent bound, then exact subset DP or (cut LP, its integral completion, CP-SAT), then a validity check."""
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -18,6 +18,7 @@ from workers.repair._cpsat import solve_cpsat
 from workers.repair._dual import dual_bound
 from workers.repair._greedy import greedy_choice, grow_from
 from workers.repair._lp import CutLp, rounded_choice
+from workers.repair._mip import MAX_FRACTIONAL, complete_integral, fractional_count
 from workers.repair._problem import (
     Candidates,
     Choice,
@@ -194,9 +195,16 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                     detail += f" (wall-clock cap {cap.seconds:.1f} s)"
                     capped = True
                 if out.rounds and out.status != "failed" and upper > lower:
-                    rounded, rounded_cost = _best_growth(
-                        graph, limits, [rounded_choice(cands, out.y, t)
-                                        for t in _ROUNDING_THRESHOLDS])
+                    starts = [rounded_choice(cands, out.y, t) for t in _ROUNDING_THRESHOLDS]
+                    fractional = fractional_count(out.y)
+                    if 0 < fractional <= MAX_FRACTIONAL:
+                        completion = complete_integral(lp, out.y, cap.deadline)
+                        detail += (f", integral completion over {fractional} values "
+                                   f"{completion.status} ({completion.rounds} MIP runs)")
+                        capped = capped or completion.status == "capped"
+                        if completion.start is not None:
+                            starts.append(completion.start)
+                    rounded, rounded_cost = _best_growth(graph, limits, starts)
                     detail += f", rounded {rounded_cost}"
                     if rounded_cost < upper:
                         incumbent, upper, method = rounded, rounded_cost, "lp"

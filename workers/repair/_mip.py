@@ -1,0 +1,112 @@
+"""A repair from the cut LP's optimum: its integral node values fixed, HiGHS branches over the rest.
+
+At the cut LP's optimum most node values are integral; rounding the few fractional
+ones by a threshold loses what an exact choice among them gains (measured on the
+non-trivial nca32-s0.5 maps whose LP converged: the roundings grown greedily reached
+32, 39, 50, 37 where this finds 30, 37, 41, 33, three of them proved optimal by the LP's
+bound). With the integral values fixed, HiGHS's presolve leaves a MIP of a few dozen
+binaries, solved in milliseconds:
+
+- the node values, the surplus and the deficit are integers, the arcs stay continuous
+  (the LP's cut rows tie them to the node values);
+- the LP holds only some of the exponentially many cuts, so the MIP's optimum can
+  leave regions apart from the root: the separation then adds the cuts it violates and
+  the MIP runs again;
+- the work limit is HiGHS's node count (reproducible); its time limit is only the
+  wall-clock cap. It is not charged to the repair's work budget: at most 54 ms, median
+  15-25 ms, on the bench_repair families (1 s budget). The completion is a heuristic
+  (the fixing can exclude every optimum), never a bound.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import highspy
+import numpy as np
+
+from workers.repair._lp import CutLp, rounded_choice
+from workers.repair._problem import Choice
+
+#: Node values this close to 0 or 1 count as integral and are fixed.
+_INTEGRAL = 1e-6
+#: Most fractional node values for which the completion is tried: above this the MIP
+#: is no longer small (measured: 250-500 left free after an LP cut short by its work
+#: limit run past 10 s).
+MAX_FRACTIONAL = 60
+#: Branch-and-bound nodes per MIP run at most, and MIP runs (each after adding the
+#: cuts a disconnected optimum violates).
+_MAX_NODES = 200
+_MAX_ROUNDS = 5
+
+
+@dataclass(frozen=True)
+class Completion:
+    """The completion's outcome.
+
+    ``start``: the root's connected part of the last MIP solution (the whole of it when
+    ``status`` is "connected"), a start for the greedy growth; None without a solution.
+    ``status``: "connected", "disconnected" (still after ``_MAX_ROUNDS`` runs),
+    "infeasible" (the fixed values admit no solution), "nodes" (the node limit),
+    "capped" (the wall-clock cap). ``rounds``: MIP runs; ``fractional``: the node
+    values branched over.
+    """
+
+    start: Choice | None
+    status: str
+    rounds: int
+    fractional: int
+
+
+def fractional_count(y: np.ndarray) -> int:
+    """How many node values of ``y`` are not integral (what the completion branches over)."""
+    return int(np.count_nonzero(np.abs(y - np.round(y)) >= _INTEGRAL))
+
+
+def complete_integral(lp: CutLp, y: np.ndarray, deadline: float) -> Completion:
+    """Fix the node values of ``y`` (``lp``'s optimum) that are integral, branch over
+    the rest. ``lp`` becomes a MIP here and is of no further use as an LP.
+
+    ``deadline``: the wall-clock cap (perf_counter).
+    """
+    h = lp.highs
+    n = lp.n
+    nodes = np.arange(n, dtype=np.int32)
+    value = np.round(y)
+    fixed = np.abs(y - value) < _INTEGRAL
+    lower = np.asarray(h.getLp().col_lower_)[:n].copy()
+    upper = np.asarray(h.getLp().col_upper_)[:n].copy()
+    lower[fixed] = upper[fixed] = value[fixed]
+    h.changeColsBounds(n, nodes, lower, upper)
+    surplus = lp.x0 + lp.tail.size
+    integral = np.r_[nodes, surplus, surplus + 1].astype(np.int32)
+    h.changeColsIntegrality(integral.size, integral,
+                            np.full(integral.size, highspy.HighsVarType.kInteger))
+    h.setOptionValue("presolve", "on")
+    h.setOptionValue("mip_max_nodes", _MAX_NODES)
+    h.setOptionValue("mip_abs_gap", 1.0 - 1e-3)  # the objective is integral
+    fractional = fractional_count(y)
+    start = None
+    status = "disconnected"
+    for rounds in range(1, _MAX_ROUNDS + 1):
+        h.setOptionValue("time_limit",
+                         h.getRunTime() + max(0.01, deadline - time.perf_counter()))
+        h.run()
+        model_status = h.getModelStatus()
+        if h.getInfo().primal_solution_status:
+            col = np.asarray(h.getSolution().col_value)
+            chosen = np.round(col[:n])
+            start = rounded_choice(lp.cands, chosen)
+        if model_status != highspy.HighsModelStatus.kOptimal:
+            status = {highspy.HighsModelStatus.kInfeasible: "infeasible",
+                      highspy.HighsModelStatus.kTimeLimit: "capped"}.get(model_status,
+                                                                          "nodes")
+            break
+        # Opened cells cut off from the root only fill the deficit (J is the same
+        # without them: the growth opens cells next to the root's part instead).
+        if len(start.kept) == int(chosen[:lp.cands.n_regions].sum()):
+            return Completion(start, "connected", rounds, fractional)
+        added, _ = lp.separate_and_add(col[lp.x0:surplus], chosen, 1 << 60)
+        if not added:  # a disconnected choice always violates a cut; do not loop
+            break
+    return Completion(start, status, rounds, fractional)
