@@ -30,6 +30,11 @@ LP_SECONDS_PER_SCAN = 4e-9
 #: Dual ascent (``_dual``), per residual arc scanned, arc building included (measured
 #: 15-25 ns on the non-trivial nca32-s0.5 maps, idle machine).
 DUAL_SECONDS_PER_SCAN = 2.5e-8
+#: The greedy repair and each greedy growth (``_greedy``), per region and map cell: a
+#: growth's shortest-path searches scale with both (measured 0.03-0.19 us on 64x64 NCA
+#: maps of 20-1,160 regions, 0.07 us on 32x32 noise maps; the typical value, so that a
+#: map of a thousand regions leaves the later stages little of its budget).
+GREEDY_SECONDS_PER_REGION_CELL = 1e-7
 #: Model building per candidate edge: 4-7 ms for 900-1,600 edges.
 LP_BUILD_SECONDS_PER_EDGE = 5e-6
 #: The least LP search worth building the model for (nominal seconds).
@@ -57,7 +62,7 @@ class WorkBudget:
 
     def left_after(self, steiner_ops: float, n_edges: int, spent: float = 0.0) -> float:
         """Nominal CP-SAT search seconds left after a DP of ``steiner_ops``, ``spent``
-        nominal seconds of the other stages (dual ascent, cut LP) and the build of a
+        nominal seconds of the other stages (greedy growths, dual ascent, cut LP) and the build of a
         model over ``n_edges`` candidate edges (negative: nothing left)."""
         return self.seconds - steiner_ops / STEINER_OPS_PER_SECOND - spent \
             - CPSAT_BUILD_SECONDS_PER_EDGE * n_edges
@@ -65,6 +70,12 @@ class WorkBudget:
     def dual_scans(self, fraction: float) -> int:
         """Dual-ascent arc scans worth ``fraction`` of the budget."""
         return int(fraction * self.seconds / DUAL_SECONDS_PER_SCAN)
+
+    @staticmethod
+    def greedy_seconds(n_regions: int, n_cells: int) -> float:
+        """Nominal seconds of one greedy repair or growth on a map of ``n_cells`` cells and
+        ``n_regions`` free regions."""
+        return GREEDY_SECONDS_PER_REGION_CELL * n_regions * n_cells
 
     @staticmethod
     def cpsat_units(seconds: float) -> float:

@@ -79,7 +79,8 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
     time_limit : float
         The repair's budget in nominal seconds of one core: it sets the work limits of
         the stages (dual-ascent arc scans, DP element operations, the cut LP's simplex
-        iterations and max-flow arc scans, CP-SAT deterministic time; ``_budget``), so
+        iterations and max-flow arc scans, CP-SAT deterministic time; ``_budget``), less
+        an estimate of the greedy growths' work from the map's size and region count, so
         the result depends only on the input, the parameters and the seed. A wall-clock
         cap of ``5 * time_limit + 1`` seconds stops a stage on an overloaded machine
         (the result says so: ``wall_capped``). A repair not proved optimal within the
@@ -120,6 +121,8 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
     graph = ContractedGraph(obst)
     lower = max(1, limits.free_lo - graph.total_free, graph.total_free - limits.free_hi)
     greedy = greedy_choice(graph, limits)
+    per_growth = WorkBudget.greedy_seconds(graph.n_regions, obst.size)
+    grown = per_growth  # nominal seconds of the greedy repair and the growths after it
     upper = cost_of(graph, limits, greedy)
     best = realize(graph, limits, greedy)
     best_ham = _hamming(best, obst)
@@ -144,6 +147,7 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
         # and growing it costs a greedy run (seconds on maps of a thousand regions).
         if dual.starts and upper > lower:
             seeded, seeded_cost = _best_growth(graph, limits, dual.starts)
+            grown += per_growth * len(dual.starts)
             detail += f", seeded greedy {seeded_cost}"
             if seeded_cost < upper:
                 incumbent, upper, method = seeded, seeded_cost, "dual"
@@ -177,13 +181,14 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                 else:
                     lower = max(lower, relaxed.cost)
                     seeded, seeded_cost = _best_growth(graph, limits, [relaxed.choice])
+                    grown += per_growth
                     detail += (f"; steiner bound over {terminals} largest regions "
                                f"{relaxed.cost}, seeded greedy {seeded_cost}")
                     if seeded_cost < upper:
                         incumbent, upper, method = seeded, seeded_cost, "steiner"
             lp_spent = 0.0
             lp_build = LP_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0]
-            lp_search = _LP_SHARE * budget.left_after(spent, 0, dual_spent) - lp_build
+            lp_search = _LP_SHARE * budget.left_after(spent, 0, dual_spent + grown) - lp_build
             if upper > lower and not capped and lp_search >= LP_MIN_SEARCH:
                 lp = CutLp(cands, limits, graph.total_free)
                 out = lp.solve(_LP_ROUNDS, lp_search, upper, cap.deadline)
@@ -205,10 +210,11 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                         if completion.start is not None:
                             starts.append(completion.start)
                     rounded, rounded_cost = _best_growth(graph, limits, starts)
+                    grown += per_growth * len(starts)
                     detail += f", rounded {rounded_cost}"
                     if rounded_cost < upper:
                         incumbent, upper, method = rounded, rounded_cost, "lp"
-            left = budget.left_after(spent, cands.edges.shape[0], dual_spent + lp_spent)
+            left = budget.left_after(spent, cands.edges.shape[0], dual_spent + lp_spent + grown)
             build = CPSAT_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0]
             if upper > lower and (capped or left < CPSAT_MIN_SEARCH + 3 * build):
                 detail += f"; cpsat skipped ({left:.2f} s of budget left, model build ~{build:.2f} s)"
