@@ -250,7 +250,8 @@ def write_report(summaries: list[dict], command: str, time_limit: float,
         "generator on N(0, sigma^2 I) parameters (\"non-trivial\": only maps whose optimum "
         "is above the count bounds' trivial bound, i.e. not all-free or all-obstacle maps).",
         "A result is proved optimal when its Hamming distance equals the proven lower bound "
-        "(dual ascent, exact subset DP, cut LP, CP-SAT bound, or the trivial bound); the gap is "
+        "(dual ascent, exact subset DP, cut LP, branch and cut, CP-SAT bound, or the trivial "
+        "bound); the gap is "
         "the difference.",
         "Times are of the first of the two repairs of each map.",
     ]

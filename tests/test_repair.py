@@ -12,6 +12,7 @@ from scipy import ndimage
 
 from conftest import shared_data
 from workers.repair import RepairError, RepairResult, repair_map
+from workers.repair._branch import branch_and_cut
 from workers.repair._dual import ascend, dual_bound
 from workers.repair._greedy import greedy_choice, grow_from
 from workers.repair._lp import _SPARSE_CAPACITY, CutLp, _separate, rounded_choice
@@ -25,7 +26,7 @@ from workers.repair._problem import (
     restricted,
     rooted_at,
 )
-from workers.repair._steiner import SteinerTimeout, solve_steiner
+from workers.repair._steiner import SteinerTimeout, solve_steiner, steiner_work
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -350,15 +351,20 @@ def use_clock(monkeypatch: pytest.MonkeyPatch, clock: FakeClock) -> None:
     monkeypatch.setattr(steiner_module, "time", clock)
 
 
-def reproducibility_maps() -> list[tuple[np.ndarray, tuple[int, int]]]:
-    """A map per path: reduced-cost restriction then exact DP (blobby); relaxed DP, cut
-    LP, its integral completion, then CP-SAT stopped unproved (noise)."""
+def reproducibility_maps() -> list[tuple[np.ndarray, tuple[int, int], float]]:
+    """A map per path, with its time limit: reduced-cost restriction then exact DP
+    (blobby); cut LP, integral completion, branch and cut stopped by its work limit
+    (noise, 1 s); cut LP stopped by its work limit, then CP-SAT stopped unproved (a
+    larger noise map: CP-SAT only gets what the LP leaves of a budget this large)."""
     rng = np.random.default_rng(9)
     for _ in range(5):  # maps the dual ascent proves alone
         blobby_map(rng, 24, 24, 0.5, sigma=0.8)
-    maps = [blobby_map(rng, 24, 24, 0.5, sigma=0.8),
-            noise_map(np.random.default_rng(141), 24, 24, 0.4)]
-    return [(obst, paper_bounds(obst.size)) for obst in maps]
+    blobby = blobby_map(rng, 24, 24, 0.5, sigma=0.8)
+    rng = np.random.default_rng(117)
+    noise = noise_map(rng, 24, 24, rng.uniform(0.35, 0.5))
+    large = noise_map(np.random.default_rng(100), 32, 32, 0.5)
+    return [(obst, paper_bounds(obst.size), limit)
+            for obst, limit in ((blobby, 1.0), (noise, 1.0), (large, 8.0))]
 
 
 def same_result(a: RepairResult, b: RepairResult) -> bool:
@@ -371,19 +377,18 @@ def test_result_depends_on_the_input_only(monkeypatch: pytest.MonkeyPatch) -> No
     """Same map and seed, same repair, whatever the clock says: frozen (an infinitely
     fast machine), running 2.5 times fast (a machine 2.5 times slower) or jumping 0.3 s
     on every read. A stage decision reading the clock would change the result; only the
-    wall-clock cap (5 s + 1 s here, not reached) may."""
+    wall-clock cap (5 x the limit + 1 s, not reached) may."""
     cases = reproducibility_maps()
-    reference = [repair_map(obst, bounds, seed=1) for obst, bounds in cases]
-    assert any("excluded by reduced costs" in r.message and "steiner optimum" in r.message
-               for r in reference), [r.message for r in reference]
-    assert any("integral completion" in r.message and "cpsat FEASIBLE" in r.message
-               and not r.optimal for r in reference), \
-        [r.message for r in reference]
+    reference = [repair_map(obst, bounds, limit, seed=1) for obst, bounds, limit in cases]
+    messages = [r.message for r in reference]
+    assert "excluded by reduced costs" in messages[0] and "steiner optimum" in messages[0]
+    assert "integral completion" in messages[1] and "branch and cut work" in messages[1]
+    assert "cpsat FEASIBLE" in messages[2] and not reference[2].optimal, messages[2]
     for clock in (FakeClock(0.0), FakeClock(2.5), FakeClock(1.0, jump=0.3)):
         with monkeypatch.context() as patch:
             use_clock(patch, clock)
-            for (obst, bounds), ref in zip(cases, reference):
-                again = repair_map(obst, bounds, seed=1)
+            for (obst, bounds, limit), ref in zip(cases, reference):
+                again = repair_map(obst, bounds, limit, seed=1)
                 assert not again.wall_capped and not ref.wall_capped, again.message
                 assert same_result(again, ref), (clock.rate, again.message, ref.message)
         assert clock.reads > 0
@@ -392,7 +397,7 @@ def test_result_depends_on_the_input_only(monkeypatch: pytest.MonkeyPatch) -> No
 def test_wall_clock_cap_stops_the_repair_and_says_so(monkeypatch: pytest.MonkeyPatch) -> None:
     """A clock that jumps past the cap at every read: the stages stop, the best repair
     found stands (valid, with its gap) and the result reports the cap."""
-    obst, bounds = reproducibility_maps()[1]
+    obst, bounds, _ = reproducibility_maps()[1]
     use_clock(monkeypatch, FakeClock(1.0, jump=100.0))
     result = repair_map(obst, bounds)
     assert_valid(result, obst, bounds)
@@ -774,6 +779,77 @@ def test_integral_completion_proves_what_the_roundings_do_not(
     assert result.optimal and result.method == "lp", result.message
     assert "integral completion over 3 values connected" in result.message, result.message
     monkeypatch.setattr("workers.repair._repair.MAX_FRACTIONAL", -1)  # roundings only
+    monkeypatch.setattr("workers.repair._repair._BRANCH_SHARE", 0.0)  # (it finds 24 too)
     rounded = repair_map(obst, bounds, time_limit=1.0)
     assert rounded.hamming > result.hamming and rounded.lower_bound == result.hamming, \
         rounded.message
+
+
+# ------------------------------------------------------------------- branch and cut
+def test_branch_and_cut_closes_on_the_exact_optimum() -> None:
+    """Run to its end from the converged LP, branch and cut finds the DP's optimum and
+    proves it (its bound is that optimum): on rooted and unrooted maps with and without
+    binding count bounds, and on small noise maps whose LP optimum is fractional."""
+    rng = np.random.default_rng(93)
+    noise = [noise_map(rng, size, size, 0.5) for size in rng.integers(10, 14, size=80)]
+    cases = lp_cases(91, 24) + [(obst, paper_bounds(obst.size)) for obst in noise]
+    checked = fractional = 0
+    for obst, bounds in cases:
+        graph, limits, greedy, upper, cands = contracted(obst, bounds)
+        if graph.n_regions < 2 or steiner_work(cands, cands.n_regions) > 3e8:
+            continue
+        lp = CutLp(cands, limits, graph.total_free)
+        out = lp.solve(500, 1e9, float("inf"), time.perf_counter() + 60.0)
+        exact = solve_steiner(cands, limits, graph.total_free, upper).cost
+        tree = branch_and_cut(lp, graph, limits, upper, 1e9, 0.0, time.perf_counter() + 60.0)
+        assert tree.status == "done" and tree.bound == exact, (tree, exact)
+        if exact < upper:
+            assert tree.choice is not None and cost_of(graph, limits, tree.choice) == exact
+            assert ndimage.label(~realize(graph, limits, tree.choice))[1] == 1
+        fractional += fractional_count(out.y) > 0
+        checked += 1
+    assert checked >= 40 and fractional >= 5, (checked, fractional)
+
+
+def test_branch_and_cut_stops_at_its_work_limit_with_a_bound() -> None:
+    """A work limit of a few nodes: stopped with nodes open, its bound (the least of
+    theirs) at most the optimum found with no limit, and the same every time."""
+    obst = noise_map(np.random.default_rng(371), 16, 16, 0.5)  # 5 nodes (a seed search)
+    bounds = paper_bounds(obst.size)
+    graph, limits, _, upper, cands = contracted(obst, bounds)
+    far = time.perf_counter() + 60.0
+
+    def search(seconds: float):
+        lp = CutLp(cands, limits, graph.total_free)
+        lp.solve(500, 1e9, float("inf"), far)
+        return branch_and_cut(lp, graph, limits, upper, seconds, 1e-3, far)
+
+    full = search(1e9)
+    assert full.status == "done" and full.nodes >= 4, full
+    runs = [search(full.seconds / 3) for _ in range(2)]
+    assert runs[0].status == "work" and 0 < runs[0].nodes < full.nodes, (runs[0], full)
+    assert runs[0].bound <= full.bound
+    assert (runs[0].bound, runs[0].nodes, runs[0].choice) == \
+        (runs[1].bound, runs[1].nodes, runs[1].choice)
+
+
+def BRANCH_PROOF_MAP() -> tuple[np.ndarray, tuple[int, int]]:  # noqa: N802 - a constant
+    """A 24x24 noise map whose converged LP is integral-valued below the optimum (found
+    by a search over seeds)."""
+    rng = np.random.default_rng(197)
+    obst = noise_map(rng, 24, 24, rng.uniform(0.35, 0.5))
+    return obst, paper_bounds(obst.size)
+
+
+def test_branch_and_cut_proves_what_the_lp_bound_cannot(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The LP converges at 22.0 and the best repair is 23: only branching raises the
+    bound to 23 (without it the repair stays unproved)."""
+    obst, bounds = BRANCH_PROOF_MAP()
+    result = repair_map(obst, bounds, time_limit=1.0)
+    assert_valid(result, obst, bounds)
+    assert result.optimal and "branch and cut done" in result.message, result.message
+    lp_value = float(result.message.split("cut LP ")[1].split()[0])
+    assert np.ceil(lp_value - 1e-5) < result.hamming, result.message
+    monkeypatch.setattr("workers.repair._repair._BRANCH_SHARE", 0.0)
+    unbranched = repair_map(obst, bounds, time_limit=1.0)
+    assert not unbranched.optimal and unbranched.hamming == result.hamming, unbranched.message

@@ -83,7 +83,8 @@ class LpOutcome:
     ``status``: "optimal" (no violated cut left), "stalled" (none found: only max
     flows cut short reported some), "proved" (the bound reached the target), "rounds" /
     "work" (a work limit stopped it), "capped" (the wall-clock cap
-    did) or "failed" (no LP solved within the work limit: bound 0).
+    did), "failed" (no LP solved within the work limit: bound 0) or "infeasible" (node
+    values fixed by a branching admit no solution).
     """
 
     bound: int
@@ -123,6 +124,7 @@ class CutLp:
         self.tail, self.head = tail[keep], head[keep]
         self.cuts = 0
         self.cut_nonzeros = 0
+        self._solves = 0
         self._build()
 
     def _build(self) -> None:
@@ -227,8 +229,8 @@ class CutLp:
         wall_left = deadline - time.perf_counter()
         while rounds < max_rounds:
             per_iteration = WorkBudget.lp_iteration_seconds(h.getNumRow(), self.cut_nonzeros)
-            # A re-solve sets up its warm start (the first solve starts cold).
-            setup = WorkBudget.lp_solve_seconds(h.getNumNz()) if rounds else 0.0
+            # A re-solve sets up its warm start (the LP's first solve starts cold).
+            setup = WorkBudget.lp_solve_seconds(h.getNumNz()) if self._solves else 0.0
             left = int((seconds - spent - setup) / per_iteration)
             if left <= 0:
                 status = "work"
@@ -242,8 +244,14 @@ class CutLp:
             iterations += done
             spent += setup + done * per_iteration
             rounds += 1
-            if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-                status = "capped" if h.getModelStatus() == highspy.HighsModelStatus.kTimeLimit \
+            self._solves += 1
+            model_status = h.getModelStatus()
+            if model_status == highspy.HighsModelStatus.kInfeasible:
+                # Only with node values fixed (branch and cut): no choice agrees.
+                return LpOutcome(0, 0.0, y_best, rounds, iterations, self.cuts,
+                                 "infeasible", spent)
+            if model_status != highspy.HighsModelStatus.kOptimal:
+                status = "capped" if model_status == highspy.HighsModelStatus.kTimeLimit \
                     else "work"
                 break
             best_value = float(info.objective_function_value)

@@ -65,7 +65,8 @@ def fractional_count(y: np.ndarray) -> int:
 
 def complete_integral(lp: CutLp, y: np.ndarray, deadline: float) -> Completion:
     """Fix the node values of ``y`` (``lp``'s optimum) that are integral, branch over
-    the rest. ``lp`` becomes a MIP here and is of no further use as an LP.
+    the rest. ``lp`` is an LP again afterwards (bounds, integrality and basis restored;
+    the cuts added here stay, valid everywhere).
 
     ``deadline``: the wall-clock cap (perf_counter).
     """
@@ -74,18 +75,34 @@ def complete_integral(lp: CutLp, y: np.ndarray, deadline: float) -> Completion:
     nodes = np.arange(n, dtype=np.int32)
     value = np.round(y)
     fixed = np.abs(y - value) < _INTEGRAL
-    lower = np.asarray(h.getLp().col_lower_)[:n].copy()
-    upper = np.asarray(h.getLp().col_upper_)[:n].copy()
+    lower0 = np.asarray(h.getLp().col_lower_)[:n].copy()
+    upper0 = np.asarray(h.getLp().col_upper_)[:n].copy()
+    lower, upper = lower0.copy(), upper0.copy()
     lower[fixed] = upper[fixed] = value[fixed]
-    h.changeColsBounds(n, nodes, lower, upper)
     surplus = lp.x0 + lp.tail.size
     integral = np.r_[nodes, surplus, surplus + 1].astype(np.int32)
+    basis = h.getBasis()
+    h.changeColsBounds(n, nodes, lower, upper)
     h.changeColsIntegrality(integral.size, integral,
                             np.full(integral.size, highspy.HighsVarType.kInteger))
     h.setOptionValue("presolve", "on")
+    try:
+        return _search(lp, fractional_count(y), deadline)
+    finally:
+        h.changeColsBounds(n, nodes, lower0, upper0)
+        h.changeColsIntegrality(integral.size, integral,
+                                np.full(integral.size, highspy.HighsVarType.kContinuous))
+        h.setOptionValue("presolve", "off")
+        h.setBasis(basis)
+
+
+def _search(lp: CutLp, fractional: int, deadline: float) -> Completion:
+    """The MIP runs, with the connectivity cuts added between them."""
+    h = lp.highs
+    n = lp.n
+    surplus = lp.x0 + lp.tail.size
     h.setOptionValue("mip_max_nodes", _MAX_NODES)
     h.setOptionValue("mip_abs_gap", 1.0 - 1e-3)  # the objective is integral
-    fractional = fractional_count(y)
     start = None
     status = "disconnected"
     for rounds in range(1, _MAX_ROUNDS + 1):

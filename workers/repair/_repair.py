@@ -1,10 +1,11 @@
-"""repair_map: greedy, dual-ascent bound, then exact subset DP or (cut LP, its integral completion, CP-SAT), then a validity check."""
+"""repair_map: greedy, dual-ascent bound, then exact subset DP or (cut LP, completion, branch and cut, CP-SAT), then a validity check."""
 from __future__ import annotations
 
 from collections.abc import Sequence
 
 import numpy as np
 
+from workers.repair._branch import branch_and_cut
 from workers.repair._budget import (
     CPSAT_BUILD_SECONDS_PER_EDGE,
     CPSAT_MIN_SEARCH,
@@ -51,16 +52,22 @@ _RESTRICT_SHARE = 0.25
 #: the largest regions (a relaxation, for a bound and a start) gets 0.3 of that.
 _EXACT_SHARE = 0.5
 _RELAXED_SHARE = 0.3
-#: The cut LP gets this share of what the DP leaves (CP-SAT the rest, plus what the LP
-#: does not use), and at most this many separation rounds. Most of it: its bound and
-#: its rounded solutions beat what CP-SAT reaches in the same time on the non-trivial
-#: nca32-s0.5 and noise32 maps (measured), and CP-SAT still gets what a converged LP
-#: leaves (it then often closes the last unit of gap).
+#: The cut LP gets this share of what the DP leaves (branch and cut and CP-SAT the
+#: rest, plus what the LP does not use), and at most this many separation rounds. Most
+#: of it: its bound and its rounded solutions beat what CP-SAT reaches in the same time
+#: on the non-trivial nca32-s0.5 and noise32 maps (measured), and what a converged LP
+#: leaves goes to branch and cut on it.
 _LP_SHARE = 0.9
 _LP_ROUNDS = 200
 #: The LP's node values are rounded at each of these (a fractional optimum rounds
 #: better at one or another; each rounding and growth costs about a greedy run).
 _ROUNDING_THRESHOLDS = (0.5, 0.25, 0.75)
+#: Branch and cut on a converged LP gets this share of what is left (CP-SAT the rest,
+#: plus what the search does not use): it closes most gaps of a converged LP in a few
+#: dozen nodes, where CP-SAT rarely raises the LP's bound. Not all of it: a search that
+#: uses its whole share runs 10-25 % past its nominal time (measured: with 0.9, p99 of
+#: nca32-s0.5 1.05 s and of noise32 1.16 s on a 1 s budget).
+_BRANCH_SHARE = 0.7
 
 
 def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float = 1.0,
@@ -214,6 +221,19 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                     detail += f", rounded {rounded_cost}"
                     if rounded_cost < upper:
                         incumbent, upper, method = rounded, rounded_cost, "lp"
+                room = _BRANCH_SHARE * budget.left_after(spent, 0, dual_spent + lp_spent + grown)
+                if out.status in ("optimal", "stalled") and upper > lower and not capped \
+                        and room > 0:
+                    tree = branch_and_cut(lp, graph, limits, upper, room, per_growth,
+                                          cap.deadline)
+                    lp_spent += tree.seconds
+                    lower = max(lower, tree.bound)
+                    detail += (f"; branch and cut {tree.status} ({tree.nodes} nodes) "
+                               f"bound {tree.bound}")
+                    capped = capped or tree.status == "capped"
+                    if tree.choice is not None:
+                        incumbent, upper, method = tree.choice, cost_of(
+                            graph, limits, tree.choice), "branch"
             left = budget.left_after(spent, cands.edges.shape[0], dual_spent + lp_spent + grown)
             build = CPSAT_BUILD_SECONDS_PER_EDGE * cands.edges.shape[0]
             if upper > lower and (capped or left < CPSAT_MIN_SEARCH + 3 * build):

@@ -30,7 +30,8 @@ class RepairResult:
     method : str
         ``"unchanged"``, ``"steiner"``, ``"greedy"``, ``"dual"`` (the dual ascent's
         zero-reduced-cost tree, grown greedily), ``"lp"`` (the cut LP's rounded
-        solution, grown greedily) or ``"cpsat"``: what produced the map.
+        solution or its integral completion, grown greedily), ``"branch"`` (branch and
+        cut on the LP) or ``"cpsat"``: what produced the map.
     message : str
         Human-readable detail (solver status, region count, gap).
     wall_capped : bool
