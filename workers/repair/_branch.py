@@ -12,7 +12,8 @@ region is branched on (a cell when no region is fractional), the "kept" child fi
 
 The work limit is the LP's own (simplex iterations, arc scans; ``CutLp.solve``) plus the
 greedy growths' estimate, so where it stops is reproducible; the wall-clock cap stops it
-otherwise. Stopped early, the bound is the least bound of the open nodes.
+otherwise. Stopped early, the bound is the least bound of the open nodes; it never
+exceeds the J of choosing nothing, a repair outside the LP.
 """
 from __future__ import annotations
 
@@ -100,9 +101,10 @@ def branch_and_cut(lp: CutLp, graph: ContractedGraph, limits: CountBounds, upper
     finally:
         h.changeColsBounds(n, columns, lower0, upper0)
     open_bounds = [b for _, b in stack if b < best]
-    bound = min([best] + open_bounds) if status != "done" else best
-    if status != "done" and not open_bounds:
+    if not open_bounds:
         status = "done"
+    # The empty choice is outside the LP (and so outside the tree).
+    bound = min([best, lp.empty_cost] + open_bounds)
     return Branching(bound, best_choice, status, nodes, spent)
 
 

@@ -205,6 +205,11 @@ class CutLp:
         self.highs = h
         self.x0 = x0
 
+    @property
+    def empty_cost(self) -> int:
+        """J of choosing nothing: outside the LP, so every bound from it is capped by this."""
+        return self.total_free + max(0, self.bounds.free_lo)
+
     def solve(self, max_rounds: int, seconds: float, target: float,
               deadline: float) -> LpOutcome:
         """Separate and re-solve until no cut is violated, ``ceil(value) >= target``, or
@@ -217,7 +222,7 @@ class CutLp:
         """
         h = self.highs
         n = self.n
-        empty = self.total_free + max(0, self.bounds.free_lo)  # J of choosing nothing
+        empty = self.empty_cost
         best_value = None
         y_best = np.zeros(n)
         iterations = 0
