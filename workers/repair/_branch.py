@@ -22,11 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from workers.repair._greedy import grow_from
-from workers.repair._lp import CutLp, rounded_choice
+from workers.repair._lp import CutLp, fractional_nodes, rounded_choice
 from workers.repair._problem import Choice, ContractedGraph, CountBounds, cost_of
 
-#: Node values this close to 0 or 1 count as integral (not branched on).
-_INTEGRAL = 1e-6
 #: Separation rounds per node at most (a node's LP converges in a few).
 _NODE_ROUNDS = 50
 
@@ -53,12 +51,7 @@ def branch_and_cut(lp: CutLp, graph: ContractedGraph, limits: CountBounds, upper
     charged per greedy growth; ``deadline``: the wall-clock cap (perf_counter). The LP's
     node bounds are restored at the end (its cuts stay: they are valid everywhere).
     """
-    h = lp.highs
-    n = lp.n
     k = lp.cands.n_regions
-    columns = np.arange(n, dtype=np.int32)
-    lower0 = np.asarray(h.getLp().col_lower_)[:n].copy()
-    upper0 = np.asarray(h.getLp().col_upper_)[:n].copy()
     best, best_choice = upper, None
     # Depth first: (fixed node values, the parent's bound) on a stack.
     stack: list[tuple[dict[int, float], int]] = [({}, 0)]
@@ -74,10 +67,8 @@ def branch_and_cut(lp: CutLp, graph: ContractedGraph, limits: CountBounds, upper
             if spent >= seconds:
                 status = "work"
                 break
-            lower, upper_ = lower0.copy(), upper0.copy()
-            for v, value in fixing.items():
-                lower[v] = upper_[v] = value
-            h.changeColsBounds(n, columns, lower, upper_)
+            lp.fix_nodes(np.fromiter(fixing, np.int64, len(fixing)),
+                         np.fromiter(fixing.values(), np.float64, len(fixing)))
             out = lp.solve(_NODE_ROUNDS, seconds - spent, best, deadline)
             spent += out.seconds
             if out.status in ("work", "rounds", "capped", "failed"):
@@ -99,7 +90,7 @@ def branch_and_cut(lp: CutLp, graph: ContractedGraph, limits: CountBounds, upper
                 stack.append(({**fixing, v: 0.0}, out.bound))
                 stack.append(({**fixing, v: 1.0}, out.bound))
     finally:
-        h.changeColsBounds(n, columns, lower0, upper0)
+        lp.fix_nodes()
     open_bounds = [b for _, b in stack if b < best]
     if not open_bounds:
         status = "done"
@@ -110,8 +101,8 @@ def branch_and_cut(lp: CutLp, graph: ContractedGraph, limits: CountBounds, upper
 
 def _branching_node(y: np.ndarray, n_regions: int) -> int | None:
     """The most fractional region, else the most fractional cell, else None."""
-    fraction = np.abs(y - np.round(y))
+    fraction = np.where(fractional_nodes(y), np.abs(y - np.round(y)), 0.0)
     for part in (fraction[:n_regions], fraction):
-        if part.size and part.max() > _INTEGRAL:
+        if part.size and part.max() > 0.0:
             return int(np.argmax(part))
     return None

@@ -73,6 +73,8 @@ _MAX_PATHS = 1000
 _CUTS_PER_ROUND = 100
 #: Rounds between two reads of the clock for the wall-clock cap.
 _CLOCK_ROUNDS = 8
+#: Node values this close to 0 or 1 count as integral (``fractional_nodes``).
+_INTEGRAL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -141,6 +143,7 @@ class CutLp:
         upper = np.ones(n_col)
         lower[:k][cands.fixed] = 1.0
         upper[surplus] = upper[deficit] = inf
+        self._node_bounds = (lower[:n].copy(), upper[:n].copy())
         cost = np.zeros(n_col)
         cost[:k] = -sizes[:k]
         cost[k:n] = 1.0
@@ -204,6 +207,14 @@ class CutLp:
         rows.flush(h)
         self.highs = h
         self.x0 = x0
+
+    def fix_nodes(self, index: np.ndarray | None = None, values: np.ndarray | None = None) -> None:
+        """Fix the node values at ``index`` to ``values`` (0 or 1), every other node
+        back to the LP's own bounds; without arguments, release them all."""
+        lower, upper = (bound.copy() for bound in self._node_bounds)
+        if index is not None:
+            lower[index] = upper[index] = values
+        self.highs.changeColsBounds(self.n, np.arange(self.n, dtype=np.int32), lower, upper)
 
     @property
     def empty_cost(self) -> int:
@@ -360,6 +371,11 @@ class _Rows:
         value = np.concatenate(self.val)[order]
         h.addRows(self.count, np.concatenate(self.lower), np.concatenate(self.upper),
                   index.size, starts, index, value)
+
+
+def fractional_nodes(y: np.ndarray) -> np.ndarray:
+    """Mask of the node values of ``y`` that are not integral."""
+    return np.abs(y - np.round(y)) >= _INTEGRAL
 
 
 def rounded_choice(cands: Candidates, y: np.ndarray, threshold: float = 0.5) -> Choice:

@@ -25,11 +25,9 @@ from dataclasses import dataclass
 import highspy
 import numpy as np
 
-from workers.repair._lp import CutLp, rounded_choice
+from workers.repair._lp import CutLp, fractional_nodes, rounded_choice
 from workers.repair._problem import Choice
 
-#: Node values this close to 0 or 1 count as integral and are fixed.
-_INTEGRAL = 1e-6
 #: Most fractional node values for which the completion is tried: above this the MIP
 #: is no longer small (measured: 250-500 left free after an LP cut short by its work
 #: limit run past 10 s).
@@ -60,7 +58,7 @@ class Completion:
 
 def fractional_count(y: np.ndarray) -> int:
     """How many node values of ``y`` are not integral (what the completion branches over)."""
-    return int(np.count_nonzero(np.abs(y - np.round(y)) >= _INTEGRAL))
+    return int(np.count_nonzero(fractional_nodes(y)))
 
 
 def complete_integral(lp: CutLp, y: np.ndarray, deadline: float) -> Completion:
@@ -71,25 +69,18 @@ def complete_integral(lp: CutLp, y: np.ndarray, deadline: float) -> Completion:
     ``deadline``: the wall-clock cap (perf_counter).
     """
     h = lp.highs
-    n = lp.n
-    nodes = np.arange(n, dtype=np.int32)
-    value = np.round(y)
-    fixed = np.abs(y - value) < _INTEGRAL
-    lower0 = np.asarray(h.getLp().col_lower_)[:n].copy()
-    upper0 = np.asarray(h.getLp().col_upper_)[:n].copy()
-    lower, upper = lower0.copy(), upper0.copy()
-    lower[fixed] = upper[fixed] = value[fixed]
     surplus = lp.x0 + lp.tail.size
-    integral = np.r_[nodes, surplus, surplus + 1].astype(np.int32)
+    integral = np.r_[np.arange(lp.n), surplus, surplus + 1].astype(np.int32)
     basis = h.getBasis()
-    h.changeColsBounds(n, nodes, lower, upper)
+    fixed = np.flatnonzero(~fractional_nodes(y))
+    lp.fix_nodes(fixed, np.round(y[fixed]))
     h.changeColsIntegrality(integral.size, integral,
                             np.full(integral.size, highspy.HighsVarType.kInteger))
     h.setOptionValue("presolve", "on")
     try:
         return _search(lp, fractional_count(y), deadline)
     finally:
-        h.changeColsBounds(n, nodes, lower0, upper0)
+        lp.fix_nodes()
         h.changeColsIntegrality(integral.size, integral,
                                 np.full(integral.size, highspy.HighsVarType.kContinuous))
         h.setOptionValue("presolve", "off")
