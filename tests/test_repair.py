@@ -193,6 +193,17 @@ def test_matches_cpsat_oracle(size: int, seed: int) -> None:
             assert result.optimal, result.message
 
 
+@pytest.mark.parametrize("size", [5, 6])
+def test_greedy_opens_cells_that_join_several_regions(size: int) -> None:
+    """On a checkerboard a tunnel to any one-cell region costs what it saves; one opened
+    cell joins up to four. The greedy finds the optimum (a growth that only attached
+    regions one by one filled all but one: 10 and 15 flips)."""
+    obst = np.add.outer(np.arange(size), np.arange(size)) % 2 == 1
+    bounds = (0, size * size - 2)
+    best = oracle_cpsat(obst, bounds, upper=size * size)
+    assert greedy_hamming(obst, bounds) == best
+
+
 def contracted(obst: np.ndarray, bounds: tuple[int, int]):
     """A map's contracted problem: graph, count limits, greedy choice, its cost J, candidates."""
     graph = ContractedGraph(obst)
@@ -763,21 +774,21 @@ def test_integral_completion_adds_the_cuts_a_disconnected_optimum_violates() -> 
 
 
 def COMPLETION_PROOF_MAP() -> tuple[np.ndarray, tuple[int, int]]:  # noqa: N802 - a constant
-    """A 24x24 noise map of 34 regions (found by a search over seeds)."""
-    rng = np.random.default_rng(133)
+    """A 24x24 noise map (found by a search over seeds)."""
+    rng = np.random.default_rng(107)
     obst = noise_map(rng, 24, 24, rng.uniform(0.35, 0.5))
     return obst, paper_bounds(obst.size)
 
 
 def test_integral_completion_proves_what_the_roundings_do_not(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    """The LP converges at 23.5 with three fractional values: the roundings grow to 25,
-    the completion finds 24, which the LP's bound proves optimal."""
+    """The LP converges at 22.5 with five fractional values: the roundings grow to 25,
+    the completion finds 23, which the LP's bound proves optimal."""
     obst, bounds = COMPLETION_PROOF_MAP()
     result = repair_map(obst, bounds, time_limit=1.0)
     assert_valid(result, obst, bounds)
     assert result.optimal and result.method == "lp", result.message
-    assert "integral completion over 3 values connected" in result.message, result.message
+    assert "integral completion over 5 values connected" in result.message, result.message
     monkeypatch.setattr("workers.repair._repair.MAX_FRACTIONAL", -1)  # roundings only
     monkeypatch.setattr("workers.repair._repair._BRANCH_SHARE", 0.0)  # (it finds 24 too)
     rounded = repair_map(obst, bounds, time_limit=1.0)

@@ -30,11 +30,12 @@ LP_SECONDS_PER_SCAN = 4e-9
 #: Dual ascent (``_dual``), per residual arc scanned, arc building included (measured
 #: 15-25 ns on the non-trivial nca32-s0.5 maps, idle machine).
 DUAL_SECONDS_PER_SCAN = 2.5e-8
-#: The greedy repair and each greedy growth (``_greedy``), per region and map cell: a
-#: growth's shortest-path searches scale with both (measured 0.03-0.19 us on 64x64 NCA
-#: maps of 20-1,160 regions, 0.07 us on 32x32 noise maps; the typical value, so that a
-#: map of a thousand regions leaves the later stages little of its budget).
-GREEDY_SECONDS_PER_REGION_CELL = 1e-7
+#: One greedy growth (``_greedy``: both orders of moves, then pruning), per region and
+#: map cell: its shortest-path searches scale with both (measured 0.02-0.06 us on the
+#: bench_repair maps of 20-1,160 regions, median 0.03 us; near the largest, so that a
+#: map of a thousand regions leaves the later stages little of its budget). The greedy
+#: repair is one growth per root it tries.
+GREEDY_SECONDS_PER_REGION_CELL = 6e-8
 #: Model building per candidate edge: 4-7 ms for 900-1,600 edges.
 LP_BUILD_SECONDS_PER_EDGE = 5e-6
 #: The least LP search worth building the model for (nominal seconds).
@@ -56,9 +57,10 @@ class WorkBudget:
 
     seconds: float
 
-    def steiner_ops(self, fraction: float) -> float:
-        """DP element operations worth ``fraction`` of the budget."""
-        return STEINER_OPS_PER_SECOND * fraction * self.seconds
+    def steiner_ops(self, fraction: float, spent: float = 0.0) -> float:
+        """DP element operations worth ``fraction`` of the budget, or what ``spent``
+        nominal seconds leave of it when less."""
+        return STEINER_OPS_PER_SECOND * self._share(fraction, spent)
 
     def left_after(self, steiner_ops: float, n_edges: int, spent: float = 0.0) -> float:
         """Nominal CP-SAT search seconds left after a DP of ``steiner_ops``, ``spent``
@@ -67,13 +69,17 @@ class WorkBudget:
         return self.seconds - steiner_ops / STEINER_OPS_PER_SECOND - spent \
             - CPSAT_BUILD_SECONDS_PER_EDGE * n_edges
 
-    def dual_scans(self, fraction: float) -> int:
-        """Dual-ascent arc scans worth ``fraction`` of the budget."""
-        return int(fraction * self.seconds / DUAL_SECONDS_PER_SCAN)
+    def dual_scans(self, fraction: float, spent: float = 0.0) -> int:
+        """Dual-ascent arc scans worth ``fraction`` of the budget, or what ``spent``
+        nominal seconds leave of it when less."""
+        return int(self._share(fraction, spent) / DUAL_SECONDS_PER_SCAN)
+
+    def _share(self, fraction: float, spent: float) -> float:
+        return max(0.0, min(fraction * self.seconds, self.seconds - spent))
 
     @staticmethod
     def greedy_seconds(n_regions: int, n_cells: int) -> float:
-        """Nominal seconds of one greedy repair or growth on a map of ``n_cells`` cells and
+        """Nominal seconds of one greedy growth on a map of ``n_cells`` cells and
         ``n_regions`` free regions."""
         return GREEDY_SECONDS_PER_REGION_CELL * n_regions * n_cells
 

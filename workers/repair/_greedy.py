@@ -10,14 +10,19 @@ import numpy as np
 
 from workers.repair._problem import Choice, ContractedGraph, CountBounds, cost_of, peel_dead_ends
 
+#: Roots the greedy repair tries (the largest regions): one growth each.
+GREEDY_ROOTS = 3
 
-def greedy_choice(graph: ContractedGraph, bounds: CountBounds, n_roots: int = 3) -> Choice:
+
+def greedy_choice(graph: ContractedGraph, bounds: CountBounds,
+                  n_roots: int = GREEDY_ROOTS) -> Choice:
     """Best greedy choice over the ``n_roots`` largest regions as roots.
 
     From the root, repeatedly connect the region whose cheapest tunnel (fewest obstacle
     cells from the current component, passing through other regions for free) lowers J
-    the most; stop when no region lowers J. Then drop kept regions that do not pay for
-    their tunnels (``_prune``). Regions left out are filled.
+    the most, or open the cell that does with the regions it touches (``_grow``); stop
+    when nothing lowers J. Then drop kept regions that do not pay for their tunnels
+    (``_prune``). Regions left out are filled.
     """
     if graph.n_regions == 0:
         return Choice(frozenset(), frozenset())
@@ -43,17 +48,30 @@ def grow_from(graph: ContractedGraph, bounds: CountBounds, start: Choice) -> Cho
     return _run(graph, bounds, chosen, min(start.kept))
 
 
-def _run(graph: ContractedGraph, bounds: CountBounds, chosen: np.ndarray, root: int) -> Choice:
+def _run(graph: ContractedGraph, bounds: CountBounds, start: np.ndarray, root: int) -> Choice:
+    """Grow and prune ``start`` both ways (``_grow``'s ``cells_first``); the lower J,
+    the cells-last growth on a tie. Neither is better on every map (measured on the
+    bench_repair families: cells first wins on checkerboards and noise, cells last on
+    some maps of large regions)."""
     ptr, idx = graph.adjacency
-    sizes = np.r_[graph.region_sizes, np.zeros(graph.n_nodes - graph.n_regions, np.int64)]
-    _grow(chosen, ptr, idx, graph.weights, sizes, graph.n_regions, graph.total_free,
-          bounds.free_lo, bounds.free_hi)
-    _prune(chosen, root, ptr, idx, sizes, graph.n_regions, graph.total_free,
-           bounds.free_lo, bounds.free_hi)
-    nodes = np.flatnonzero(chosen)
     k = graph.n_regions
-    return Choice(frozenset(int(v) for v in nodes[nodes < k]),
-                  frozenset(int(v) for v in nodes[nodes >= k]))
+    sizes = np.r_[graph.region_sizes, np.zeros(graph.n_nodes - k, np.int64)]
+    best: Choice | None = None
+    best_cost = 0
+    for cells_first in (False, True):
+        chosen = start.copy()
+        _grow(chosen, ptr, idx, graph.weights, sizes, k, graph.total_free,
+              bounds.free_lo, bounds.free_hi, cells_first)
+        _prune(chosen, root, ptr, idx, sizes, k, graph.total_free,
+               bounds.free_lo, bounds.free_hi)
+        nodes = np.flatnonzero(chosen)
+        choice = Choice(frozenset(int(v) for v in nodes[nodes < k]),
+                        frozenset(int(v) for v in nodes[nodes >= k]))
+        cost = cost_of(graph, bounds, choice)
+        if best is None or cost < best_cost:
+            best, best_cost = choice, cost
+    assert best is not None
+    return best
 
 
 @numba.njit(cache=True, nogil=True)
@@ -106,14 +124,23 @@ def cheapest_paths(chosen, ptr, idx, w, sizes, dist, gain, pred, queue):  # prag
 
 
 @numba.njit(cache=True, nogil=True)
-def _grow(chosen, ptr, idx, w, sizes, k, total_free, free_lo, free_hi):  # pragma: no cover
-    """Attach, one at a time, the region whose cheapest tunnel lowers J the most (the
-    regions a tunnel passes through are kept too and counted)."""
+def _grow(chosen, ptr, idx, w, sizes, k, total_free, free_lo, free_hi,
+          cells_first):  # pragma: no cover - compiled
+    """Attach, one at a time, what lowers J the most: a region by its cheapest tunnel
+    (the regions the tunnel passes through are kept too and counted), or an obstacle
+    cell by its cheapest tunnel together with every region the cell touches; with
+    ``cells_first`` False, cells only where no region's tunnel lowers J.
+
+    The cell move is what one opened cell does on a checkerboard: it joins up to four
+    one-cell regions, where a tunnel to any one of them costs as much as it saves.
+    """
     n = chosen.size
     dist = np.empty(n, np.int64)
     gain = np.empty(n, np.int64)
     pred = np.empty(n, np.int64)
     queue = np.empty(4 * idx.size + n + 8, np.int64)
+    added = np.empty(n, np.int64)
+    refused = np.zeros(n, np.bool_)  # cells whose move raised J once paths were known
     size, n_tunnel = _counts(chosen, sizes, k)
     while True:
         cheapest_paths(chosen, ptr, idx, w, sizes, dist, gain, pred, queue)
@@ -126,16 +153,60 @@ def _grow(chosen, ptr, idx, w, sizes, k, total_free, free_lo, free_hi):  # pragm
             c = _cost(total_free, size + gain[r], n_tunnel + dist[r], free_lo, free_hi)
             if c < pick_cost:
                 pick, pick_cost = r, c
+        for u in range(k, n):
+            if pick >= 0 and not cells_first:
+                break
+            if chosen[u] or refused[u] or dist[u] >= 1 << 40:
+                continue
+            touched = _touched_size(u, chosen, ptr, idx, sizes, k, pred[u])
+            if touched == 0:
+                continue
+            c = _cost(total_free, size + gain[u] + touched, n_tunnel + dist[u],
+                      free_lo, free_hi)
+            if c < pick_cost:
+                pick, pick_cost = u, c
         if pick < 0:
             return
+        count = 0
         node = pick
         while node >= 0 and not chosen[node]:
             chosen[node] = True
+            added[count] = node
+            count += 1
             if node < k:
                 size += sizes[node]
             else:
                 n_tunnel += 1
             node = pred[node]
+        if pick >= k:
+            # A region on the tunnel may touch the cell too: counted once, now exactly.
+            for j in range(ptr[pick], ptr[pick + 1]):
+                r = idx[j]
+                if r < k and not chosen[r]:
+                    chosen[r] = True
+                    added[count] = r
+                    count += 1
+                    size += sizes[r]
+            if _cost(total_free, size, n_tunnel, free_lo, free_hi) >= current:
+                for i in range(count):
+                    v = added[i]
+                    chosen[v] = False
+                    if v < k:
+                        size -= sizes[v]
+                    else:
+                        n_tunnel -= 1
+                refused[pick] = True
+
+
+@numba.njit(cache=True, nogil=True)
+def _touched_size(cell, chosen, ptr, idx, sizes, k, skip):  # pragma: no cover - compiled
+    """Cells of the unchosen regions next to ``cell``, but ``skip`` (its tunnel's last node)."""
+    total = 0
+    for j in range(ptr[cell], ptr[cell + 1]):
+        r = idx[j]
+        if r < k and r != skip and not chosen[r]:
+            total += sizes[r]
+    return total
 
 
 @numba.njit(cache=True, nogil=True)

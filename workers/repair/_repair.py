@@ -17,7 +17,7 @@ from workers.repair._budget import (
 )
 from workers.repair._cpsat import solve_cpsat
 from workers.repair._dual import dual_bound
-from workers.repair._greedy import greedy_choice, grow_from
+from workers.repair._greedy import GREEDY_ROOTS, greedy_choice, grow_from
 from workers.repair._lp import CutLp, rounded_choice
 from workers.repair._mip import MAX_FRACTIONAL, complete_integral, fractional_count
 from workers.repair._problem import (
@@ -129,7 +129,7 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
     lower = max(1, limits.free_lo - graph.total_free, graph.total_free - limits.free_hi)
     greedy = greedy_choice(graph, limits)
     per_growth = WorkBudget.greedy_seconds(graph.n_regions, obst.size)
-    grown = per_growth  # nominal seconds of the greedy repair and the growths after it
+    grown = GREEDY_ROOTS * per_growth  # nominal seconds of the greedy repair and later growths
     upper = cost_of(graph, limits, greedy)
     best = realize(graph, limits, greedy)
     best_ham = _hamming(best, obst)
@@ -141,7 +141,7 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
         cands = candidates(graph, upper)
         detail += f"; {cands.nodes.size - cands.n_regions} candidate cells"
         dual = dual_bound(cands, limits, graph.total_free, upper,
-                          budget.dual_scans(_DUAL_SHARE))
+                          budget.dual_scans(_DUAL_SHARE, grown))
         dual_spent = dual.scans * DUAL_SECONDS_PER_SCAN
         lower = max(lower, dual.bound)
         detail += f"; dual ascent {dual.bound}" + ("" if dual.complete else " (work limit)")
@@ -159,7 +159,8 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
             if seeded_cost < upper:
                 incumbent, upper, method = seeded, seeded_cost, "dual"
     if best_ham > lower and upper > lower:
-        exact_budget = min(max_steiner_work, budget.steiner_ops(_EXACT_SHARE))
+        exact_budget = min(max_steiner_work,
+                           budget.steiner_ops(_EXACT_SHARE, dual_spent + grown))
         terminals = _affordable_terminals(cands, exact_budget) if upper < 16000 else 0
         spent = 0.0
         if terminals < cands.n_regions:  # only a relaxation: spend less on it
