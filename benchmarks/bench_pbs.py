@@ -49,6 +49,7 @@ class Run:
     soc: int | None
     expanded: int | None
     valid: bool | None  # solved runs of ours only: did the Python validator accept the paths
+    low_expanded: int | None = None  # low-level (SIPP) nodes expanded, as the solver counts
 
 
 @dataclass(frozen=True)
@@ -141,7 +142,8 @@ def run_ours(binary: Path, map_path: Path, scen_path: Path, agents: int, time_li
     data = json.loads(out.read_text())
     valid = validate(map_path, scen_path, agents, data["paths"]) if data["status"] == "solved" else None
     return Run(data["status"], cpu, data["cpu_seconds"], data["soc"],
-               data["counters"].get("high_level_expanded"), valid)
+               data["counters"].get("high_level_expanded"), valid,
+               data["counters"].get("low_level_expanded"))
 
 
 def run_reference(binary: Path, map_path: Path, scen_path: Path, agents: int, time_limit: float,
@@ -171,7 +173,8 @@ def run_reference(binary: Path, map_path: Path, scen_path: Path, agents: int, ti
         status = "node_limit" if node_limit is not None and expanded > node_limit else "timeout"
     else:
         status = {-2: "no_solution"}.get(cost, f"code {cost}")
-    return Run(status, cpu, float(row["runtime"]), cost if cost >= 0 else None, expanded, None)
+    return Run(status, cpu, float(row["runtime"]), cost if cost >= 0 else None, expanded, None,
+               int(row["#low-level expanded"]))
 
 
 def extract(data_dir: Path, work: Path, name: str, scens: list[str]) -> tuple[Path, dict[str, Path]]:
@@ -264,7 +267,9 @@ class Comparison:
         return out
 
     def summary_row(self, label: str, keep: Callable[[Case], bool]) -> str:
-        """One table row: runs, success of both, and per co-solved run the HL and CPU/HL ratios."""
+        """One table row: runs, success of both, and per co-solved run the HL and CPU/HL
+        ratios, low-level expansions per HL node (ours/reference) and CPU per low-level
+        expansion (reference/ours)."""
         pairs = self.pairs(keep)
         n = len(pairs)
         ours_ok = sum(o.status == "solved" for _, o, _ in pairs)
@@ -272,9 +277,14 @@ class Comparison:
         both = [(o, r) for _, o, r in pairs if o.status == r.status == "solved" and o.expanded and r.expanded]
         hl = [o.expanded / r.expanded for o, r in both]
         per_node = [(r.cpu / r.expanded) / (o.cpu / o.expanded) for o, r in both]
+        low = [(o, r) for o, r in both if o.low_expanded and r.low_expanded]
+        low_per_node = [(o.low_expanded / o.expanded) / (r.low_expanded / r.expanded)
+                        for o, r in low]
+        per_low = [(r.cpu / r.low_expanded) / (o.cpu / o.low_expanded) for o, r in low]
         diff = f"{100 * (ours_ok - ref_ok) / n:+.0f}" if n else "-"
         return (f"| {label} | {n} | {percent(ours_ok, n)} | {percent(ref_ok, n)} | {diff} "
-                f"| {ratio_summary(hl)} | {ratio_summary(per_node)} |")
+                f"| {ratio_summary(hl)} | {ratio_summary(per_node)} "
+                f"| {ratio_summary(low_per_node)} | {ratio_summary(per_low)} |")
 
     def instance_rows(self) -> list[str]:
         """Per instance (map, scen, agents): solved seeds of each and median HL of solved runs."""
@@ -501,7 +511,9 @@ def main(argv: list[str] | None = None) -> int:
         + "; at the end: " + ", ".join(f"{x:.1f}" for x in os.getloadavg()),
         "",
         "CPU = OS-measured CPU seconds of each solver process (process start and file reading",
-        "included); a failed run counts with the CPU it used. HL = high-level nodes expanded.",
+        "included); a failed run counts with the CPU it used. HL = high-level nodes expanded;",
+        "low-level expansions = SIPP nodes expanded, as each solver counts them (both count a",
+        "node when it leaves the open list).",
         "Every solved run of ours was checked with `mapf.validate_paths`: "
         f"{sum(bool(r.valid) for r in solved)}/{len(solved)} valid (the reference checks its own",
         "solutions and exits on an invalid one). Largest solver-reported CPU over our timeouts: "
@@ -511,8 +523,10 @@ def main(argv: list[str] | None = None) -> int:
     ]
     if args.reference:
         header = ("| runs | n | ours solved | reference solved | difference (points) "
-                  "| HL ours/reference, co-solved | CPU per HL node reference/ours, co-solved |")
-        rule = "| --- | --- | --- | --- | --- | --- | --- |"
+                  "| HL ours/reference, co-solved | CPU per HL node reference/ours, co-solved "
+                  "| low-level expansions per HL node ours/reference, co-solved "
+                  "| CPU per low-level expansion reference/ours, co-solved |")
+        rule = "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
 
         def size_of(name: str) -> str:
             return "x".join(name.split("-")[1:3])
