@@ -169,7 +169,7 @@ class Coordinator:
         if not exists:
             raise NotFoundError(f"no experiment {experiment_id}")
         if evaluation_id is None:
-            raise NotFoundError(f"cell {cell_index} of experiment {experiment_id} is empty")
+            raise _empty_cell(experiment_id, cell_index)
         return evaluation_id
 
     def archive(self, experiment_id: int, maps: bool = True) -> list[tuple[ArchiveCellRow, EvaluationRow]]:
@@ -187,7 +187,7 @@ class Coordinator:
         self.experiment(experiment_id)
         found = self.store.archive(experiment_id, cell_index)
         if not found:
-            raise NotFoundError(f"cell {cell_index} of experiment {experiment_id} is empty")
+            raise _empty_cell(experiment_id, cell_index)
         return found[0]
 
     def runs(self, evaluation: EvaluationRow) -> list[RunRow]:
@@ -334,3 +334,8 @@ class Coordinator:
     def validation_jobs(self) -> list[ValidationJobRow]:
         """All validation jobs, newest first."""
         return self.store.validations()
+
+
+def _empty_cell(experiment_id: int, cell_index: int) -> NotFoundError:
+    """The error for an archive cell that holds no elite."""
+    return NotFoundError(f"cell {cell_index} of experiment {experiment_id} is empty")
