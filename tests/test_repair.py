@@ -790,7 +790,7 @@ def test_integral_completion_proves_what_the_roundings_do_not(
     assert result.optimal and result.method == "lp", result.message
     assert "integral completion over 5 values connected" in result.message, result.message
     monkeypatch.setattr("workers.repair._repair.MAX_FRACTIONAL", -1)  # roundings only
-    monkeypatch.setattr("workers.repair._repair._BRANCH_SHARE", 0.0)  # (it finds 24 too)
+    monkeypatch.setattr("workers.repair._repair._BRANCH_SHARE", 0.0)  # (stops at 24 here)
     rounded = repair_map(obst, bounds, time_limit=1.0)
     assert rounded.hamming > result.hamming and rounded.lower_bound == result.hamming, \
         rounded.message
