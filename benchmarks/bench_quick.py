@@ -2,16 +2,14 @@
 
 Runs ``configs/quick.yaml`` and then the paper's PIBT setting (``configs/paper/pibt.yaml``
 cut to ``--paper-maps`` maps) as a user does, one ``qdmapper run`` process each, and
-reads the stored evaluations for where the workers' time went. Utilisation is the
+reads the stored evaluations (``services.Store``) for where the workers' time went. Utilisation is the
 workers' stage time over wall time x cores; the paper's rate is 10,000 PIBT maps in
 6-7 h on 64 cores (about 0.007 maps per core-second).
 """
 
 import argparse
 import datetime
-import json
 import os
-import sqlite3
 import subprocess
 import sys
 import tempfile
@@ -24,6 +22,7 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 from benchmarks._machine import cpu_model  # noqa: E402
+from services import JobStatus, Store  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "quick.md"
 STAGES = ("repair", "instances", "solve", "measures")
@@ -43,23 +42,23 @@ def run_config(config: dict, cores: int) -> dict:
         wall = time.perf_counter() - start
         if done.returncode != 0:
             raise SystemExit(f"qdmapper run failed ({done.returncode}): {done.stderr[-2000:]}")
-        with sqlite3.connect(Path(folder) / "qdmapper.db") as connection:
-            rows = connection.execute(
-                "select success, system_failure, json_extract(repair_json, '$.seconds'), "
-                "json_extract(repair_json, '$.optimal'), timings_json, created_at from evaluations"
-            ).fetchall()
-            status, error = connection.execute("select status, error from experiments").fetchone()
-    timings = [json.loads(row[4]) for row in rows]
-    stage = {key: float(sum(t.get(key, 0.0) for t in timings)) for key in STAGES}
-    repairs = np.array([row[2] for row in rows if row[2] is not None], dtype=np.float64)
-    stamps = sorted(datetime.datetime.fromisoformat(row[5]) for row in rows)
+        store = Store(f"sqlite:///{Path(folder) / 'qdmapper.db'}")
+        (experiment,) = store.experiments()
+        rows = store.evaluations(experiment.id)
+        store.engine.dispose()
+    stage = {key: float(sum(row.timings.get(key, 0.0) for row in rows)) for key in STAGES}
+    repairs = np.array([row.repair["seconds"] for row in rows if "seconds" in row.repair], dtype=np.float64)
+    proved = [bool(row.repair["optimal"]) for row in rows if "optimal" in row.repair]
+    # Stored times are naive UTC (SQLite keeps no zone).
+    stamps = sorted(row.created_at.replace(tzinfo=None) for row in rows)
     return {
-        "status": status, "error": error, "maps": len(rows), "succeeded": sum(bool(r[0]) for r in rows),
-        "system_failures": sum(bool(r[1]) for r in rows), "wall": wall, "stage": stage,
+        "status": JobStatus(experiment.status).value, "error": experiment.error, "maps": len(rows),
+        "succeeded": sum(row.success for row in rows), "system_failures": sum(row.system_failure for row in rows),
+        "wall": wall, "stage": stage,
         "evaluating": (stamps[-1] - stamps[0]).total_seconds() if len(stamps) > 1 else 0.0,
         "before_first": (stamps[0] - started_at).total_seconds() if stamps else wall,
         "repair_median": float(np.median(repairs)), "repair_p99": float(np.percentile(repairs, 99)),
-        "repair_max": float(repairs.max()), "optimal": float(np.mean([bool(r[3]) for r in rows if r[3] is not None])),
+        "repair_max": float(repairs.max()), "optimal": float(np.mean(proved)),
     }  # fmt: skip
 
 

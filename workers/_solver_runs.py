@@ -211,7 +211,8 @@ def run_batch(
     reports = {index: result.cpu_seconds for index, result in results.items() if not isinstance(result, str)}
     reported = sum(reports.values())
     scale = min(1.0, outcome.cpu_seconds / reported) if reported > 0 else 1.0
-    startup = max(0.0, outcome.cpu_seconds - scale * reported)
+    # Scaled reports sum to the OS figure: no start-up (not the rounding of the product).
+    startup = 0.0 if scale < 1.0 else max(0.0, outcome.cpu_seconds - reported)
     missing = len(tasks) - len(reports)
     # CPU the outputs do not account for, beyond the solver's own start-up figure, is
     # what the instances without an output used.
