@@ -773,6 +773,26 @@ def test_integral_completion_adds_the_cuts_a_disconnected_optimum_violates() -> 
     assert reran >= 2, reran
 
 
+def test_integral_completion_repeats_no_costly_mip_run(monkeypatch: pytest.MonkeyPatch) -> None:
+    """HiGHS's MIP has no iteration limit: a run is repeated only when the one before
+    took few simplex iterations. With no run cheap enough, the disconnected optima of
+    the test above stay disconnected after one run."""
+    monkeypatch.setattr("workers.repair._mip._RERUN_ITERATIONS", -1)
+    disconnected = 0
+    for obst, bounds in lp_cases(82, 24) + lp_cases(83, 24):
+        graph, limits, _, _, cands = contracted(obst, bounds)
+        if graph.n_regions < 3:
+            continue
+        lp = CutLp(cands, limits, graph.total_free)
+        out = lp.solve(1, 1e9, float("inf"), time.perf_counter() + 60.0)
+        if fractional_count(out.y) > MAX_FRACTIONAL:
+            continue
+        done = complete_integral(lp, out.y, time.perf_counter() + 60.0)
+        assert done.rounds == 1, done
+        disconnected += done.status == "disconnected"
+    assert disconnected >= 2, disconnected
+
+
 def COMPLETION_PROOF_MAP() -> tuple[np.ndarray, tuple[int, int]]:  # noqa: N802 - a constant
     """A 24x24 noise map (found by a search over seeds)."""
     rng = np.random.default_rng(107)

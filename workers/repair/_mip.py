@@ -12,10 +12,12 @@ binaries, solved in milliseconds:
 - the LP holds only some of the exponentially many cuts, so the MIP's optimum can
   leave regions apart from the root: the separation then adds the cuts it violates and
   the MIP runs again;
-- the work limit is HiGHS's node count (reproducible); its time limit is only the
-  wall-clock cap. It is not charged to the repair's work budget: at most 54 ms, median
-  15-25 ms, on the bench_repair families (1 s budget). The completion is a heuristic
-  (the fixing can exclude every optimum), never a bound.
+- the work limit is HiGHS's node count and a run is repeated only after a cheap one
+  (both reproducible); its time limit is only the wall-clock cap. It is not charged to
+  the repair's work budget: at most 54 ms, median 15-25 ms, on the bench_repair
+  families (1 s budget); but a first run's root can take a second (one search map of
+  the 300 of configs/quick.yaml). The completion is a heuristic (the fixing can
+  exclude every optimum), never a bound.
 """
 from __future__ import annotations
 
@@ -36,6 +38,11 @@ MAX_FRACTIONAL = 60
 #: cuts a disconnected optimum violates).
 _MAX_NODES = 200
 _MAX_ROUNDS = 5
+#: A MIP run is repeated (with the cuts its optimum violates) only when it took at most
+#: this many simplex iterations: HiGHS's MIP has no iteration limit, and its root can
+#: cost thousands (measured: 0-265 on the bench_repair completions, 1-12 ms; on one
+#: search map 6,947 in 1.0 s, then four more runs of 1,353-3,738, 3.1 s in all).
+_RERUN_ITERATIONS = 1000
 
 
 @dataclass(frozen=True)
@@ -44,9 +51,9 @@ class Completion:
 
     ``start``: the root's connected part of the last MIP solution (the whole of it when
     ``status`` is "connected"), a start for the greedy growth; None without a solution.
-    ``status``: "connected", "disconnected" (still after ``_MAX_ROUNDS`` runs),
-    "infeasible" (the fixed values admit no solution), "nodes" (the node limit),
-    "capped" (the wall-clock cap). ``rounds``: MIP runs; ``fractional``: the node
+    ``status``: "connected", "disconnected" (still after ``_MAX_ROUNDS`` runs, or after
+    a run too costly to repeat: ``_RERUN_ITERATIONS``), "infeasible" (the fixed values
+    admit no solution), "nodes" (the node limit), "capped" (the wall-clock cap). ``rounds``: MIP runs; ``fractional``: the node
     values branched over.
     """
 
@@ -114,6 +121,8 @@ def _search(lp: CutLp, fractional: int, deadline: float) -> Completion:
         # without them: the growth opens cells next to the root's part instead).
         if len(start.kept) == int(chosen[:lp.cands.n_regions].sum()):
             return Completion(start, "connected", rounds, fractional)
+        if h.getInfo().simplex_iteration_count > _RERUN_ITERATIONS:
+            break
         added, _ = lp.separate_and_add(col[lp.x0:surplus], chosen, 1 << 60)
         if not added:  # a disconnected choice always violates a cut; do not loop
             break
