@@ -40,7 +40,7 @@ _MAX_NODES = 200
 _MAX_ROUNDS = 5
 #: A MIP run is repeated (with the cuts its optimum violates) only when it took at most
 #: this many simplex iterations: HiGHS's MIP has no iteration limit, and its root can
-#: cost thousands (measured: 0-265 on the bench_repair completions, 1-12 ms; on one
+#: cost thousands (measured: 0-265 on five bench_repair completions, 11-36 ms; on one
 #: search map 6,947 in 1.0 s, then four more runs of 1,353-3,738, 3.1 s in all).
 _RERUN_ITERATIONS = 1000
 
