@@ -749,12 +749,9 @@ def test_integral_completion_is_the_best_choice_agreeing_with_the_lp() -> None:
     assert exact_hits >= checked - 1, (exact_hits, checked)
 
 
-def test_integral_completion_adds_the_cuts_a_disconnected_optimum_violates() -> None:
-    """After a single LP round (no cut yet) the MIP's first optimum leaves regions apart
-    on some maps; the completion separates its cuts, runs again and ends connected
-    (a valid repair, never below the exact optimum). On others the values fixed from so
-    weak an LP admit no solution at all ("infeasible")."""
-    reran = 0
+def one_round_completions():
+    """The completion after a single LP round (no cut yet) on the maps of lp_cases 82
+    and 83 with at least 3 regions: (graph, limits, upper, cands, completion) each."""
     for obst, bounds in lp_cases(82, 24) + lp_cases(83, 24):
         graph, limits, _, upper, cands = contracted(obst, bounds)
         if graph.n_regions < 3:
@@ -763,7 +760,16 @@ def test_integral_completion_adds_the_cuts_a_disconnected_optimum_violates() -> 
         out = lp.solve(1, 1e9, float("inf"), time.perf_counter() + 60.0)
         if fractional_count(out.y) > MAX_FRACTIONAL:
             continue
-        done = complete_integral(lp, out.y, time.perf_counter() + 60.0)
+        yield graph, limits, upper, cands, complete_integral(lp, out.y, time.perf_counter() + 60.0)
+
+
+def test_integral_completion_adds_the_cuts_a_disconnected_optimum_violates() -> None:
+    """After a single LP round the MIP's first optimum leaves regions apart on some
+    maps; the completion separates its cuts, runs again and ends connected (a valid
+    repair, never below the exact optimum). On others the values fixed from so weak an
+    LP admit no solution at all ("infeasible")."""
+    reran = 0
+    for graph, limits, upper, cands, done in one_round_completions():
         if done.status == "connected":
             repaired = realize(graph, limits, done.start)
             assert ndimage.label(~repaired)[1] == 1
@@ -779,15 +785,7 @@ def test_integral_completion_repeats_no_costly_mip_run(monkeypatch: pytest.Monke
     the test above stay disconnected after one run."""
     monkeypatch.setattr("workers.repair._mip._RERUN_ITERATIONS", -1)
     disconnected = 0
-    for obst, bounds in lp_cases(82, 24) + lp_cases(83, 24):
-        graph, limits, _, _, cands = contracted(obst, bounds)
-        if graph.n_regions < 3:
-            continue
-        lp = CutLp(cands, limits, graph.total_free)
-        out = lp.solve(1, 1e9, float("inf"), time.perf_counter() + 60.0)
-        if fractional_count(out.y) > MAX_FRACTIONAL:
-            continue
-        done = complete_integral(lp, out.y, time.perf_counter() + 60.0)
+    for *_, done in one_round_completions():
         assert done.rounds == 1, done
         disconnected += done.status == "disconnected"
     assert disconnected >= 2, disconnected
