@@ -31,8 +31,7 @@ def greedy_choice(graph: ContractedGraph, bounds: CountBounds,
     for root in range(min(n_roots, graph.n_regions)):
         start = np.zeros(graph.n_nodes, dtype=np.bool_)
         start[root] = True
-        choice = _run(graph, bounds, start, root)
-        cost = cost_of(graph, bounds, choice)
+        choice, cost = _run(graph, bounds, start, root)
         if best is None or cost < best_cost:
             best, best_cost = choice, cost
     assert best is not None
@@ -45,14 +44,15 @@ def grow_from(graph: ContractedGraph, bounds: CountBounds, start: Choice) -> Cho
     chosen[list(start.kept)] = True
     if start.tunnel:
         chosen[list(start.tunnel)] = True
-    return _run(graph, bounds, chosen, min(start.kept))
+    return _run(graph, bounds, chosen, min(start.kept))[0]
 
 
-def _run(graph: ContractedGraph, bounds: CountBounds, start: np.ndarray, root: int) -> Choice:
-    """Grow and prune ``start`` both ways (``_grow``'s ``cells_first``); the lower J,
-    the cells-last growth on a tie. Neither is better on every map (measured on the
-    bench_repair families: cells first wins on checkerboards and noise, cells last on
-    some maps of large regions)."""
+def _run(graph: ContractedGraph, bounds: CountBounds, start: np.ndarray,
+         root: int) -> tuple[Choice, int]:
+    """Grow and prune ``start`` both ways (``_grow``'s ``cells_first``); the choice of
+    lower J and that J, the cells-last growth on a tie. Neither is better on every map
+    (measured on the bench_repair families: cells first wins on checkerboards and
+    noise, cells last on some maps of large regions)."""
     ptr, idx = graph.adjacency
     k = graph.n_regions
     sizes = np.r_[graph.region_sizes, np.zeros(graph.n_nodes - k, np.int64)]
@@ -71,7 +71,7 @@ def _run(graph: ContractedGraph, bounds: CountBounds, start: np.ndarray, root: i
         if best is None or cost < best_cost:
             best, best_cost = choice, cost
     assert best is not None
-    return best
+    return best, best_cost
 
 
 @numba.njit(cache=True, nogil=True)
@@ -153,18 +153,17 @@ def _grow(chosen, ptr, idx, w, sizes, k, total_free, free_lo, free_hi,
             c = _cost(total_free, size + gain[r], n_tunnel + dist[r], free_lo, free_hi)
             if c < pick_cost:
                 pick, pick_cost = r, c
-        for u in range(k, n):
-            if pick >= 0 and not cells_first:
-                break
-            if chosen[u] or refused[u] or dist[u] >= 1 << 40:
-                continue
-            touched = _touched_size(u, chosen, ptr, idx, sizes, k, pred[u])
-            if touched == 0:
-                continue
-            c = _cost(total_free, size + gain[u] + touched, n_tunnel + dist[u],
-                      free_lo, free_hi)
-            if c < pick_cost:
-                pick, pick_cost = u, c
+        if cells_first or pick < 0:
+            for u in range(k, n):
+                if chosen[u] or refused[u] or dist[u] >= 1 << 40:
+                    continue
+                touched = _touched_size(u, chosen, ptr, idx, sizes, k, pred[u])
+                if touched == 0:
+                    continue
+                c = _cost(total_free, size + gain[u] + touched, n_tunnel + dist[u],
+                          free_lo, free_hi)
+                if c < pick_cost:
+                    pick, pick_cost = u, c
         if pick < 0:
             return
         count = 0
