@@ -213,6 +213,24 @@ def git_commit(binary: Path) -> str:
     return proc.stdout.strip() if proc.returncode == 0 else "unknown"
 
 
+def portable_arguments(argv: list[str]) -> list[str]:
+    """The command line as the report shows it, free of this machine's paths: paths in
+    the repository relative to it, the reference binary as the variable the script
+    reads by default, other paths outside the repository as a placeholder."""
+    out = []
+    for before, arg in zip([None, *argv], argv):
+        path = Path(arg)
+        if not path.is_absolute():
+            out.append(shlex.quote(arg))
+        elif path.resolve().is_relative_to(REPO):
+            out.append(shlex.quote(str(path.resolve().relative_to(REPO))))
+        elif before == "--reference":
+            out.append('"$QDMAPPER_REFERENCE_PBS"')
+        else:
+            out.append(f"<{path.name} outside the repository>")
+    return out
+
+
 def parse_map_spec(text: str, default_agents: list[int]) -> MapSpec:
     """'room-32-32-4' (the --agents counts) or 'room-32-32-4:100,120' (its own counts)."""
     name, _, counts = text.partition(":")
@@ -485,8 +503,8 @@ def main(argv: list[str] | None = None) -> int:
     solved = [r for r in ours_all if r.status == "solved"]
     timeouts = [r for r in ours_all if r.status == "timeout" and r.solver_cpu is not None]
     comparison = Comparison({c: r for c, r in timed.items() if c.solver in (OURS, REFERENCE)})
-    command = "python " + " ".join(shlex.quote(a) for a in [
-        str(Path(__file__).relative_to(REPO)), *(argv if argv is not None else sys.argv[1:])])
+    command = "python " + " ".join([shlex.quote(str(Path(__file__).relative_to(REPO))),
+                                    *portable_arguments(argv if argv is not None else sys.argv[1:])])
     now = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
     reference_line = "not run"
     if args.reference:
