@@ -129,7 +129,8 @@ def _grow(chosen, ptr, idx, w, sizes, k, total_free, free_lo, free_hi,
     """Attach, one at a time, what lowers J the most: a region by its cheapest tunnel
     (the regions the tunnel passes through are kept too and counted), or an obstacle
     cell by its cheapest tunnel together with every region the cell touches; with
-    ``cells_first`` False, cells only where no region's tunnel lowers J.
+    ``cells_first`` False, cells only where no region's tunnel lowers J, and then the
+    first cell (in node order) that does, not the best.
 
     The cell move is what one opened cell does on a checkerboard: it joins up to four
     one-cell regions, where a tunnel to any one of them costs as much as it saves.
@@ -153,17 +154,18 @@ def _grow(chosen, ptr, idx, w, sizes, k, total_free, free_lo, free_hi,
             c = _cost(total_free, size + gain[r], n_tunnel + dist[r], free_lo, free_hi)
             if c < pick_cost:
                 pick, pick_cost = r, c
-        if cells_first or pick < 0:
-            for u in range(k, n):
-                if chosen[u] or refused[u] or dist[u] >= 1 << 40:
-                    continue
-                touched = _touched_size(u, chosen, ptr, idx, sizes, k, pred[u])
-                if touched == 0:
-                    continue
-                c = _cost(total_free, size + gain[u] + touched, n_tunnel + dist[u],
-                          free_lo, free_hi)
-                if c < pick_cost:
-                    pick, pick_cost = u, c
+        for u in range(k, n):
+            if pick >= 0 and not cells_first:
+                break  # cells last: the first cell (row-major) that lowers J is taken
+            if chosen[u] or refused[u] or dist[u] >= 1 << 40:
+                continue
+            touched = _touched_size(u, chosen, ptr, idx, sizes, k, pred[u])
+            if touched == 0:
+                continue
+            c = _cost(total_free, size + gain[u] + touched, n_tunnel + dist[u],
+                      free_lo, free_hi)
+            if c < pick_cost:
+                pick, pick_cost = u, c
         if pick < 0:
             return
         count = 0
