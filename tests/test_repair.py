@@ -16,7 +16,7 @@ from workers.repair._branch import branch_and_cut
 from workers.repair._dual import ascend, dual_bound
 from workers.repair._greedy import greedy_choice, grow_from
 from workers.repair._lp import _SPARSE_CAPACITY, CutLp, _separate, rounded_choice
-from workers.repair._mip import MAX_FRACTIONAL, complete_integral, fractional_count
+from workers.repair._mip import complete_integral, completion_fits, fractional_count
 from workers.repair._problem import (
     ContractedGraph,
     candidates,
@@ -758,7 +758,7 @@ def one_round_completions():
             continue
         lp = CutLp(cands, limits, graph.total_free)
         out = lp.solve(1, 1e9, float("inf"), time.perf_counter() + 60.0)
-        if fractional_count(out.y) > MAX_FRACTIONAL:
+        if fractional_count(out.y) and not completion_fits(lp, out.y):
             continue
         yield graph, limits, upper, cands, complete_integral(lp, out.y, time.perf_counter() + 60.0)
 
@@ -798,20 +798,47 @@ def COMPLETION_PROOF_MAP() -> tuple[np.ndarray, tuple[int, int]]:  # noqa: N802 
     return obst, paper_bounds(obst.size)
 
 
+@pytest.mark.parametrize("limit", ["MAX_FRACTIONAL", "MAX_LIVE_ARCS"])
 def test_integral_completion_proves_what_the_roundings_do_not(
-        monkeypatch: pytest.MonkeyPatch) -> None:
+        monkeypatch: pytest.MonkeyPatch, limit: str) -> None:
     """The LP converges at 22.5 with five fractional values: the roundings grow to 25,
-    the completion finds 23, which the LP's bound proves optimal."""
+    the completion finds 23, which the LP's bound proves optimal. Either of its size
+    limits at 0 leaves the roundings alone."""
     obst, bounds = COMPLETION_PROOF_MAP()
     result = repair_map(obst, bounds, time_limit=1.0)
     assert_valid(result, obst, bounds)
     assert result.optimal and result.method == "lp", result.message
     assert "integral completion over 5 values connected" in result.message, result.message
-    monkeypatch.setattr("workers.repair._repair.MAX_FRACTIONAL", -1)  # roundings only
+    monkeypatch.setattr(f"workers.repair._mip.{limit}", 0)  # roundings only
     monkeypatch.setattr("workers.repair._repair._BRANCH_SHARE", 0.0)  # (stops at 24 here)
     rounded = repair_map(obst, bounds, time_limit=1.0)
     assert rounded.hamming > result.hamming and rounded.lower_bound == result.hamming, \
         rounded.message
+
+
+def test_completion_fits_counts_the_arcs_the_fixing_leaves_free(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The live arcs are the LP's arcs between nodes whose value is not fixed to 0:
+    both arcs of every candidate edge between such nodes (none into a fixed root
+    region) and, without one, the artificial root's arc to every such region. The
+    completion fits at exactly that many and not at one fewer."""
+    obst, bounds = COMPLETION_PROOF_MAP()
+    graph, limits, _, upper, cands = contracted(obst, bounds)
+    lp = CutLp(cands, limits, graph.total_free)
+    out = lp.solve(500, 1e9, float("inf"), time.perf_counter() + 60.0)
+    assert fractional_count(out.y) == 5
+    kept = out.y >= 1e-6
+    u, v = cands.edges.T
+    between = kept[u] & kept[v]
+    live = 2 * int(between.sum())
+    if lp.rooted:
+        live -= int(between[(u == 0) | (v == 0)].sum())
+    else:
+        live += int(kept[:cands.n_regions].sum())
+    monkeypatch.setattr("workers.repair._mip.MAX_LIVE_ARCS", live)
+    assert completion_fits(lp, out.y)
+    monkeypatch.setattr("workers.repair._mip.MAX_LIVE_ARCS", live - 1)
+    assert not completion_fits(lp, out.y)
 
 
 # ------------------------------------------------------------------- branch and cut

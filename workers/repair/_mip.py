@@ -12,12 +12,13 @@ binaries, solved in milliseconds:
 - the LP holds only some of the exponentially many cuts, so the MIP's optimum can
   leave regions apart from the root: the separation then adds the cuts it violates and
   the MIP runs again;
-- the work limit is HiGHS's node count and a run is repeated only after a cheap one
-  (both reproducible); its time limit is only the wall-clock cap. It is not charged to
-  the repair's work budget: at most 54 ms, median 15-25 ms, on the bench_repair
-  families (1 s budget); but a first run's root can take a second (one search map of
-  the 300 of configs/quick.yaml). The completion is a heuristic (the fixing can
-  exclude every optimum), never a bound.
+- the work limit is HiGHS's node count, a run is repeated only after a cheap one, and
+  the completion is tried only on MIPs small enough for a cheap root (few fractional
+  values, few live arcs: ``completion_fits``); all three are reproducible, and its
+  time limit is only the wall-clock cap. It is not charged to the repair's work
+  budget: at most 54 ms, median 15-25 ms, on the bench_repair families (1 s budget),
+  at most 0.42 s on the maps of a configs/quick.yaml run. The completion is a
+  heuristic (the fixing can exclude every optimum), never a bound.
 """
 from __future__ import annotations
 
@@ -34,6 +35,14 @@ from workers.repair._problem import Choice
 #: is no longer small (measured: 250-500 left free after an LP cut short by its work
 #: limit run past 10 s).
 MAX_FRACTIONAL = 60
+#: Most live arcs (arcs neither of whose ends the fixing sets to 0: the MIP's free arc
+#: columns) for which it is tried: HiGHS's first run is its root LP, solved afresh on
+#: these columns, and it has no iteration limit. Measured on the 19 completions of the
+#: bench_repair families and the 300 maps of configs/quick.yaml (2026-12-23): up to 467
+#: live arcs a completion took at most 0.42 s (median 15 ms), the one with 588 took
+#: 1.1-1.6 s in that root alone and found nothing; with up to 200 fractional values
+#: allowed, most runs above 600 live arcs took 0.3-5.8 s.
+MAX_LIVE_ARCS = 500
 #: Branch-and-bound nodes per MIP run at most, and MIP runs (each after adding the
 #: cuts a disconnected optimum violates).
 _MAX_NODES = 200
@@ -66,6 +75,18 @@ class Completion:
 def fractional_count(y: np.ndarray) -> int:
     """How many node values of ``y`` are not integral (what the completion branches over)."""
     return int(np.count_nonzero(fractional_nodes(y)))
+
+
+def completion_fits(lp: CutLp, y: np.ndarray) -> bool:
+    """Whether the completion of ``y`` (``lp``'s optimum) is small enough to run: some
+    but at most ``MAX_FRACTIONAL`` fractional node values, at most ``MAX_LIVE_ARCS``
+    live arcs."""
+    fractional = fractional_count(y)
+    if not 0 < fractional <= MAX_FRACTIONAL:
+        return False
+    dropped = np.r_[~fractional_nodes(y) & (np.round(y) == 0), False]  # the artificial root stays
+    live = np.count_nonzero(~dropped[lp.tail] & ~dropped[lp.head])
+    return live <= MAX_LIVE_ARCS
 
 
 def complete_integral(lp: CutLp, y: np.ndarray, deadline: float) -> Completion:

@@ -19,7 +19,7 @@ from workers.repair._cpsat import solve_cpsat
 from workers.repair._dual import dual_bound
 from workers.repair._greedy import GREEDY_ROOTS, greedy_choice, grow_from
 from workers.repair._lp import CutLp, rounded_choice
-from workers.repair._mip import MAX_FRACTIONAL, complete_integral, fractional_count
+from workers.repair._mip import complete_integral, completion_fits
 from workers.repair._problem import (
     Candidates,
     Choice,
@@ -209,10 +209,9 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                     capped = True
                 if out.rounds and out.status != "failed" and upper > lower:
                     starts = [rounded_choice(cands, out.y, t) for t in _ROUNDING_THRESHOLDS]
-                    fractional = fractional_count(out.y)
-                    if 0 < fractional <= MAX_FRACTIONAL:
+                    if completion_fits(lp, out.y):
                         completion = complete_integral(lp, out.y, cap.deadline)
-                        detail += (f", integral completion over {fractional} values "
+                        detail += (f", integral completion over {completion.fractional} values "
                                    f"{completion.status} ({completion.rounds} MIP runs)")
                         capped = capped or completion.status == "capped"
                         if completion.start is not None:
