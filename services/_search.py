@@ -19,9 +19,10 @@ _EMITTER_RULES = {
     "cma-mae": {"ranker": "imp", "selection_rule": "mu", "restart_rule": "basic"},
     "cma-me": {"ranker": "2imp", "selection_rule": "filter", "restart_rule": "no_improvement"},
 }
-# Ranking value of a failed evaluation: below every real improvement, so it is never
-# chosen as a parent while any real solution is.
-_FAILED_VALUE = -np.finfo(np.float64).max
+# Ranking value of a failed evaluation: far below every real improvement, so it is never
+# chosen as a parent while any real solution is; not the float minimum, whose distance
+# to a real value overflows when the CMA-ES stop check squares it.
+_FAILED_VALUE = -1e150
 
 
 @dataclass(frozen=True)

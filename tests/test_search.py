@@ -62,6 +62,7 @@ def test_ask_tell_checkpoint_round_trip_continues_identically(algorithm, tmp_pat
         restored.tell(a, *evaluate(a), np.ones(8, bool), np.arange(8))
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # the emitters' own arithmetic stays finite
 def test_failed_evaluations_never_enter_either_archive():
     for algorithm in ("cma-mae", "cma-me"):
         search = MapSearch(config(algorithm), DIM)
