@@ -504,10 +504,11 @@ def test_cut_lp_bound_never_exceeds_the_exact_optimum(seed: int) -> None:
         assert out.status in ("optimal", "stalled"), out
         assert out.bound <= exact, (out, exact)
         assert out.value <= exact + 1e-6
-        rounded = grow_from(graph, limits, rounded_choice(cands, out.y))
-        assert cost_of(graph, limits, rounded) >= exact  # a feasible choice
+        rounded, rounded_cost = grow_from(graph, limits, rounded_choice(cands, out.y))
+        assert rounded_cost == cost_of(graph, limits, rounded)
+        assert rounded_cost >= exact  # a feasible choice
         if np.all((out.y < 1e-6) | (out.y > 1 - 1e-6)):
-            assert cost_of(graph, limits, rounded) <= round(out.value)
+            assert rounded_cost <= round(out.value)
         rooted.add(lp.rooted)
         tight += out.bound == exact
         checked += 1
@@ -627,7 +628,7 @@ def test_dual_ascent_is_a_dual_of_the_cut_lp() -> None:
         assert ascent.done and lp.status in ("optimal", "stalled")
         assert ascent.value <= lp.value + 1e-6, (ascent.value, lp.value)
         # The zero-reduced-cost tree around the root is connected and grows to a repair.
-        assert cost_of(graph, limits, grow_from(graph, limits, ascent.tree(cands))) >= lp.bound
+        assert cost_of(graph, limits, grow_from(graph, limits, ascent.tree(cands))[0]) >= lp.bound
         checked += 1
     assert checked >= 3
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from workers.repair._greedy import grow_from
 from workers.repair._lp import CutLp, fractional_nodes, rounded_choice
-from workers.repair._problem import Choice, ContractedGraph, CountBounds, cost_of
+from workers.repair._problem import Choice, ContractedGraph, CountBounds
 
 #: Separation rounds per node at most (a node's LP converges in a few).
 _NODE_ROUNDS = 50
@@ -78,9 +78,8 @@ def branch_and_cut(lp: CutLp, graph: ContractedGraph, limits: CountBounds, upper
             nodes += 1
             if out.status in ("infeasible", "proved"):
                 continue
-            grown = grow_from(graph, limits, rounded_choice(lp.cands, out.y))
+            grown, cost = grow_from(graph, limits, rounded_choice(lp.cands, out.y))
             spent += growth_seconds
-            cost = cost_of(graph, limits, grown)
             if cost < best:
                 best, best_choice = cost, grown
             if out.bound >= best:

@@ -38,13 +38,14 @@ def greedy_choice(graph: ContractedGraph, bounds: CountBounds,
     return best
 
 
-def grow_from(graph: ContractedGraph, bounds: CountBounds, start: Choice) -> Choice:
-    """Greedy growth and pruning from a connected start choice (e.g. a partial optimum)."""
+def grow_from(graph: ContractedGraph, bounds: CountBounds, start: Choice) -> tuple[Choice, int]:
+    """Greedy growth and pruning from a connected start choice (e.g. a partial optimum):
+    the grown choice and its J."""
     chosen = np.zeros(graph.n_nodes, dtype=np.bool_)
     chosen[list(start.kept)] = True
     if start.tunnel:
         chosen[list(start.tunnel)] = True
-    return _run(graph, bounds, chosen, min(start.kept))[0]
+    return _run(graph, bounds, chosen, min(start.kept))
 
 
 def _run(graph: ContractedGraph, bounds: CountBounds, start: np.ndarray,

@@ -81,10 +81,10 @@ def completion_fits(lp: CutLp, y: np.ndarray) -> bool:
     """Whether the completion of ``y`` (``lp``'s optimum) is small enough to run: some
     but at most ``MAX_FRACTIONAL`` fractional node values, at most ``MAX_LIVE_ARCS``
     live arcs."""
-    fractional = fractional_count(y)
-    if not 0 < fractional <= MAX_FRACTIONAL:
+    fractional = fractional_nodes(y)
+    if not 0 < np.count_nonzero(fractional) <= MAX_FRACTIONAL:
         return False
-    dropped = np.r_[~fractional_nodes(y) & (np.round(y) == 0), False]  # the artificial root stays
+    dropped = np.r_[~fractional & (np.round(y) == 0), False]  # the artificial root stays
     live = np.count_nonzero(~dropped[lp.tail] & ~dropped[lp.head])
     return live <= MAX_LIVE_ARCS
 

@@ -270,9 +270,8 @@ def _best_growth(graph: ContractedGraph, limits: CountBounds,
                  starts: Sequence[Choice]) -> tuple[Choice, int]:
     """The greedy growth of each start with the least J (the first of equal ones), and J."""
     grown = [grow_from(graph, limits, start) for start in starts]
-    costs = [cost_of(graph, limits, choice) for choice in grown]
-    best = int(np.argmin(costs))
-    return grown[best], costs[best]
+    best = int(np.argmin([cost for _, cost in grown]))
+    return grown[best]
 
 
 def _affordable_terminals(cands: Candidates, budget: float) -> int:
