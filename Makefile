@@ -20,12 +20,15 @@ $(STAMP): pyproject.toml
 		$(PYTHON) -m pip install torch==2.13.0 && $(PYTHON) -m pip install -e '.[test]')
 	@touch $(STAMP)
 
-# The worker's numba kernels, compiled once into numba's cache (beside their sources), so
-# that the first maps of the first experiment do not pay for the compilation.
+# The numba kernels, compiled once into numba's cache (beside their sources), so that the
+# first experiment does not pay for the compilation: the worker's (its first maps) and
+# pyribs' evolution strategies' (the search loop, which the workers wait for).
 KERNELS := $(BUILD)/.kernels-compiled
-KERNEL_SOURCES := $(shell grep -rl --include='*.py' 'numba.njit' workers mapf 2>/dev/null)
+KERNEL_SOURCES := $(shell grep -rl --include='*.py' 'numba.njit' workers mapf 2>/dev/null) \
+	services/_es_kernels.py services/_precompile.py
 $(KERNELS): $(STAMP) $(KERNEL_SOURCES)
 	@$(call logged,compiling the worker's numba kernels,kernels,$(PYTHON) -m workers._precompile)
+	@$(call logged,compiling the evolution strategies' numba kernels,es-kernels,$(PYTHON) -m services._precompile)
 	@touch $(KERNELS)
 
 install: $(STAMP) $(KERNELS)

@@ -11,6 +11,7 @@ from ribs.archives import GridArchive
 from ribs.emitters import EvolutionStrategyEmitter
 
 from services._config import ExperimentConfig, MeasureSpec
+from services._es_kernels import cache_es_kernels
 
 # The emitter settings of each search algorithm (see SearchSpec): ranker, selection
 # rule, restart rule. "2imp" is pyribs 0.4's ImprovementEmitter ranking (new cells
@@ -127,6 +128,7 @@ class MapSearch:
     """
 
     def __init__(self, config: ExperimentConfig, solution_dim: int) -> None:
+        cache_es_kernels()  # before the strategies' first ask: compiled once per machine, not per process
         search = config.search
         self._measures = list(config.measures)
         self._ranges = np.array([(m.low, m.high) for m in config.measures], dtype=np.float64)

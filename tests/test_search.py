@@ -1,4 +1,9 @@
-"""Tests of services._search: CMA-MAE and CMA-ME ask/tell, checkpoints, edge cells, clipping."""
+"""Tests of services._search: CMA-MAE and CMA-ME ask/tell, checkpoints, edge cells, clipping, kernel cache."""
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -124,3 +129,27 @@ def test_clipping_summary_counts_maps_outside_any_range():
     assert (summary.maps, summary.clipped, summary.share) == (4, 3, 0.75)
     assert summary.per_measure == {"obstacles": 0.5, "tile_kl": 0.5}
     assert clipping_summary(cfg.measures, np.zeros((0, 2))).share == 0.0
+
+
+def test_a_new_process_loads_the_evolution_strategies_kernels_from_numbas_cache():
+    """pyribs compiles its evolution strategies' kernels without numba's disk cache; MapSearch
+    turns it on, so that a new coordinator process loads what an earlier one (or `make
+    install`) compiled instead of compiling for seconds while its workers wait. The first
+    process fills the cache where it is empty; the second must only load."""
+    script = textwrap.dedent("""
+        from services._es_kernels import es_kernels
+        from services._precompile import precompile_es_kernels
+        precompile_es_kernels()
+        stats = [kernel.stats for kernel in es_kernels()]
+        print(len(stats), sum(stats_.cache_path is None for stats_ in stats),
+              sum(sum(stats_.cache_hits.values()) for stats_ in stats),
+              sum(sum(stats_.cache_misses.values()) for stats_ in stats))
+    """)
+    root = Path(__file__).resolve().parents[1]
+    for _ in range(2):
+        done = subprocess.run([sys.executable, "-c", script], cwd=root, capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr[-2000:]
+    kernels, uncached, hits, misses = map(int, done.stdout.split()[-4:])
+    assert kernels >= 6  # CMA-ES, sep-CMA-ES and LM-MA-ES each have some
+    assert (uncached, misses) == (0, 0)
+    assert hits >= kernels
