@@ -125,8 +125,11 @@ class LocalRay:
             ray.shutdown()
             reap(self._watched)
             if self._reaper is not None:
-                self._reaper.stdin.close()  # the watcher sees the end of its input, finds nothing left
+                # Nothing is left for the watcher, whose grace period is for a coordinator
+                # that died: stopped now, not after that grace (2 s at every exit).
+                self._reaper.kill()
                 self._reaper.wait(timeout=30)
+                self._reaper.stdin.close()
 
     def _watch(self, pids: list[int]) -> None:
         known = {pid for pid, _ in self._watched}
