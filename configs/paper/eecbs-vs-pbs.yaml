@@ -21,6 +21,8 @@ instances:
   agents: 50
 algorithms:
   - {name: eecbs, time_limit: 20}
+  # Ours follows the reference PBS rule for rule with 3.5x less CPU per low-level expansion
+  # (README); to run the authors' PBS itself, register its build as a solver and name it here.
   - {name: pbs, time_limit: 20}
 objective:
   realization: difference

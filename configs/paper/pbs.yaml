@@ -20,6 +20,8 @@ instances:
   count: 5                        # N_e
   agents: 50
 algorithms:
+  # Ours follows the reference PBS rule for rule with 3.5x less CPU per low-level expansion
+  # (README); to run the authors' PBS itself, register its build as a solver and name it here.
   - {name: pbs, time_limit: 20}
 objective:
   realization: single
