@@ -10,10 +10,12 @@ COPY api api
 COPY solvers solvers
 COPY configs configs
 # Point PIP_EXTRA_INDEX_URL at a CPU-only torch wheel index to avoid the multi-GB CUDA build.
+# The numba kernels are compiled into the image, as `make install` does, not by every container.
 ARG PIP_EXTRA_INDEX_URL=""
 RUN pip install --no-cache-dir torch==2.13.0 \
  && pip install --no-cache-dir -e . \
- && make solvers
+ && make solvers \
+ && python -m workers._precompile && python -m services._precompile
 # Ray keeps token authentication on: the token comes from the compose secret (see README).
 ENV RAY_AUTH_TOKEN_PATH=/run/secrets/ray_token QDMAPPER_DATA_DIR=/data QDMAPPER_RAY_ADDRESS=auto \
     QDMAPPER_SOLVER_DIR=/opt/qdmapper/solvers/build/bin

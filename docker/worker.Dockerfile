@@ -9,10 +9,12 @@ COPY services services
 COPY api api
 COPY solvers solvers
 # Point PIP_EXTRA_INDEX_URL at a CPU-only torch wheel index to avoid the multi-GB CUDA build.
+# The numba kernels are compiled into the image, as `make install` does, not by every container.
 ARG PIP_EXTRA_INDEX_URL=""
 RUN pip install --no-cache-dir torch==2.13.0 \
  && pip install --no-cache-dir -e . \
- && make solvers
+ && make solvers \
+ && python -m workers._precompile
 # The head's token (compose secret) lets this node join; without it Ray refuses the node.
 ENV RAY_AUTH_TOKEN_PATH=/run/secrets/ray_token QDMAPPER_SOLVER_DIR=/opt/qdmapper/solvers/build/bin
 # Every port Ray opens is fixed (GCS 6379 on the head; 6380-6385 and workers 10002-10199 on each node),
