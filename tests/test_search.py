@@ -3,11 +3,11 @@
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import REPO
 from services import ExperimentConfig, MapSearch, archive_cells, clipping_summary
 
 DIM = 12
@@ -141,13 +141,13 @@ def test_a_new_process_loads_the_evolution_strategies_kernels_from_numbas_cache(
         from services._precompile import precompile_es_kernels
         precompile_es_kernels()
         stats = [kernel.stats for kernel in es_kernels()]
-        print(len(stats), sum(stats_.cache_path is None for stats_ in stats),
-              sum(sum(stats_.cache_hits.values()) for stats_ in stats),
-              sum(sum(stats_.cache_misses.values()) for stats_ in stats))
+        uncached = sum(entry.cache_path is None for entry in stats)
+        hits = sum(sum(entry.cache_hits.values()) for entry in stats)
+        misses = sum(sum(entry.cache_misses.values()) for entry in stats)
+        print(len(stats), uncached, hits, misses)
     """)
-    root = Path(__file__).resolve().parents[1]
     for _ in range(2):
-        done = subprocess.run([sys.executable, "-c", script], cwd=root, capture_output=True, text=True, timeout=300)
+        done = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=300)
         assert done.returncode == 0, done.stderr[-2000:]
     kernels, uncached, hits, misses = map(int, done.stdout.split()[-4:])
     assert kernels >= 6  # CMA-ES, sep-CMA-ES and LM-MA-ES each have some
