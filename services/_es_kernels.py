@@ -26,12 +26,9 @@ def es_kernels() -> list[Dispatcher]:
     return kernels
 
 
-def cache_es_kernels() -> int:
+def cache_es_kernels() -> None:
     """Turn numba's disk cache on for every kernel without it (before its first call: the
-    cache covers what is compiled from then on); the number turned on."""
-    turned = 0
+    cache covers what is compiled from then on)."""
     for kernel in es_kernels():
         if kernel.stats.cache_path is None:
             kernel.enable_caching()
-            turned += 1
-    return turned
