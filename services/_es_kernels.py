@@ -2,11 +2,11 @@
 
 pyribs 0.12 decorates the numeric helpers of its CMA-ES, sep-CMA-ES and LM-MA-ES with
 ``numba.jit`` but not ``cache=True``, so every new coordinator process compiled them at
-its first ask and tell: 4-10 s on the thread that runs the search loop, while the workers
-waited for maps (measured: a 6.7 s pause after the first emitter's batch of `qdmapper
-run configs/quick.yaml`, 10.3 s of compilation in all). With the cache on, a later
-process loads the machine code in milliseconds; `make install` compiles it once
-(``services._precompile``), as it does the worker's own kernels.
+its first ask and tell, on the thread that sends maps out and stores results (measured:
+the first two asks and tells of sep-CMA-ES at 1,730 dimensions 4.4-4.7 s, 0.24 s from
+the cache; the first ask's share held back every experiment's first maps by about 2 s).
+With the cache on, a later process loads the machine code in milliseconds; `make
+install` compiles it once (``services._precompile``), as it does the worker's kernels.
 """
 
 from numba.core.dispatcher import Dispatcher
