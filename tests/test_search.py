@@ -134,8 +134,8 @@ def test_clipping_summary_counts_maps_outside_any_range():
 def test_a_new_process_loads_the_evolution_strategies_kernels_from_numbas_cache():
     """pyribs compiles its evolution strategies' kernels without numba's disk cache; MapSearch
     turns it on, so that a new coordinator process loads what an earlier one (or `make
-    install`) compiled instead of compiling for seconds while its workers wait. The first
-    process fills the cache where it is empty; the second must only load."""
+    install`) compiled instead of compiling for seconds before it sends out its first
+    maps. The first process fills the cache where it is empty; the second must only load."""
     script = textwrap.dedent("""
         from services._es_kernels import es_kernels
         from services._precompile import precompile_es_kernels
