@@ -5,7 +5,6 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from mapf import format_scen, parse_map, parse_scen
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmRegistry, load_solvers_file
@@ -43,10 +42,6 @@ class Coordinator:
     """
 
     def __init__(self, settings: Settings) -> None:
-        # The coordinator's torch work is the NCA on batches of a few small maps. A pool of
-        # torch threads spins on cores the workers keep busy: 10 maps of 32x32 took 2.9 s
-        # of CPU (5.5 s wall) with 2 threads on a loaded 2-core machine, 0.29 s with 1.
-        torch.set_num_threads(1)
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         self.settings = settings
         self.store = Store(settings.database_url)

@@ -70,3 +70,19 @@ def test_read_only_parameters_grow_the_same_maps_without_a_warning():
         warnings.simplefilter("error")
         maps = generator.generate(frozen, seed_map(16, 16))
     assert np.array_equal(maps, generator.generate(params, seed_map(16, 16)))
+
+
+def test_maps_do_not_depend_on_torchs_thread_count():
+    """Threads split the convolutions' float sums differently and the NCA's 50 steps
+    amplify the difference (3 of these 50 maps changed between 1 and 2 threads), so the
+    generator runs on one thread whatever the process was set to: the same parameters
+    grow the same maps on any machine."""
+    generator = NCAGenerator()
+    params = np.random.default_rng(0).normal(0, 0.5, (50, generator.num_params))
+    seed = seed_map(32, 32)
+    grown = {}
+    for threads in (1, 2, 4):
+        torch.set_num_threads(threads)
+        grown[threads] = generator.generate(params, seed)
+    assert np.array_equal(grown[1], grown[2]) and np.array_equal(grown[1], grown[4])
+    assert torch.get_num_threads() == 1

@@ -284,11 +284,3 @@ def test_experiments_share_a_cluster_one_cannot_fill(tmp_path, ray_cluster):
     assert spans[1][0] < spans[0][1]
     # Same config but the name: the same results, however the two interleaved.
     assert shared[0] == shared[1] and len(shared[0]) == 10
-
-
-def test_the_coordinator_runs_the_nca_on_one_torch_thread(tmp_path):
-    # In a fresh process, as `qdmapper serve` and `qdmapper run` start.
-    code = ("import torch; from pathlib import Path; from services import Coordinator, Settings; "
-            f"Coordinator(Settings(data_dir=Path({str(tmp_path)!r}))); print(torch.get_num_threads())")  # fmt: skip
-    threads = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True).stdout.strip()
-    assert threads == "1"

@@ -86,6 +86,13 @@ class NCAGenerator:
         if params.shape[1] != self.num_params:
             raise ValueError(f"expected {self.num_params} parameters, got {params.shape[1]}")
         batch = params.shape[0]
+        # One torch thread, on any machine: threads split the convolutions' float sums
+        # differently, so the maps would change with the core count (3 of 50 differ
+        # between 1 and 2 threads), and on batches of small maps more threads only spin
+        # on cores a coordinator shares with its workers (10 maps of 32x32: 2.9 CPU s
+        # with 2 threads on a loaded 2-core machine, 0.29 s with 1). The process's
+        # setting: the generator is the coordinator's only torch user.
+        torch.set_num_threads(1)
         # A copy: the search may hand over a read-only view, which torch would share and warn about.
         w1, b1, w2, b2, w3, b3 = self._batched_weights(torch.tensor(params))
         one_hot = np.stack([~seed, seed]).astype(np.float32)
