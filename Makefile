@@ -14,10 +14,11 @@ logged = echo "$(1) (log: $(BUILD)/$(2).log)"; mkdir -p $(BUILD); { $(3); } > $(
 all: install solvers
 
 # torch is pinned to the CPU build that lies on these machines' disk (any other spec
-# downloads a multi-GB CUDA build); the project itself is installed in editable mode.
-$(STAMP): pyproject.toml
+# downloads a multi-GB CUDA build); the project itself is installed in editable mode, with
+# the library versions its results were made with (constraints.txt).
+$(STAMP): pyproject.toml constraints.txt
 	@$(call logged,installing the Python package (torch CPU build and the project),pip,\
-		$(PYTHON) -m pip install torch==2.13.0 && $(PYTHON) -m pip install -e '.[test]')
+		$(PYTHON) -m pip install -c constraints.txt torch==2.13.0 && $(PYTHON) -m pip install -c constraints.txt -e '.[test]')
 	@touch $(STAMP)
 
 # The numba kernels, compiled once into numba's cache (beside their sources), so that the

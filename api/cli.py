@@ -125,7 +125,7 @@ def _report(view: dict, url: str | None) -> int:
         return 1
     if view.get("results_dir"):
         folder = view["results_dir"]
-        print(f"results: {folder} (heatmap.png, archive.csv, elites/ with .map, .scen and .png)", flush=True)
+        print(f"results: {folder} (heatmap.png, archive.csv, environments.json, elites/ with .map, .scen and .png)", flush=True)
     if url:
         print(f"archive: {url}/experiments/{view['id']}/archive", flush=True)
         print(f"heatmap: {url}/experiments/{view['id']}/heatmap.png", flush=True)

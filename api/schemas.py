@@ -45,6 +45,17 @@ class ExperimentOut(BaseModel):
     results_dir: str | None
 
 
+class EnvironmentOut(BaseModel):
+    """One environment that made an experiment's results (the coordinator's or the workers')."""
+
+    fingerprint: str = Field(description="first 16 hex digits of the record's SHA-256")
+    role: str = Field(description="coordinator (the search and the NCA) or worker (repair, instances, solvers)")
+    maps: int = Field(description="evaluations stored from workers under this environment (0 for the coordinator)")
+    nodes: list[str] = Field(description="the Ray nodes that evaluated maps under it")
+    record: dict = Field(description="qdmapper source digest and git commit, library versions, SHA-256 of the "
+                                     "solver files, Python, platform, CPU model and cores")
+
+
 class CellOut(BaseModel):
     """One archive cell: its index, measures, objective and links to its map."""
 

@@ -2,7 +2,7 @@
 FROM python:3.11-slim
 RUN apt-get update && apt-get install -y --no-install-recommends g++ make cmake && rm -rf /var/lib/apt/lists/*
 WORKDIR /opt/qdmapper
-COPY pyproject.toml README.md Makefile ./
+COPY pyproject.toml constraints.txt README.md Makefile ./
 COPY mapf mapf
 COPY workers workers
 COPY services services
@@ -11,8 +11,8 @@ COPY solvers solvers
 # Point PIP_EXTRA_INDEX_URL at a CPU-only torch wheel index to avoid the multi-GB CUDA build.
 # The numba kernels are compiled into the image, as `make install` does, not by every container.
 ARG PIP_EXTRA_INDEX_URL=""
-RUN pip install --no-cache-dir torch==2.13.0 \
- && pip install --no-cache-dir -e . \
+RUN pip install --no-cache-dir -c constraints.txt torch==2.13.0 \
+ && pip install --no-cache-dir -c constraints.txt -e . \
  && make solvers \
  && python -m workers._precompile
 # The head's token (compose secret) lets this node join; without it Ray refuses the node.

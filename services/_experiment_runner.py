@@ -20,7 +20,16 @@ from services._search import MapSearch
 from services._settings import Settings
 from services._storage import ArchiveCellRow, EvaluationRow, JobStatus, RunRow, Store, utcnow
 from services.generator import NCAGenerator, seed_map
-from workers import EvaluationOutcome, EvaluationSpec, MetricSpec, ObjectiveRule, evaluate_map_on_node
+from workers import (
+    Environment,
+    EvaluationOutcome,
+    EvaluationSpec,
+    MetricSpec,
+    ObjectiveRule,
+    current_environment,
+    evaluate_map_on_node,
+    record_differences,
+)
 from workers.measures import MazeReference, MeasureSet, TileReference
 
 _LOG = logging.getLogger("qdmapper.runner")
@@ -243,9 +252,11 @@ class ExperimentRunner:
         decoder = SolutionDecoder(config, generator.num_params)
         search = self._load_search(experiment_id, config, decoder.solution_dim, checkpoint)
         ensure_ray(self.settings)
+        self.store.add_coordinator_environment(experiment_id, current_environment())
         spec_ref = ray.put(build_evaluation_spec(config, self.registry, self.settings))
         rounds = config.search.iterations
         failures = SystemFailureCount(self.store, experiment_id, config.search.maps_per_iteration, self.system_failure_share)
+        environments = EnvironmentWatch(experiment_id, self.store.environments_of(experiment_id))
         batches: dict[int, EmitterBatch] = {}
         pending: dict[ray.ObjectRef, tuple[EmitterBatch, int, int]] = {}
 
@@ -309,6 +320,7 @@ class ExperimentRunner:
                     pending[self._submit(batch, j, spec_ref, config.seed)] = (batch, j, attempt + 1)
                     continue
                 evaluation_id = self._store_outcome(experiment_id, batch, j, config.seed, outcome)
+                environments.see(outcome.environment)
                 batch.results[j] = StoredResult(evaluation_id, outcome.success, outcome.objective, outcome.measures or [])
                 if outcome.system_failure:
                     problem = failures.add(batch.round, outcome.failure_reason)
@@ -370,7 +382,7 @@ class ExperimentRunner:
         runs = [
             RunRow.from_result(r) for r in outcome.runs
         ]
-        return self.store.add_evaluation(evaluation, runs)
+        return self.store.add_evaluation(evaluation, runs, outcome.environment)
 
     def _tell(self, experiment_id: int, search: MapSearch, batch: EmitterBatch) -> None:
         """Tell one emitter's stored results to the search and publish the archive."""
@@ -438,6 +450,38 @@ def _finished(refs: list) -> list[tuple[object, EvaluationOutcome | str]]:
         except Exception as error:  # noqa: BLE001 - whatever Ray raised, the map is not evaluated
             finished.append((ref, f"lost task: {type(error).__name__}: {error}"[:2000]))
     return finished
+
+
+class EnvironmentWatch:
+    """Warns once per new worker environment of an experiment that differs from its first one.
+
+    Maps evaluated under another solver build, other library versions or another CPU
+    are not comparable with the rest (the runtime objective least of all); the log
+    says what differs, ``/experiments/{id}/environments`` has the records.
+
+    Parameters
+    ----------
+    experiment_id : int
+        The experiment watched.
+    stored : list of dict
+        Its environments stored so far (:meth:`Store.environments_of`), for a resumed run.
+    """
+
+    def __init__(self, experiment_id: int, stored: list[dict]) -> None:
+        self.experiment_id = experiment_id
+        self.records = {entry["fingerprint"]: entry["record"] for entry in stored if entry["role"] == "worker"}
+
+    def see(self, environment: Environment | None) -> None:
+        """Note the environment of a stored evaluation; log a warning if it is a new one unlike the first."""
+        if environment is None or environment.fingerprint in self.records:
+            return
+        if self.records:
+            first = next(iter(self.records.values()))
+            _LOG.warning("experiment %d: maps now also come from a worker environment that differs in %s from the "
+                         "first; such maps are not evaluated alike (see /experiments/%d/environments)",
+                         self.experiment_id, "; ".join(record_differences(first, environment.record)),
+                         self.experiment_id)  # fmt: skip
+        self.records[environment.fingerprint] = environment.record
 
 
 class SystemFailureCount:

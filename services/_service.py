@@ -1,6 +1,7 @@
 """The coordinator's use cases (submit, inspect, cancel, archive, files, figures) for the API and CLI."""
 
 import csv
+import json
 from dataclasses import replace
 from pathlib import Path
 
@@ -289,13 +290,25 @@ class Coordinator:
         """Where an experiment's result files are written."""
         return self.settings.data_dir / "experiments" / str(experiment_id)
 
+    def environments(self, experiment_id: int) -> list[dict]:
+        """What made the experiment's results: the coordinator's sessions', then the workers' environments.
+
+        Each has ``fingerprint``, ``role``, ``maps`` (evaluations made under it),
+        ``nodes`` and ``record`` (source digest and commit, library versions, solver
+        files' SHA-256, Python, CPU). More than one worker environment means the maps
+        were not all evaluated alike (another solver build, library or CPU).
+        """
+        self.experiment(experiment_id)
+        return self.store.environments_of(experiment_id)
+
     def export(self, experiment_id: int, hardest: int = 5) -> Path:
-        """Write heatmap.png, archive.csv and the hardest elites' .map/.scen/.png files."""
+        """Write heatmap.png, archive.csv, environments.json and the hardest elites' .map/.scen/.png files."""
         row = self.experiment(experiment_id)
         config = self.config(row)
         folder = self.export_dir(experiment_id)
         (folder / "elites").mkdir(parents=True, exist_ok=True)
         (folder / "heatmap.png").write_bytes(self.heatmap_png(experiment_id))
+        (folder / "environments.json").write_text(json.dumps(self.environments(experiment_id), indent=2) + "\n")
         pairs = sorted(self.archive(experiment_id), key=lambda pair: -pair[0].objective)
         with open(folder / "archive.csv", "w", newline="") as stream:
             writer = csv.writer(stream)

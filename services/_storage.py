@@ -37,7 +37,7 @@ from sqlalchemy import Enum as EnumType
 from sqlalchemy.engine import Engine
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, load_only, mapped_column, sessionmaker
 
-from workers import RunResult, RunStatus
+from workers import Environment, RunResult, RunStatus
 
 _MIGRATIONS = Path(__file__).resolve().parent / "_migrations"
 _BASELINE_REVISION = "0001"
@@ -95,6 +95,17 @@ class ExperimentRow(Base):
     qd_score: Mapped[float] = mapped_column(Float, default=0.0)
     coverage: Mapped[float] = mapped_column(Float, default=0.0)
     best_objective: Mapped[float | None] = mapped_column(Float, nullable=True)
+    #: Fingerprints of the coordinator's environment, one per session that ran it (a resume may differ).
+    coordinator_environments: Mapped[list] = mapped_column("coordinator_environments_json", JSON, default=list,
+                                                           server_default="[]")  # fmt: skip
+
+
+class EnvironmentRow(Base):
+    """What made results (source, library versions, solver files, machine): one row per distinct record."""
+
+    __tablename__ = "environments"
+    fingerprint: Mapped[str] = mapped_column(String(16), primary_key=True)
+    record: Mapped[dict] = mapped_column("record_json", JSON)
 
 
 class EvaluationRow(Base):
@@ -122,6 +133,8 @@ class EvaluationRow(Base):
     agents: Mapped[int] = mapped_column(Integer, default=0)
     timings: Mapped[dict] = mapped_column("timings_json", JSON, default=dict)
     node: Mapped[str] = mapped_column(String(200), default="")
+    #: The worker's environment (None: stored before environments were recorded).
+    environment: Mapped[str | None] = mapped_column(ForeignKey("environments.fingerprint"), nullable=True)
     system_failure: Mapped[bool] = mapped_column(Boolean, default=False)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
@@ -258,9 +271,51 @@ class Store:
                 row.status = JobStatus.QUEUED
             return [row.id for row in rows]
 
-    def add_evaluation(self, evaluation: EvaluationRow, runs: list[RunRow]) -> int:
-        """Store a finished evaluation and its runs in one transaction; return its id."""
+    def add_coordinator_environment(self, experiment_id: int, environment: Environment) -> None:
+        """Record that a session of the experiment runs under ``environment``."""
         with self.writing() as session:
+            _keep_environment(session, environment)
+            row = session.get(ExperimentRow, experiment_id)
+            if row is not None and environment.fingerprint not in row.coordinator_environments:
+                row.coordinator_environments = [*row.coordinator_environments, environment.fingerprint]
+
+    def environments_of(self, experiment_id: int) -> list[dict]:
+        """The environments that made an experiment: the coordinator's sessions', then the workers'.
+
+        Each entry has ``fingerprint``, ``role`` ("coordinator" or "worker"), ``maps``
+        (evaluations stored from it; 0 for the coordinator), ``nodes`` (the Ray nodes
+        that ran under it) and ``record``. Evaluations stored before environments were
+        recorded are not counted.
+        """
+        with self.session() as session:
+            experiment = session.get(ExperimentRow, experiment_id)
+            if experiment is None:
+                return []
+            counts = session.execute(
+                select(EvaluationRow.environment, EvaluationRow.node, func.count())
+                .where(EvaluationRow.experiment_id == experiment_id, EvaluationRow.environment.is_not(None))
+                .group_by(EvaluationRow.environment, EvaluationRow.node)
+            ).all()
+            workers: dict[str, dict] = {}
+            for fingerprint, node, count in counts:
+                entry = workers.setdefault(fingerprint, {"maps": 0, "nodes": []})
+                entry["maps"] += count
+                entry["nodes"].append(node)
+            roles = [(fp, "coordinator") for fp in experiment.coordinator_environments] + [(fp, "worker") for fp in sorted(workers)]
+            records = {row.fingerprint: row.record for row in session.scalars(
+                select(EnvironmentRow).where(EnvironmentRow.fingerprint.in_({fp for fp, _ in roles})))}  # fmt: skip
+            return [
+                {"fingerprint": fp, "role": role, "maps": workers.get(fp, {}).get("maps", 0) if role == "worker" else 0,
+                 "nodes": sorted(workers[fp]["nodes"]) if role == "worker" else [], "record": records.get(fp, {})}
+                for fp, role in roles
+            ]  # fmt: skip
+
+    def add_evaluation(self, evaluation: EvaluationRow, runs: list[RunRow], environment: Environment | None = None) -> int:
+        """Store a finished evaluation, its runs and its worker's environment in one transaction; return its id."""
+        with self.writing() as session:
+            if environment is not None:
+                _keep_environment(session, environment)
+                evaluation.environment = environment.fingerprint
             session.add(evaluation)
             session.flush()
             for run in runs:
@@ -411,6 +466,13 @@ class Store:
         with self.session() as session:
             query = select(ValidationJobRow.id).where(ValidationJobRow.status.in_((JobStatus.QUEUED, JobStatus.RUNNING)))
             return list(session.scalars(query))
+
+
+def _keep_environment(session: Session, environment: Environment) -> None:
+    """Add an environment's row unless it is stored already (a fingerprint's record never changes)."""
+    if session.get(EnvironmentRow, environment.fingerprint) is None:
+        session.add(EnvironmentRow(fingerprint=environment.fingerprint, record=environment.record))
+        session.flush()
 
 
 def _configure_sqlite(engine: Engine) -> None:

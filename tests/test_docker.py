@@ -63,6 +63,8 @@ def run_step_needs(command: str) -> set[str]:
         needs |= make_target_paths(target)
     if re.search(r"pip install[^&;]*\s(-e\s+)?\.(\s|$)", command):
         needs |= pip_install_paths()
+    for options in re.findall(r"pip install([^&;]*)", command):
+        needs |= set(re.findall(r"\s-[cr]\s+(\S+)", options))  # constraints and requirements files
     return needs
 
 

@@ -1,5 +1,6 @@
 """The worker's pipeline: repair, instances, solver runs with hard limits, measures, scoring."""
 
+from workers._environment import RESULT_PACKAGES, Environment, current_environment, record_differences
 from workers._evaluation import EvaluationOutcome, EvaluationSpec, evaluate_map, evaluate_map_on_node
 from workers._objectives import (
     METRICS,
@@ -21,7 +22,9 @@ from workers._solver_runs import MapJob, RunResult, RunStatus, SolverCommand, ru
 __all__ = [
     "METRICS",
     "REALIZATIONS",
+    "RESULT_PACKAGES",
     "Direction",
+    "Environment",
     "EvaluationOutcome",
     "EvaluationSpec",
     "MapJob",
@@ -36,10 +39,12 @@ __all__ = [
     "Score",
     "Shown",
     "SolverCommand",
+    "current_environment",
     "evaluate_map",
     "evaluate_map_on_node",
     "lower_priority",
     "process_cpu_seconds",
+    "record_differences",
     "rsr_value",
     "run_instance",
     "run_map_job",

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mapf import format_map, format_scen
+from workers._environment import Environment, current_environment
 from workers._objectives import MetricSpec, ObjectiveRule
 from workers._process import lower_priority
 from workers._solver_runs import MapJob, RunResult, RunStatus, SolverCommand, run_map_job
@@ -54,6 +55,7 @@ class EvaluationOutcome:
     measures: list[float] | None = None
     timings: dict[str, float] = field(default_factory=dict)
     node: str = ""
+    environment: Environment | None = None
     system_failure: bool = False
 
 
@@ -133,10 +135,11 @@ def evaluate_map(raw_map: np.ndarray, spec: EvaluationSpec, seed: int, agents: i
 
 
 def evaluate_map_on_node(raw_map: np.ndarray, spec: EvaluationSpec, seed: int, agents: int) -> EvaluationOutcome:
-    """:func:`evaluate_map` as a Ray task runs it: the outcome names the Ray node that did the work."""
+    """:func:`evaluate_map` as a Ray task runs it: the outcome names the Ray node that did the work and its environment."""
     import ray  # only a Ray worker calls this; evaluate_map itself runs anywhere
 
     lower_priority()
     outcome = evaluate_map(raw_map, spec, seed, agents)
     outcome.node = ray.get_runtime_context().get_node_id()
+    outcome.environment = current_environment(command.argv for command in spec.commands)
     return outcome

@@ -8,6 +8,7 @@ from api.schemas import (
     CellIndex,
     CellOut,
     EliteOut,
+    EnvironmentOut,
     ExperimentId,
     ExperimentOut,
     InstanceIndex,
@@ -48,6 +49,12 @@ def get_experiment(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> 
 def get_config(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> ExperimentConfig:
     """The config the experiment runs with (defaults filled in)."""
     return coordinator.config(coordinator.experiment(experiment_id))
+
+
+@router.get("/{experiment_id}/environments", response_model=list[EnvironmentOut])
+def get_environments(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> list[EnvironmentOut]:
+    """What made the results: source, library versions, solver builds and machines of the coordinator and the workers."""
+    return [EnvironmentOut(**entry) for entry in coordinator.environments(experiment_id)]
 
 
 @router.post("/{experiment_id}/cancel", response_model=ExperimentOut)
