@@ -1,9 +1,11 @@
 """The dashboard at `/`: served offline by the real app, and used in a real headless Chromium."""
 
+import json
 import os
 import re
 import shutil
 import socket
+import sqlite3
 import threading
 import time
 from pathlib import Path
@@ -61,13 +63,13 @@ def server(tmp_path_factory, ray_cluster):
         for experiment_id in ids:
             assert _wait(client, f"/experiments/{experiment_id}")["status"] == "done"
         assert _wait(client, f"/validations/{validation.json()['id']}")["status"] == "done"
-        yield url, client, ids, validation.json()["id"]
+        yield url, client, ids, validation.json()["id"], settings.data_dir / "qdmapper.db"
     uvicorn_server.should_exit = True
     thread.join(timeout=30)
 
 
 def test_the_page_and_its_files_are_served_without_external_resources(server):
-    url, client, _, _ = server
+    url, client, _, _, _ = server
     page = client.get("/")
     assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
     scripts = re.findall(r'(?:src|href)="(/static/[^"]+)"', page.text)
@@ -80,7 +82,7 @@ def test_the_page_and_its_files_are_served_without_external_resources(server):
 
 
 def test_validation_jobs_are_listed(server):
-    _, client, _, validation_id = server
+    _, client, _, validation_id, _ = server
     jobs = client.get("/dashboard/validations").json()
     job = next(job for job in jobs if job["id"] == validation_id)
     assert job["status"] == "done" and job["progress"] == 1.0
@@ -129,7 +131,7 @@ def test_clicking_a_cell_shows_its_map(server, browser, screenshots):
     from selenium.webdriver.support import expected_conditions as ready
     from selenium.webdriver.support.ui import WebDriverWait
 
-    url, client, ids, _ = server
+    url, client, ids, _, _ = server
     wait = WebDriverWait(browser, 30)
     browser.get(f"{url}/")
     rows = wait.until(ready.presence_of_all_elements_located((By.CSS_SELECTOR, "#experiments tr[data-experiment]")))
@@ -163,7 +165,30 @@ def test_clicking_a_cell_shows_its_map(server, browser, screenshots):
         "return n / (c.width * c.height);", drawn)  # fmt: skip
     obstacles = sum(line.count("@") for line in elite["map"].splitlines()[4:]) / (16 * 16)
     assert dark == pytest.approx(obstacles, abs=0.05)
+    setup = browser.find_element(By.ID, "environments")
+    worker = next(e for e in client.get(f"/experiments/{experiment_id}/environments").json() if e["role"] == "worker")
+    assert "1 worker set-up" in setup.text and f"pibt {worker['record']['programs']['pibt'][:10]}" in setup.text
+    assert "error" not in setup.get_attribute("class")
     browser.save_screenshot(str(screenshots / "dashboard-experiment.png"))
+
+
+def test_maps_from_two_worker_set_ups_are_flagged_on_the_experiment_page(server, browser):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support import expected_conditions as ready
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    url, client, ids, _, database = server
+    experiment_id = ids[1]
+    worker = next(e for e in client.get(f"/experiments/{experiment_id}/environments").json() if e["role"] == "worker")
+    rebuilt = {**worker["record"], "programs": {"pibt": "0" * 64}}
+    with sqlite3.connect(database) as db:  # one map as if a node with another pibt build had evaluated it
+        db.execute("insert into environments (fingerprint, record_json) values ('rebuilt-pibt-001', ?)", (json.dumps(rebuilt),))
+        db.execute("update evaluations set environment = 'rebuilt-pibt-001' where id = "
+                   "(select min(id) from evaluations where experiment_id = ?)", (experiment_id,))  # fmt: skip
+    browser.get(f"{url}/#/experiments/{experiment_id}")
+    setup = WebDriverWait(browser, 30).until(ready.presence_of_element_located((By.ID, "environments")))
+    assert "2 worker set-ups" in setup.text and "not all evaluated alike" in setup.text and "15 + 1 maps" in setup.text
+    assert "error" in setup.get_attribute("class")
 
 
 def test_validations_and_comparison_pages(server, browser, screenshots):
@@ -171,7 +196,7 @@ def test_validations_and_comparison_pages(server, browser, screenshots):
     from selenium.webdriver.support import expected_conditions as ready
     from selenium.webdriver.support.ui import WebDriverWait
 
-    url, _, ids, validation_id = server
+    url, _, ids, validation_id, _ = server
     wait = WebDriverWait(browser, 30)
     browser.get(f"{url}/#/validations/{validation_id}")
     wait.until(ready.text_to_be_present_in_element((By.TAG_NAME, "main"), f"Validation {validation_id}: report"))

@@ -102,6 +102,26 @@ function progressStats(view) {
     view.error ? stat("error", el("span", { class: "error" }, view.error)) : null);
 }
 
+// What made the results: the source, the first worker set-up's solver files, and a warning
+// when the maps come from more than one worker set-up (they were not evaluated alike).
+function setupNote(experimentId, environments) {
+  const workers = environments.filter((entry) => entry.role === "worker");
+  const source = environments.length ? environments[0].record.qdmapper || {} : {};
+  const made = source.git_commit
+    ? `QD-MAPPER ${source.git_commit.slice(0, 10)}${source.git_dirty ? " (modified)" : ""}`
+    : `QD-MAPPER source ${String(source.source_sha256 || "?").slice(0, 10)}`;
+  const programs = workers.length
+    ? Object.entries(workers[0].record.programs || {}).map(([name, digest]) => `${name} ${digest.slice(0, 10)}`)
+    : [];
+  const count = `${workers.length} worker set-up${workers.length === 1 ? "" : "s"}`;
+  const mixed = workers.length > 1
+    ? `: the maps were not all evaluated alike (${workers.map((entry) => entry.maps).join(" + ")} maps; another solver build, library or CPU)`
+    : "";
+  return el("p", { class: mixed ? "error" : "muted", id: "environments" },
+    `Made with ${[made, ...programs].join(", ")}; ${count}${mixed}. `,
+    el("a", { href: `/experiments/${experimentId}/environments`, target: "_blank" }, "environments"));
+}
+
 // A heatmap panel: canvas, hover tooltip and legend; onPick(cell) on click.
 function heatmapPanel(experimentId, data, selected, onPick) {
   const canvas = el("canvas", { class: "heatmap", "data-experiment": experimentId });
@@ -212,6 +232,7 @@ async function showElite(container, experimentId, cellIndex, measureNames) {
 async function showExperiment(container, experimentId, cellIndex) {
   setNav("experiments");
   const stats = el("div", { class: "panel" });
+  const setup = el("div", {});
   const heat = el("div", { class: "panel" }, el("p", { class: "muted" }, "loading archive..."));
   const elite = el("div", { class: "panel grow", id: "elite" }, el("div", { class: "empty" }, "Click a cell of the archive to see its map."));
   const historyCanvas = el("canvas", { id: "history" });
@@ -222,9 +243,10 @@ async function showExperiment(container, experimentId, cellIndex) {
     el("a", { href: `${base}/figures/growth.png`, target: "_blank" }, "NCA growth of the best elite"),
     el("a", { href: `${base}/figures/history.png`, target: "_blank" }, "QD score and coverage"),
     el("a", { href: `${base}/archive`, target: "_blank" }, "archive JSON"),
-    el("a", { href: `${base}/config`, target: "_blank" }, "config"));
+    el("a", { href: `${base}/config`, target: "_blank" }, "config"),
+    el("a", { href: `${base}/environments`, target: "_blank" }, "environments"));
   const title = el("h1", {}, `Experiment ${experimentId}`);
-  container.replaceChildren(title, stats,
+  container.replaceChildren(title, stats, setup,
     el("div", { class: "row", style: "margin-top:16px" }, heat, elite),
     el("div", { class: "row", style: "margin-top:16px" },
       el("div", { class: "panel" }, el("h2", {}, "QD score and coverage over evaluations"), historyCanvas),
@@ -244,7 +266,9 @@ async function showExperiment(container, experimentId, cellIndex) {
       stats.replaceChildren(progressStats(view));
       if (view.evaluations_done !== lastDone) {   // the archive changes only with new evaluations
         lastDone = view.evaluations_done;
-        const [data, past] = await Promise.all([getJson(`${base}/figures/cells.json`), getJson(`${base}/figures/history.json`)]);
+        const [data, past, environments] = await Promise.all([getJson(`${base}/figures/cells.json`),
+          getJson(`${base}/figures/history.json`), getJson(`${base}/environments`)]);
+        setup.replaceChildren(setupNote(experimentId, environments));
         measureNames = data.measures.map((m) => m.name);
         heat.replaceChildren(el("h2", {}, "Archive"), data.cells.length
           ? heatmapPanel(experimentId, data, selected, pick)
