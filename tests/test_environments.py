@@ -80,3 +80,14 @@ def test_the_fingerprint_follows_the_named_files_and_not_the_flags(tmp_path):
     assert current_environment([["sh", "--time-limit", "9"]]).fingerprint == plain.fingerprint
     weights.write_bytes(b"other weights")
     assert current_environment([["sh", "--weights", str(weights)]]).fingerprint != with_weights.fingerprint
+
+
+def test_a_named_folder_is_digested_by_its_files(tmp_path):
+    folder = tmp_path / "follower"
+    (folder / "checkpoint_p0").mkdir(parents=True)
+    (folder / "config.json").write_text("{}")
+    (folder / "checkpoint_p0" / "checkpoint_1.pth").write_bytes(b"weights")
+    first = current_environment([["sh", "--weights", str(folder)]]).record["programs"]["follower"]
+    assert len(first) == 64 and current_environment([["sh", "--weights", str(folder)]]).record["programs"]["follower"] == first
+    (folder / "checkpoint_p0" / "checkpoint_1.pth").write_bytes(b"retrained")
+    assert current_environment([["sh", "--weights", str(folder)]]).record["programs"]["follower"] != first

@@ -72,38 +72,62 @@ def current_environment(argvs: Iterable[Iterable[str]] = ()) -> Environment:
     argvs : iterable of iterable of str
         Command lines (program and arguments); every element that names a file, or a
         program on PATH in first place, has its SHA-256 recorded (the solver binary,
-        an adapter's reference build, a policy's weights).
+        an adapter's reference build), and so does every folder it names (a policy's
+        weights: the digest of its files' names and contents; a folder of more than
+        :data:`_FOLDER_FILES` files or :data:`_FOLDER_BYTES` bytes is recorded as too
+        large to digest rather than read).
 
     Returns
     -------
     Environment
-        The record and its fingerprint. Digests of files are cached per path, size and
+        The record and its fingerprint. Digests are cached per path, size and
         modification time, so a worker pays for them once.
     """
     programs: dict[str, str] = {}
     for argv in argvs:
         for position, word in enumerate(argv):
-            path = _named_file(word, first=position == 0)
+            path = _named_path(word, first=position == 0)
             if path is not None:
-                stat = path.stat()
-                programs[path.name] = _file_digest(str(path), stat.st_size, stat.st_mtime_ns)
+                programs[path.name] = _folder_digest(path) if path.is_dir() else _digest_of(path)
     record = dict(_process_record())
     record["programs"] = dict(sorted(programs.items()))
     return Environment.of(record)
 
 
-def _named_file(word: str, first: bool) -> Path | None:
-    """The file ``word`` names: a path to an existing file, or (in first place) a program on PATH."""
+#: Limits of a folder named by a command that is digested (larger ones are not read).
+_FOLDER_FILES = 1000
+_FOLDER_BYTES = 2 << 30
+
+
+def _named_path(word: str, first: bool) -> Path | None:
+    """The file or folder ``word`` names: an existing path, or (in first place) a program on PATH."""
     if not word or word.startswith("-"):
         return None
     if os.sep not in word:
         found = shutil.which(word) if first else None
         return Path(found) if found else None
     path = Path(word)
-    return path if path.is_file() else None
+    return path if path.is_file() or path.is_dir() else None
 
 
-@functools.lru_cache(maxsize=64)
+def _digest_of(path: Path) -> str:
+    stat = path.stat()
+    return _file_digest(str(path), stat.st_size, stat.st_mtime_ns)
+
+
+def _folder_digest(folder: Path) -> str:
+    """SHA-256 over a folder's files (relative names and contents, in name order)."""
+    files = sorted(path for path in folder.rglob("*") if path.is_file())
+    size = sum(path.stat().st_size for path in files[: _FOLDER_FILES + 1])
+    if len(files) > _FOLDER_FILES or size > _FOLDER_BYTES:
+        return f"not digested: {len(files)} files, {size} bytes"
+    digest = hashlib.sha256()
+    for path in files:
+        digest.update(f"{path.relative_to(folder).as_posix()}\0{_digest_of(path)}\0".encode())
+    return digest.hexdigest()
+
+
+@functools.lru_cache(maxsize=256)
 def _file_digest(path: str, size: int, mtime_ns: int) -> str:
     """SHA-256 of a file (the size and time are the cache key: a rebuilt file is digested again)."""
     digest = hashlib.sha256()
