@@ -116,13 +116,18 @@ def cmd_submit(args) -> int:
         if args.no_wait:
             return 0
         view = _follow(client, experiment_id)
-    return _report(view, args.url)
+        environments = client.get(f"/experiments/{experiment_id}/environments").json()
+    return _report(view, args.url, environments)
 
 
-def _report(view: dict, url: str | None) -> int:
+def _report(view: dict, url: str | None, environments: list[dict]) -> int:
+    from services import environment_lines
+
     if view["status"] != "done":
         print(f"experiment {view['id']} ended {view['status']}: {view.get('error', '')}", file=sys.stderr)
         return 1
+    for line in environment_lines(environments, "maps"):
+        print(line, flush=True)
     if view.get("results_dir"):
         folder = view["results_dir"]
         print(f"results: {folder} (heatmap.png, archive.csv, environments.json, elites/ with .map, .scen and .png)", flush=True)
@@ -149,7 +154,7 @@ def cmd_run(args) -> int:
         raise UsageError(str(problem)) from problem
     view = coordinator.progress(row)
     print(_progress_line(view), flush=True)
-    return _report(view, None)
+    return _report(view, None, coordinator.environments(row.id))
 
 
 def _algorithm_spec(text: str) -> dict:
@@ -213,13 +218,13 @@ def cmd_validate(args) -> int:
         print(f"\r{line}   " if interactive else line, end="" if interactive else "\n", file=sys.stderr, flush=True)
 
     try:
-        rows = coordinator.validate_in_process(request, progress)
+        report = coordinator.validate_in_process(request, progress)
     except ConfigProblem as problem:
         raise UsageError(str(problem)) from problem
     print(file=sys.stderr)
-    print(report_text(rows))
+    print(report_text(report.rows, report.environments))
     if args.csv:
-        Path(args.csv).write_text(report_csv(rows))
+        Path(args.csv).write_text(report_csv(report.rows))
         print(f"CSV: {args.csv}")
     return 0
 

@@ -45,15 +45,24 @@ class ExperimentOut(BaseModel):
     results_dir: str | None
 
 
-class EnvironmentOut(BaseModel):
-    """One environment that made an experiment's results (the coordinator's or the workers')."""
-
+class _EnvironmentFields(BaseModel):
     fingerprint: str = Field(description="first 16 hex digits of the record's SHA-256")
     role: str = Field(description="coordinator (the search and the NCA) or worker (repair, instances, solvers)")
-    maps: int = Field(description="evaluations stored from workers under this environment (0 for the coordinator)")
-    nodes: list[str] = Field(description="the Ray nodes that evaluated maps under it")
+    nodes: list[str] = Field(description="the Ray nodes that ran under it")
     record: dict = Field(description="qdmapper source digest and git commit, library versions, SHA-256 of the "
-                                     "solver files, Python, platform, CPU model and cores")
+                                     "files and folders the solver commands name, Python, platform and CPU model")
+
+
+class EnvironmentOut(_EnvironmentFields):
+    """One environment that made an experiment's results (the coordinator's or the workers')."""
+
+    maps: int = Field(description="evaluations stored from workers under this environment (0 for the coordinator)")
+
+
+class ValidationEnvironmentOut(_EnvironmentFields):
+    """One worker environment that made a validation's runs."""
+
+    instances: int = Field(description="map instances run under it (every algorithm on each)")
 
 
 class CellOut(BaseModel):

@@ -215,7 +215,8 @@ def main() -> None:
         coordinator = Coordinator(settings)
         load_before = os.getloadavg()[0]
         start = time.perf_counter()
-        rows = coordinator.validate_in_process(request)
+        report = coordinator.validate_in_process(request)
+        rows = report.rows
         seconds = time.perf_counter() - start
     command = "python benchmarks/validate_released.py " + " ".join(sys.argv[1:])
     algorithms = ", ".join(
@@ -251,7 +252,7 @@ def main() -> None:
     if study.mapping_note:
         body.append(study.mapping_note + "\n")
     body.append("## Per set\n\n" + set_totals(rows) + "\n")
-    body.append("## The report as `qdmapper validate` prints it\n\n```\n" + report_text(rows) + "\n```\n")
+    body.append("## The report as `qdmapper validate` prints it\n\n```\n" + report_text(rows, report.environments) + "\n```\n")
     stem = f"validation-{'fresh' if args.fresh is not None else 'stored'}-{args.study}"
     (RESULTS / f"{stem}.md").write_text("\n".join(body))
     (RESULTS / f"{stem}.csv").write_text(report_csv(rows))

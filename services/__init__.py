@@ -3,6 +3,7 @@
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmInfo, AlgorithmRegistry
 from services._cluster import ClusterError, ensure_ray
 from services._config import SQLITE_INTEGER_MAX, ExperimentConfig, StoredRecordError, load_config
+from services._environments import environment_lines
 from services._experiment_runner import ExperimentRunner, build_evaluation_spec
 from services._export import BenchmarkExporter
 from services._figures import ExperimentFigures
@@ -14,6 +15,7 @@ from services._settings import Settings
 from services._storage import JobStatus, Store
 from services._validation import (
     MapSource,
+    ValidationReport,
     ValidationRequest,
     ValidationRow,
     ValidationRunner,
@@ -50,6 +52,7 @@ __all__ = [
     "Settings",
     "Store",
     "StoredRecordError",
+    "ValidationReport",
     "ValidationRequest",
     "ValidationRow",
     "ValidationRunner",
@@ -57,6 +60,7 @@ __all__ = [
     "build_evaluation_spec",
     "clipping_summary",
     "ensure_ray",
+    "environment_lines",
     "load_config",
     "measure_maps",
     "read_map_file",

@@ -16,7 +16,7 @@ from services._memory import freeze_long_lived_objects
 from services._queue import ExperimentQueue
 from services._settings import Settings
 from services._storage import ArchiveCellRow, EvaluationRow, ExperimentRow, JobStatus, RunRow, Store, ValidationJobRow
-from services._validation import MapSource, ValidationJobs, ValidationRequest, ValidationRow, ValidationRunner
+from services._validation import MapSource, ValidationJobs, ValidationReport, ValidationRequest, ValidationRow, ValidationRunner
 from workers import ObjectiveRule, Shown
 
 
@@ -261,8 +261,8 @@ class Coordinator:
         self.check_validation(request)
         return self.validations.submit(request)
 
-    def validate_in_process(self, request: ValidationRequest, progress=None) -> list[ValidationRow]:
-        """Check and run a validation in this process; its report lines (``progress(done, total)`` as it goes)."""
+    def validate_in_process(self, request: ValidationRequest, progress=None) -> ValidationReport:
+        """Check and run a validation in this process; its report (``progress(done, total)`` as it goes)."""
         self.check_validation(request)
         maps = [self.resolve_map(source, index) for index, source in enumerate(request.maps)]
         return self.validations.validator.run(maps, request, progress)
@@ -284,6 +284,11 @@ class Coordinator:
     def validation_rows(row: ValidationJobRow) -> list[ValidationRow]:
         """The report lines of a finished validation job."""
         return [ValidationRow(**line) for line in row.report]
+
+    def validation_environments(self, row: ValidationJobRow) -> list[dict]:
+        """The worker environments of a finished validation job's runs, with their records (see ValidationReport)."""
+        records = self.store.environment_records(entry["fingerprint"] for entry in row.environments)
+        return [{**entry, "role": "worker", "record": records.get(entry["fingerprint"], {})} for entry in row.environments]
 
     # -- files ------------------------------------------------------------------------
     def export_dir(self, experiment_id: int) -> Path:

@@ -6,7 +6,7 @@ schema is versioned with alembic (``services/_migrations``): opening a store upg
 its database to the current schema.
 """
 
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict
 from datetime import UTC, datetime
@@ -190,6 +190,8 @@ class ValidationJobRow(Base):
     runs_total: Mapped[int] = mapped_column(Integer)
     runs_done: Mapped[int] = mapped_column(Integer, default=0)
     report: Mapped[list] = mapped_column("report_json", JSON, default=list)
+    #: The worker environments of its runs: {"fingerprint", "instances", "nodes"} each (records in ``environments``).
+    environments: Mapped[list] = mapped_column("environments_json", JSON, default=list, server_default="[]")
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
 
@@ -279,6 +281,18 @@ class Store:
             if row is not None and environment.fingerprint not in row.coordinator_environments:
                 row.coordinator_environments = [*row.coordinator_environments, environment.fingerprint]
 
+    def keep_environments(self, environments: Iterable[Environment]) -> None:
+        """Store the records of environments not stored yet."""
+        with self.writing() as session:
+            for environment in environments:
+                _keep_environment(session, environment)
+
+    def environment_records(self, fingerprints: Iterable[str]) -> dict[str, dict]:
+        """The stored records of the given fingerprints (absent ones are left out)."""
+        with self.session() as session:
+            rows = session.scalars(select(EnvironmentRow).where(EnvironmentRow.fingerprint.in_(set(fingerprints))))
+            return {row.fingerprint: row.record for row in rows}
+
     def environments_of(self, experiment_id: int) -> list[dict]:
         """The environments that made an experiment: the coordinator's sessions', then the workers'.
 
@@ -302,13 +316,12 @@ class Store:
                 entry["maps"] += count
                 entry["nodes"].append(node)
             roles = [(fp, "coordinator") for fp in experiment.coordinator_environments] + [(fp, "worker") for fp in sorted(workers)]
-            records = {row.fingerprint: row.record for row in session.scalars(
-                select(EnvironmentRow).where(EnvironmentRow.fingerprint.in_({fp for fp, _ in roles})))}  # fmt: skip
-            return [
-                {"fingerprint": fp, "role": role, "maps": workers.get(fp, {}).get("maps", 0) if role == "worker" else 0,
-                 "nodes": sorted(workers[fp]["nodes"]) if role == "worker" else [], "record": records.get(fp, {})}
-                for fp, role in roles
-            ]  # fmt: skip
+        records = self.environment_records(fp for fp, _ in roles)
+        return [
+            {"fingerprint": fp, "role": role, "maps": workers.get(fp, {}).get("maps", 0) if role == "worker" else 0,
+             "nodes": sorted(workers[fp]["nodes"]) if role == "worker" else [], "record": records.get(fp, {})}
+            for fp, role in roles
+        ]  # fmt: skip
 
     def add_evaluation(self, evaluation: EvaluationRow, runs: list[RunRow], environment: Environment | None = None) -> int:
         """Store a finished evaluation, its runs and its worker's environment in one transaction; return its id."""

@@ -27,9 +27,10 @@ from services._config import (
     field_error,
     read_stored,
 )
+from services._environments import environment_lines
 from services._settings import Settings
 from services._storage import JobStatus
-from workers import MapJob, RunResult, RunStatus, SolverCommand, run_map_job_on_node, runtime_value
+from workers import Environment, MapJob, NodeRuns, RunResult, RunStatus, SolverCommand, run_map_job_on_node, runtime_value
 from workers.instances import generate_even_instances, instance_from_pairs, instance_to_scen_entries
 
 _LOG = logging.getLogger("qdmapper.validation")
@@ -237,8 +238,40 @@ def report_csv(rows: list[ValidationRow]) -> str:
     return buffer.getvalue()
 
 
-def report_text(rows: list[ValidationRow]) -> str:
-    """A validation report as an aligned text table."""
+@dataclass
+class ValidationReport:
+    """A validation's report lines and the worker environments its runs were made in.
+
+    ``environments`` has one entry per distinct environment: ``fingerprint``,
+    ``instances`` (map instances run under it, every algorithm on each), ``nodes`` and
+    ``record``; instances whose task Ray lost are in none.
+    """
+
+    rows: list[ValidationRow]
+    environments: list[dict]
+
+
+class EnvironmentTally:
+    """The distinct worker environments of a validation's tasks, with the instances and nodes of each."""
+
+    def __init__(self) -> None:
+        self._seen: dict[str, tuple[Environment, int, set[str]]] = {}
+
+    def add(self, outcome: NodeRuns) -> None:
+        """Count one finished task."""
+        environment, count, nodes = self._seen.get(outcome.environment.fingerprint, (outcome.environment, 0, set()))
+        self._seen[environment.fingerprint] = (environment, count + 1, nodes | {outcome.node})
+
+    def entries(self) -> list[dict]:
+        """One entry per environment, in fingerprint order (see :class:`ValidationReport`)."""
+        return [
+            {"fingerprint": fp, "role": "worker", "instances": count, "nodes": sorted(nodes), "record": env.record}
+            for fp, (env, count, nodes) in sorted(self._seen.items())
+        ]  # fmt: skip
+
+
+def report_text(rows: list[ValidationRow], environments: list[dict] = ()) -> str:
+    """A validation report as an aligned text table, then the worker environments that made it (if given)."""
     counts = (("solved", "solved_runs"), ("timeout", "timeout_runs"), ("no_sol", "no_solution_runs"),
               ("M", "makespan_limit_runs"))  # fmt: skip
     header = (
@@ -252,6 +285,8 @@ def report_text(rows: list[ValidationRow]) -> str:
             f"{r.map[:28]:<28} {r.algorithm:<10} {r.instances:>5} {100 * r.solved_fraction:>6.1f}% "
             f"{100 * r.mean_success_rate:>7.1f}% {r.mean_runtime:>9.3f} {shown} {r.failed_runs:>6}"
         )
+    if environments:
+        lines += ["", *environment_lines(environments, "instances")]
     return "\n".join(lines)
 
 
@@ -275,7 +310,7 @@ class ValidationRunner:
 
     def run(self, maps: list[tuple[str, np.ndarray]], request: ValidationRequest,
             progress: Callable[[int, int], None] | None = None,
-            should_stop: Callable[[], bool] = lambda: False) -> list[ValidationRow] | None:  # fmt: skip
+            should_stop: Callable[[], bool] = lambda: False) -> ValidationReport | None:  # fmt: skip
         """Validate named maps (those of ``request.maps``, in order); ``progress(done, total)`` is called as runs finish.
 
         Returns None, the tasks under way cancelled, once ``should_stop()`` is true.
@@ -291,6 +326,7 @@ class ValidationRunner:
                 job = MapJob(map_text, (scen,), agents[number], request.seed + number, commands)
                 pending[_run_remote.remote(job)] = (map_index, number, agents[number])
         total, done = len(pending) * len(commands), 0
+        tally = EnvironmentTally()
         while pending:
             if should_stop():
                 for ref in pending:
@@ -299,7 +335,7 @@ class ValidationRunner:
             ready, _ = ray.wait(list(pending), num_returns=min(len(pending), 16), timeout=1.0)
             for ref in ready:
                 map_index, number, agents = pending.pop(ref)
-                results[(map_index, number)] = _task_runs(ref, commands, agents)
+                results[(map_index, number)] = _task_runs(ref, commands, agents, tally)
                 done += len(commands)
             progress(done, total)
         rows = []
@@ -309,7 +345,7 @@ class ValidationRunner:
             for command in commands:
                 own = [run for run in runs if run.algorithm == command.algorithm]
                 rows.append(ValidationRow.from_runs(name, command, own))
-        return rows
+        return ValidationReport(rows, tally.entries())
 
     @staticmethod
     def _scens(source: MapSource, name: str, obstacles: np.ndarray, request: ValidationRequest, map_index: int) -> list[str]:
@@ -320,16 +356,18 @@ class ValidationRunner:
         return [format_scen(instance_to_scen_entries(instance, f"{name}.map", obstacles)) for instance in instances]
 
 
-def _task_runs(ref, commands: tuple[SolverCommand, ...], agents: int) -> list[RunResult]:
-    """The runs of one finished validation task; failed runs with the reason if Ray lost it."""
+def _task_runs(ref, commands: tuple[SolverCommand, ...], agents: int, tally: EnvironmentTally) -> list[RunResult]:
+    """The runs of one finished validation task (its environment counted); failed runs with the reason if Ray lost it."""
     try:
-        return ray.get(ref)
+        outcome = ray.get(ref)
     except Exception as error:  # noqa: BLE001 - whatever Ray raised, the instance was not run
         reason = f"lost task: {type(error).__name__}: {error}"[:2000]
         return [
             RunResult.failed(command.algorithm, 0, agents, reason, system=True)
             for command in commands
         ]  # fmt: skip
+    tally.add(outcome)
+    return outcome.runs
 
 
 def read_map_file(path: Path) -> tuple[str, np.ndarray]:
@@ -449,11 +487,14 @@ class ValidationJobs:
             return
         try:
             maps = [self._resolve_map(source, index) for index, source in enumerate(request.maps)]
-            rows = self.validator.run(maps, request, lambda done, total: self.store.update_validation(job_id, runs_done=done),
-                                      should_stop=lambda: job_id in self._cancelled)  # fmt: skip
+            report = self.validator.run(maps, request, lambda done, total: self.store.update_validation(job_id, runs_done=done),
+                                        should_stop=lambda: job_id in self._cancelled)  # fmt: skip
+            if report is not None:
+                self.store.keep_environments(Environment.of(entry["record"]) for entry in report.environments)
         except Exception as error:  # noqa: BLE001 - recorded on the job, the service lives on
             _LOG.exception("validation %d failed", job_id)
             self._set_status(job_id, JobStatus.FAILED, error=f"{type(error).__name__}: {error}")
             return
-        if rows is not None:
-            self._set_status(job_id, JobStatus.DONE, report=[asdict(r) for r in rows])
+        if report is not None:
+            used = [{key: entry[key] for key in ("fingerprint", "instances", "nodes")} for entry in report.environments]
+            self._set_status(job_id, JobStatus.DONE, report=[asdict(r) for r in report.rows], environments=used)

@@ -351,6 +351,7 @@ def test_an_experiment_runs_on_both_nodes_and_survives_losing_one(cluster, tmp_p
         view = server.wait(experiment_id, lambda v: v["status"] not in ("queued", "running"), 180)
         assert view["status"] == "done", view
         cells = server.client.get(f"/experiments/{experiment_id}/archive").json()
+        environments = server.client.get(f"/experiments/{experiment_id}/environments").json()
     finally:
         server.stop()
 
@@ -360,3 +361,6 @@ def test_an_experiment_runs_on_both_nodes_and_survives_losing_one(cluster, tmp_p
     assert {e.node for e in evaluations} == {head, worker}
     assert not [e.failure_reason for e in evaluations if "worker error" in (e.failure_reason or "")]
     assert cells and {cell["node"] for cell in cells} <= {head, worker}
+    # Both nodes run the same checkout and build: one worker set-up, its maps from both nodes.
+    (setup,) = [entry for entry in environments if entry["role"] == "worker"]
+    assert setup["nodes"] == sorted({head, worker}) and setup["maps"] == 48

@@ -35,7 +35,7 @@ def test_a_finished_experiment_names_its_source_libraries_solver_build_and_machi
     for entry in entries:
         record = entry["record"]
         assert record["packages"] == {name: importlib.metadata.version(name) for name in RESULT_PACKAGES}
-        assert record["cores"] >= 1 and record["cpu"] and record["python"]
+        assert record["cpu"] and record["python"] and "cores" not in record
     source = coordinator["record"]["qdmapper"]
     assert worker["record"]["qdmapper"] == source and len(source["source_sha256"]) == 64
     if (REPO / ".git").exists() and shutil.which("git"):

@@ -67,15 +67,16 @@ def _run_cli(config_path, data_dir, cpus):
     done = subprocess.run([sys.executable, "-m", "api.cli", "run", str(config_path), "--data-dir", str(data_dir)],
                           cwd=REPO, env=env, capture_output=True, text=True, timeout=600)  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
-    return data_dir / "qdmapper.db"
+    (setup,) = [line for line in done.stdout.splitlines() if line.startswith("set-up ")]  # one worker set-up
+    return data_dir / "qdmapper.db", setup
 
 
 def test_one_worker_and_two_workers_give_the_same_archive(tmp_path):
     solver_binary("pibt")
     config = tmp_path / "config.yaml"
     config.write_text(yaml.safe_dump(tiny_config(name="reproducible", evaluations=40)))
-    one = _run_cli(config, tmp_path / "one", cpus=1)
-    two = _run_cli(config, tmp_path / "two", cpus=2)
+    (one, one_setup), (two, two_setup) = _run_cli(config, tmp_path / "one", cpus=1), _run_cli(config, tmp_path / "two", cpus=2)
+    assert one_setup == two_setup and " (40 maps on 1 node(s)): QD-MAPPER " in one_setup  # the same set-up printed
     assert len(_evaluations(one)) == 40
     assert _evaluations(one) == _evaluations(two)
     assert _archive(one) and _archive(one) == _archive(two)
@@ -237,8 +238,10 @@ def test_a_lost_task_in_a_validation_is_a_failed_run(tmp_path, ray_cluster):
         "maps": [{"map": "type octile\nheight 8\nwidth 8\nmap\n" + "........\n" * 8}],
         "algorithms": [{"name": "wrapped", "time_limit": 5}], "instances": 1, "agents": 4,
     })  # fmt: skip
-    (line,) = coordinator.validate_in_process(request, progress=lambda done, total: None)
+    report = coordinator.validate_in_process(request, progress=lambda done, total: None)
+    (line,) = report.rows
     assert line.failed_runs == 1 and line.solved_fraction == 0.0
+    assert report.environments == []  # the lost task's worker never reported one
 
 
 class _OneCpuLarger(ClusterLoad):

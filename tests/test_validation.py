@@ -1,5 +1,6 @@
 """Validation runs (Table 3 of the paper) over HTTP and on the command line, on fresh or given instances."""
 
+import hashlib
 import json
 import os
 import subprocess
@@ -86,6 +87,18 @@ def test_validation_job_reports_per_map_and_algorithm(client):
     csv = client.get(view["csv_url"]).text.splitlines()
     assert csv[0].startswith("map,algorithm,instances,solved_fraction") and len(csv) == 3
     assert "corridor" in client.get(f"{url}/report.txt").text
+
+
+def test_a_validation_names_the_worker_set_up_of_its_runs(client):
+    view = _finished(client, _request())
+    (entry,) = client.get(f"/validations/{view['id']}/environments").json()
+    pibt = hashlib.sha256(solver_binary("pibt").read_bytes()).hexdigest()
+    assert entry["role"] == "worker" and entry["instances"] == 12 and len(entry["nodes"]) == 1
+    assert entry["record"]["programs"] == {"pibt": pibt} and entry["record"]["packages"]["numpy"] == np.__version__
+    last = client.get(f"/validations/{view['id']}/report.txt").text.splitlines()[-1]
+    assert last.startswith(f"set-up {entry['fingerprint']} (12 instances on 1 node(s)): QD-MAPPER ")
+    assert f"pibt {pibt[:10]}" in last
+    assert client.get("/validations/999/environments").status_code == 404
 
 
 def test_given_scens_run_instead_of_fresh_instances_and_statuses_are_counted(client):
@@ -259,4 +272,5 @@ def test_cli_validates_released_maps(tmp_path):
     )  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
     assert "PIBT/" in done.stdout and "agent SR" in done.stdout
+    assert "set-up " in done.stdout and " (4 instances on 1 node(s)): QD-MAPPER " in done.stdout
     assert len(csv.read_text().splitlines()) == 3

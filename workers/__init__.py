@@ -17,7 +17,16 @@ from workers._objectives import (
     work_value,
 )
 from workers._process import WORKER_NICENESS, ProcessOutcome, lower_priority, process_cpu_seconds, run_process
-from workers._solver_runs import MapJob, RunResult, RunStatus, SolverCommand, run_instance, run_map_job, run_map_job_on_node
+from workers._solver_runs import (
+    MapJob,
+    NodeRuns,
+    RunResult,
+    RunStatus,
+    SolverCommand,
+    run_instance,
+    run_map_job,
+    run_map_job_on_node,
+)
 
 __all__ = [
     "METRICS",
@@ -28,6 +37,7 @@ __all__ = [
     "EvaluationOutcome",
     "EvaluationSpec",
     "MapJob",
+    "NodeRuns",
     "WORKER_NICENESS",
     "Metric",
     "MetricSpec",

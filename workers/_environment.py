@@ -33,8 +33,9 @@ class Environment:
         ``qdmapper`` (source digest, git commit where the source is a checkout),
         ``packages`` (version of each of :data:`RESULT_PACKAGES`), ``programs`` (the
         SHA-256 of every file a solver command names, by file name), ``python``,
-        ``platform``, ``cpu`` (model) and ``cores``: nothing that differs between two
-        hosts set up alike, so that equal fingerprints mean equal set-ups.
+        ``platform`` and ``cpu`` (the model, which the runtimes depend on; not the core
+        count, which they do not): nothing that differs between two hosts set up alike,
+        so that equal fingerprints mean equal set-ups.
     fingerprint : str
         The first 16 hex digits of the SHA-256 of ``record`` as canonical JSON.
     """
@@ -152,7 +153,6 @@ def _process_record() -> tuple[tuple[str, object], ...]:
         ("python", platform.python_version()),
         ("platform", f"{platform.system()} {platform.machine()}"),
         ("cpu", _cpu_model()),
-        ("cores", os.cpu_count()),
     )
 
 

@@ -9,6 +9,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from mapf import SolverResult, SolverStatus, parse_map, parse_scen, validate_positions
+from workers._environment import Environment, current_environment
 from workers._process import ProcessOutcome, lower_priority, run_process
 
 PATH_FORMATS = ("xy", "moves")
@@ -367,7 +368,20 @@ def run_map_job(job: MapJob) -> list[RunResult]:
     return [runs[key] for key in sorted(runs)]
 
 
-def run_map_job_on_node(job: MapJob) -> list[RunResult]:
+@dataclass(frozen=True)
+class NodeRuns:
+    """The runs of one map job as a Ray task returns them, with the node and the environment that made them."""
+
+    runs: list[RunResult]
+    node: str
+    environment: Environment
+
+
+def run_map_job_on_node(job: MapJob) -> NodeRuns:
     """:func:`run_map_job` as a Ray task runs it: at the worker's lowered priority (see ``lower_priority``)."""
+    import ray  # only a Ray worker calls this; run_map_job itself runs anywhere
+
     lower_priority()
-    return run_map_job(job)
+    runs = run_map_job(job)
+    node = ray.get_runtime_context().get_node_id()
+    return NodeRuns(runs, node, current_environment(command.argv for command in job.commands))

@@ -3,7 +3,7 @@
 from fastapi import APIRouter, Response, status
 
 from api._dependencies import CoordinatorDep
-from api.schemas import SubmitResponse, ValidationId, ValidationOut
+from api.schemas import SubmitResponse, ValidationEnvironmentOut, ValidationId, ValidationOut
 from services import Coordinator, ValidationRequest, report_csv, report_text
 
 router = APIRouter(prefix="/validations", tags=["validations"])
@@ -40,8 +40,16 @@ def report_as_csv(job_id: ValidationId, coordinator: CoordinatorDep) -> Response
 
 @router.get("/{job_id}/report.txt", response_class=Response, responses={200: {"content": {"text/plain": {}}}})
 def report_as_text(job_id: ValidationId, coordinator: CoordinatorDep) -> Response:
-    """The report as an aligned text table."""
-    return Response(report_text(coordinator.validation_rows(coordinator.validation(job_id))), media_type="text/plain")
+    """The report as an aligned text table, then the worker set-ups that made it."""
+    row = coordinator.validation(job_id)
+    text = report_text(coordinator.validation_rows(row), coordinator.validation_environments(row))
+    return Response(text, media_type="text/plain")
+
+
+@router.get("/{job_id}/environments", response_model=list[ValidationEnvironmentOut])
+def get_environments(job_id: ValidationId, coordinator: CoordinatorDep) -> list[ValidationEnvironmentOut]:
+    """What made the runs: source, library versions, solver builds and machines of the workers."""
+    return [ValidationEnvironmentOut(**entry) for entry in coordinator.validation_environments(coordinator.validation(job_id))]
 
 
 @router.post("/{job_id}/cancel", response_model=ValidationOut)
