@@ -165,7 +165,7 @@ def test_clicking_a_cell_shows_its_map(server, browser, screenshots):
         "return n / (c.width * c.height);", drawn)  # fmt: skip
     obstacles = sum(line.count("@") for line in elite["map"].splitlines()[4:]) / (16 * 16)
     assert dark == pytest.approx(obstacles, abs=0.05)
-    setup = browser.find_element(By.ID, "environments")
+    setup = browser.find_element(By.CSS_SELECTOR, "#environments p.setup")
     worker = next(e for e in client.get(f"/experiments/{experiment_id}/environments").json() if e["role"] == "worker")
     assert "1 worker set-up" in setup.text and f"pibt {worker['record']['programs']['pibt'][:10]}" in setup.text
     assert "error" not in setup.get_attribute("class")
@@ -186,8 +186,12 @@ def test_maps_from_two_worker_set_ups_are_flagged_on_the_experiment_page(server,
         db.execute("update evaluations set environment = 'rebuilt-pibt-001' where id = "
                    "(select min(id) from evaluations where experiment_id = ?)", (experiment_id,))  # fmt: skip
     browser.get(f"{url}/#/experiments/{experiment_id}")
-    setup = WebDriverWait(browser, 30).until(ready.presence_of_element_located((By.ID, "environments")))
-    assert "2 worker set-ups" in setup.text and "not all evaluated alike" in setup.text and "15 + 1 maps" in setup.text
+    # The page before (another experiment's) has a note too: wait for this experiment's.
+    WebDriverWait(browser, 30).until(ready.text_to_be_present_in_element((By.CSS_SELECTOR, "h1"), f"Experiment {experiment_id}:"))
+    selector = (By.CSS_SELECTOR, "#environments p.setup")
+    WebDriverWait(browser, 30).until(ready.text_to_be_present_in_element(selector, "worker set-up"))
+    setup = browser.find_element(*selector)
+    assert "2 worker set-ups" in setup.text and "not all made alike" in setup.text and "15 + 1 maps" in setup.text
     assert "error" in setup.get_attribute("class")
 
 
@@ -201,9 +205,13 @@ def test_validations_and_comparison_pages(server, browser, screenshots):
     browser.get(f"{url}/#/validations/{validation_id}")
     wait.until(ready.text_to_be_present_in_element((By.TAG_NAME, "main"), f"Validation {validation_id}: report"))
     assert "bar" in browser.find_element(By.TAG_NAME, "main").text
+    setup = wait.until(ready.presence_of_element_located((By.CSS_SELECTOR, "main p.setup")))
+    assert "1 worker set-up" in setup.text and "pibt " in setup.text
     browser.save_screenshot(str(screenshots / "dashboard-validations.png"))
     browser.get(f"{url}/#/compare/{ids[0]}/{ids[1]}")
     canvases = wait.until(lambda driver: driver.find_elements(By.CSS_SELECTOR, "canvas.heatmap") if len(
         driver.find_elements(By.CSS_SELECTOR, "canvas.heatmap")) == 2 else False)  # fmt: skip
     assert {int(c.get_attribute("data-experiment")) for c in canvases} == set(ids)
+    # Each side says what made it: a comparison across set-ups is visible as such.
+    assert len(browser.find_elements(By.CSS_SELECTOR, "[data-compare] p.setup")) == 2
     browser.save_screenshot(str(screenshots / "dashboard-compare.png"))

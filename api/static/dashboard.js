@@ -102,9 +102,10 @@ function progressStats(view) {
     view.error ? stat("error", el("span", { class: "error" }, view.error)) : null);
 }
 
-// What made the results: the source, the first worker set-up's solver files, and a warning
-// when the maps come from more than one worker set-up (they were not evaluated alike).
-function setupNote(experimentId, environments) {
+// What made the results (`url`: its environments): the source, the first worker set-up's
+// solver files, and a warning when the runs come from more than one worker set-up (they
+// were not made alike); `unit` is what each set-up counts ("maps", "instances").
+function setupNote(url, environments, unit) {
   const workers = environments.filter((entry) => entry.role === "worker");
   const source = environments.length ? environments[0].record.qdmapper || {} : {};
   const made = source.git_commit
@@ -113,13 +114,14 @@ function setupNote(experimentId, environments) {
   const programs = workers.length
     ? Object.entries(workers[0].record.programs || {}).map(([name, digest]) => `${name} ${digest.slice(0, 10)}`)
     : [];
+  const cpu = workers.length ? [workers[0].record.cpu] : [];
   const count = `${workers.length} worker set-up${workers.length === 1 ? "" : "s"}`;
   const mixed = workers.length > 1
-    ? `: the maps were not all evaluated alike (${workers.map((entry) => entry.maps).join(" + ")} maps; another solver build, library or CPU)`
+    ? `: not all made alike (${workers.map((entry) => entry[unit]).join(" + ")} ${unit}; another solver build, library or CPU)`
     : "";
-  return el("p", { class: mixed ? "error" : "muted", id: "environments" },
-    `Made with ${[made, ...programs].join(", ")}; ${count}${mixed}. `,
-    el("a", { href: `/experiments/${experimentId}/environments`, target: "_blank" }, "environments"));
+  return el("p", { class: mixed ? "error setup" : "muted setup" },
+    `Made with ${[made, ...programs, ...cpu].join(", ")}; ${count}${mixed}. `,
+    el("a", { href: url, target: "_blank" }, "environments"));
 }
 
 // A heatmap panel: canvas, hover tooltip and legend; onPick(cell) on click.
@@ -232,7 +234,7 @@ async function showElite(container, experimentId, cellIndex, measureNames) {
 async function showExperiment(container, experimentId, cellIndex) {
   setNav("experiments");
   const stats = el("div", { class: "panel" });
-  const setup = el("div", {});
+  const setup = el("div", { id: "environments" });
   const heat = el("div", { class: "panel" }, el("p", { class: "muted" }, "loading archive..."));
   const elite = el("div", { class: "panel grow", id: "elite" }, el("div", { class: "empty" }, "Click a cell of the archive to see its map."));
   const historyCanvas = el("canvas", { id: "history" });
@@ -268,7 +270,7 @@ async function showExperiment(container, experimentId, cellIndex) {
         lastDone = view.evaluations_done;
         const [data, past, environments] = await Promise.all([getJson(`${base}/figures/cells.json`),
           getJson(`${base}/figures/history.json`), getJson(`${base}/environments`)]);
-        setup.replaceChildren(setupNote(experimentId, environments));
+        setup.replaceChildren(setupNote(`${base}/environments`, environments, "maps"));
         measureNames = data.measures.map((m) => m.name);
         heat.replaceChildren(el("h2", {}, "Archive"), data.cells.length
           ? heatmapPanel(experimentId, data, selected, pick)
@@ -303,6 +305,7 @@ async function showValidations(container, jobId) {
       const selected = jobId ?? (jobs[0] && jobs[0].id);
       if (selected !== undefined) {
         const job = await getJson(`/validations/${selected}`);
+        const environments = job.status === "done" ? await getJson(`/validations/${job.id}/environments`) : [];
         report.replaceChildren(
           el("h2", {}, `Validation ${job.id}: report`),
           el("p", {}, badge(job.status), ` ${job.runs_done} / ${job.runs_total} runs `,
@@ -310,7 +313,8 @@ async function showValidations(container, jobId) {
           job.error ? el("p", { class: "error" }, job.error) : null,
           job.report.length ? table(Object.keys(job.report[0]), job.report.map((line) =>
             el("tr", {}, Object.values(line).map((v) => el("td", { class: typeof v === "number" ? "num" : "" }, describe(v))))))
-            : el("p", { class: "muted" }, "The report appears when the job is done."));
+            : el("p", { class: "muted" }, "The report appears when the job is done."),
+          environments.length ? setupNote(`/validations/${job.id}/environments`, environments, "instances") : null);
       }
       if (jobs.some((job) => ["queued", "running"].includes(job.status)) && container.contains(list)) schedule(refresh);
     } catch (error) { showError(list, error); }
@@ -337,10 +341,11 @@ async function showCompare(container, first, second) {
   await Promise.all([first, second].map(async (id, side) => {
     if (id === undefined) { columns[side].replaceChildren(el("div", { class: "empty" }, "No experiment.")); return; }
     try {
-      const [view, data] = await Promise.all([getJson(`/experiments/${id}`), getJson(`/experiments/${id}/figures/cells.json`)]);
+      const [view, data, environments] = await Promise.all([getJson(`/experiments/${id}`),
+        getJson(`/experiments/${id}/figures/cells.json`), getJson(`/experiments/${id}/environments`)]);
       const elite = el("div", {});
       columns[side].replaceChildren(el("h2", {}, el("a", { href: `#/experiments/${id}` }, `${view.id}: ${view.name}`)),
-        progressStats(view), heatmapPanel(id, data, undefined, (cell) => showElite(elite, id, cell.index, data.measures.map((m) => m.name))),
+        progressStats(view), setupNote(`/experiments/${id}/environments`, environments, "maps"), heatmapPanel(id, data, undefined, (cell) => showElite(elite, id, cell.index, data.measures.map((m) => m.name))),
         elite);
     } catch (error) { showError(columns[side], error); }
   }));
