@@ -1,9 +1,11 @@
 """Environment records as text: what made a result, one line per worker set-up, for reports and the command line."""
 
+from collections.abc import Sequence
+
 from workers import record_differences
 
 
-def environment_lines(entries: list[dict], unit: str) -> list[str]:
+def environment_lines(entries: Sequence[dict], unit: str) -> list[str]:
     """One line per worker environment, then a warning when there is more than one.
 
     Parameters

@@ -5,6 +5,7 @@ import io
 import json
 import logging
 import threading
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Annotated, Callable
@@ -270,7 +271,7 @@ class EnvironmentTally:
         ]  # fmt: skip
 
 
-def report_text(rows: list[ValidationRow], environments: list[dict] = ()) -> str:
+def report_text(rows: list[ValidationRow], environments: Sequence[dict] = ()) -> str:
     """A validation report as an aligned text table, then the worker environments that made it (if given)."""
     counts = (("solved", "solved_runs"), ("timeout", "timeout_runs"), ("no_sol", "no_solution_runs"),
               ("M", "makespan_limit_runs"))  # fmt: skip
