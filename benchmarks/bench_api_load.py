@@ -20,7 +20,7 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-from benchmarks._machine import cpu_model  # noqa: E402
+from workers import cpu_model  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "api_load.md"
 TARGET_P99_MS = 200.0

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from benchmarks._machine import cpu_model  # noqa: E402
 from services import ExperimentConfig, MapSearch  # noqa: E402
+from workers import cpu_model  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "es.md"
 ITERATIONS = 12

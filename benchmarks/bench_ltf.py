@@ -37,9 +37,9 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(REPO), str(REPO / "solvers")]
 
 import ltf  # noqa: E402
-from benchmarks._machine import cpu_model  # noqa: E402
 from ltf import FollowerConfig, FollowerSolver, GuidePlanner, ObservationBuilder, SoftCollisionRule  # noqa: E402
 from mapf import SolverResult, read_map, read_scen, validate_paths  # noqa: E402
+from workers import cpu_model  # noqa: E402
 
 DEFAULT_DATA = REPO.parent / "shared" / "data"
 DEFAULT_OUTPUT = REPO / "benchmarks" / "results" / "ltf.md"

@@ -21,9 +21,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from _machine import cpu_model  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
-
 from mapf import read_map, read_scen, validate_paths  # noqa: E402
+from workers import cpu_model  # noqa: E402
 
 DEFAULT_BINARY = REPO / "solvers" / "build" / "bin" / "pbs"
 DEFAULT_DATA = REPO.parent / "shared" / "data"

@@ -13,7 +13,7 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from _machine import cpu_model  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
+from workers import cpu_model  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_BINARY = REPO / "solvers" / "build" / "bin" / "pibt"

@@ -21,8 +21,8 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-from benchmarks._machine import cpu_model  # noqa: E402
 from services import JobStatus, Store  # noqa: E402
+from workers import cpu_model  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "quick.md"
 STAGES = ("repair", "instances", "solve", "measures")

@@ -49,9 +49,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
-from _machine import cpu_model  # noqa: E402
-
 from services.generator import NCAGenerator, seed_map  # noqa: E402
+from workers import cpu_model  # noqa: E402
 from workers.repair import repair_map  # noqa: E402
 from workers.repair._greedy import greedy_choice  # noqa: E402
 from workers.repair._problem import ContractedGraph, count_bounds, realize  # noqa: E402

@@ -28,12 +28,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from benchmarks._machine import cpu_model  # noqa: E402
 from services import BUILTIN_ALGORITHMS, AlgorithmRegistry, Coordinator, ExperimentConfig, Settings, build_evaluation_spec, load_config  # noqa: E402
 from services._cluster import DriverFlags  # noqa: E402
 from services._reaper import descendants, reap, start_ticks  # noqa: E402
 from services.generator import NCAGenerator, seed_map  # noqa: E402
-from workers import evaluate_map  # noqa: E402
+from workers import cpu_model, evaluate_map  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "scaling.md"
 STAGES = ("repair", "instances", "solve", "measures")

@@ -31,7 +31,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
-from _machine import cpu_model  # noqa: E402
+from workers import cpu_model  # noqa: E402
 
 RESULTS = REPO / "benchmarks" / "results" / "solve_stage.md"
 

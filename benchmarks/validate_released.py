@@ -12,7 +12,6 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-from benchmarks._machine import cpu_model  # noqa: E402
 from mapf import format_map  # noqa: E402
 from services import (  # noqa: E402
     Coordinator,
@@ -24,6 +23,7 @@ from services import (  # noqa: E402
     report_csv,
     report_text,
 )
+from workers import cpu_model  # noqa: E402
 
 RELEASED = REPO.parent / "shared" / "data" / "qdmapper-released"
 FOLLOWER_LITE = REPO.parent / "shared" / "data" / "ltf" / "follower-lite"

@@ -1,6 +1,6 @@
 """The worker's pipeline: repair, instances, solver runs with hard limits, measures, scoring."""
 
-from workers._environment import RESULT_PACKAGES, Environment, current_environment, record_differences
+from workers._environment import RESULT_PACKAGES, Environment, cpu_model, current_environment, record_differences
 from workers._evaluation import EvaluationOutcome, EvaluationSpec, evaluate_map, evaluate_map_on_node
 from workers._objectives import (
     METRICS,
@@ -49,6 +49,7 @@ __all__ = [
     "Score",
     "Shown",
     "SolverCommand",
+    "cpu_model",
     "current_environment",
     "evaluate_map",
     "evaluate_map_on_node",

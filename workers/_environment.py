@@ -152,7 +152,7 @@ def _process_record() -> tuple[tuple[str, object], ...]:
         ("packages", packages),
         ("python", platform.python_version()),
         ("platform", f"{platform.system()} {platform.machine()}"),
-        ("cpu", _cpu_model()),
+        ("cpu", cpu_model()),
     )
 
 
@@ -191,7 +191,7 @@ def _git_state(directory: Path) -> dict:
     return {"git_commit": commit.stdout.strip(), "git_dirty": bool(status.stdout.strip())}
 
 
-def _cpu_model() -> str:
+def cpu_model() -> str:
     """The CPU's model name (Linux: /proc/cpuinfo), else what the platform module says."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
