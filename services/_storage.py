@@ -1,4 +1,4 @@
-"""Storage (SQLAlchemy 2; SQLite by default): experiments, evaluations, solver runs, archive cells.
+"""Storage (SQLAlchemy 2; SQLite by default): experiments, evaluations, solver runs, archive cells, validations, environments.
 
 JSON-valued columns are SQLAlchemy ``JSON`` columns, so rows come back decoded; the
 column names keep their ``_json`` suffix, which is what older databases hold. The
