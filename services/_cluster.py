@@ -17,7 +17,10 @@ uvicorn ending on the SIGTERM it received).
 """
 
 import atexit
+import ipaddress
 import logging
+import os
+import socket
 import subprocess
 import sys
 import threading
@@ -63,7 +66,15 @@ class DriverFlags:
     def __init__(self, loopback: bool) -> None:
         self.loopback = loopback
 
+    #: The module constants of Ray 2.61 this sets (ray is not pinned outside constraints.txt).
+    NAMES = ("ENABLE_RAY_CLUSTER", "RAY_DISABLE_FAILURE_SIGNAL_HANDLER", "PROCESS_TYPE_RAYLET")
+
     def __enter__(self) -> "DriverFlags":
+        missing = [name for name in self.NAMES if not hasattr(ray_constants, name)]
+        if missing:
+            raise ClusterError(f"ray {ray.__version__} lacks {', '.join(missing)} (ray._private.ray_constants), which "
+                               "QD-MAPPER sets to keep a local Ray on loopback; install the tested ray "
+                               "(pip install -c constraints.txt -e ., as `make install` does)")  # fmt: skip
         self._previous = (ray_constants.ENABLE_RAY_CLUSTER, ray_constants.RAY_DISABLE_FAILURE_SIGNAL_HANDLER)
         if self.loopback:
             ray_constants.ENABLE_RAY_CLUSTER = False
@@ -231,10 +242,56 @@ def start_local_ray(num_cpus: int) -> LocalRay:
         )
     local = LocalRay()
     local.adopt()
+    exposed = [address for address in listening_addresses({os.getpid(), *local.pids}) if not _on_loopback(address)]
+    if exposed:
+        # Security first: a Ray that ignored the single-machine mode serves every interface.
+        local.stop()
+        raise ClusterError(f"the local Ray listened beyond loopback ({', '.join(sorted(exposed))}): ray "
+                           f"{ray.__version__} does not keep the single-machine mode QD-MAPPER relies on; install the "
+                           "tested ray (constraints.txt), or start Ray yourself behind a firewall and set "
+                           "QDMAPPER_RAY_ADDRESS")  # fmt: skip
     # SIGTERM ends the process through atexit too: in the main thread ray.init sets a
     # handler that exits; the server's uvicorn exits normally on it (see DriverFlags).
     atexit.register(local.stop)  # runs before Ray's own atexit shutdown (registered at import)
     return local
+
+
+def listening_addresses(pids: set[int]) -> list[str]:
+    """Local addresses ("ip:port") of the TCP sockets these processes listen on (Linux /proc)."""
+    inodes = set()
+    for pid in pids:
+        try:
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                target = os.readlink(f"/proc/{pid}/fd/{fd}")
+                if target.startswith("socket:["):
+                    inodes.add(target[8:-1])
+        except OSError:
+            continue  # gone, or not ours to read
+    found = []
+    for table, family in (("tcp", socket.AF_INET), ("tcp6", socket.AF_INET6)):
+        try:
+            rows = Path(f"/proc/net/{table}").read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for row in rows:
+            fields = row.split()
+            if fields[3] == "0A" and fields[9] in inodes:  # 0A: LISTEN
+                address, port = fields[1].split(":")
+                found.append(f"{_decode_address(address, family)}:{int(port, 16)}")
+    return found
+
+
+def _decode_address(hex_address: str, family: int) -> str:
+    """An address of /proc/net/tcp{,6} as text (an IPv4-mapped IPv6 address as its IPv4)."""
+    raw = bytes.fromhex(hex_address)
+    words = b"".join(raw[i : i + 4][::-1] for i in range(0, len(raw), 4))  # each 32-bit word in host order
+    if family == socket.AF_INET6 and words[:12] == b"\0" * 10 + b"\xff\xff":
+        return socket.inet_ntop(socket.AF_INET, words[12:])
+    return socket.inet_ntop(family, words)
+
+
+def _on_loopback(address: str) -> bool:
+    return ipaddress.ip_address(address.rsplit(":", 1)[0]).is_loopback
 
 
 def _first_sentence(error: BaseException) -> str:

@@ -21,6 +21,7 @@ import yaml
 
 from conftest import REPO
 from services import Store
+from services._cluster import listening_addresses
 from services._reaper import command_line, descendants, reap, start_ticks
 from tiny_config import tiny_config
 
@@ -86,6 +87,19 @@ time.sleep(3.0)
 print(json.dumps({"idle_cpu": time.process_time() - cpu}), flush=True)
 """
 
+# A Ray that ignores the single-machine mode (as a later Ray might): the loopback flag is
+# not set, so Ray serves the host's address; start_local_ray must stop it and refuse.
+EXPOSED_RAY = r"""
+import json
+import services._cluster as cluster
+plain = cluster.DriverFlags.__init__
+cluster.DriverFlags.__init__ = lambda self, loopback: plain(self, False)
+try:
+    cluster.start_local_ray(1)
+except cluster.ClusterError as error:
+    print(json.dumps({"error": str(error)}), flush=True)
+"""
+
 JOIN = r"""
 import sys
 from services import ClusterError
@@ -103,38 +117,6 @@ def ray_env(home: Path, **extra: str) -> dict:
     env = {k: v for k, v in os.environ.items() if not k.startswith(("RAY_", "QDMAPPER_"))}
     env.update(HOME=str(home), PYTHONPATH=str(REPO), **extra)
     return env
-
-
-def listening_sockets(pids: set[int]) -> list[str]:
-    """Local addresses ("ip:port") of the TCP sockets that these processes listen on."""
-    inodes = {}
-    for pid in pids:
-        try:
-            for fd in os.listdir(f"/proc/{pid}/fd"):
-                target = os.readlink(f"/proc/{pid}/fd/{fd}")
-                if target.startswith("socket:["):
-                    inodes[target[8:-1]] = pid
-        except OSError:
-            continue
-    found = []
-    for table, width in (("tcp", 8), ("tcp6", 32)):
-        for row in Path(f"/proc/net/{table}").read_text().splitlines()[1:]:
-            fields = row.split()
-            if fields[3] == "0A" and fields[9] in inodes:  # 0A: LISTEN
-                address, port = fields[1].split(":")
-                found.append(f"{decode_ip(address, width)}:{int(port, 16)}")
-    return found
-
-
-def decode_ip(hex_address: str, width: int) -> str:
-    """An address of /proc/net/tcp{,6} as text (IPv4-mapped IPv6 shown as its IPv4)."""
-    raw = bytes.fromhex(hex_address)
-    words = b"".join(raw[i : i + 4][::-1] for i in range(0, len(raw), 4))
-    if width == 8:
-        return socket.inet_ntop(socket.AF_INET, words)
-    if words[:12] == b"\0" * 10 + b"\xff\xff":
-        return socket.inet_ntop(socket.AF_INET, words[12:])
-    return socket.inet_ntop(socket.AF_INET6, words)
 
 
 def alive(watched: list[tuple[int, int]]) -> list[int]:
@@ -248,7 +230,7 @@ def test_a_local_ray_listens_on_loopback_asks_for_its_token_and_stops_with_the_c
         info = json.loads(coordinator.stdout.readline())
         watched = [(pid, start_ticks(pid)) for pid in info["pids"]]
         tree = {coordinator.pid, *info["pids"], *descendants(coordinator.pid)}
-        sockets = listening_sockets(tree)
+        sockets = listening_addresses(tree)
         assert len(sockets) >= 5, sockets  # GCS, raylet (2), driver, worker, agents, metrics
         assert all(address.startswith("127.0.0.1:") for address in sockets), sockets
         assert info["gcs"].startswith("127.0.0.1:")
@@ -268,6 +250,56 @@ def test_a_local_ray_listens_on_loopback_asks_for_its_token_and_stops_with_the_c
     left = alive(watched)
     reap(watched)
     assert not left, f"left behind after {stop.name}: {left}"
+
+
+def test_the_sockets_of_a_process_are_read_with_their_addresses():
+    with socket.create_server(("127.0.0.1", 0)) as near, socket.create_server(("0.0.0.0", 0)) as far:
+        expected = {f"127.0.0.1:{near.getsockname()[1]}", f"0.0.0.0:{far.getsockname()[1]}"}
+        assert expected <= set(listening_addresses({os.getpid()}))
+    assert not expected & set(listening_addresses({os.getpid()}))  # closed: no longer listening
+
+
+def test_a_ray_without_the_constants_it_needs_is_refused_with_the_reason(monkeypatch):
+    from ray._private import ray_constants
+
+    from services import ClusterError
+    from services._cluster import DriverFlags
+
+    monkeypatch.delattr(ray_constants, "ENABLE_RAY_CLUSTER")  # as a Ray that renamed it would be
+    with pytest.raises(ClusterError, match="lacks ENABLE_RAY_CLUSTER .*constraints.txt"):
+        with DriverFlags(loopback=True):
+            pass
+
+
+def _processes_with_home(home: Path) -> list[int]:
+    """Processes whose environment has HOME=home (what a Ray started with that HOME left running)."""
+    marker = f"HOME={home}".encode()
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            if entry.name.isdigit() and marker in (entry / "environ").read_bytes().split(b"\0"):
+                found.append(int(entry.name))
+        except OSError:
+            continue
+    return found
+
+
+def test_a_local_ray_that_listens_beyond_loopback_is_stopped_and_refused(tmp_path):
+    from ray.util import get_node_ip_address
+
+    if get_node_ip_address().startswith("127."):
+        pytest.skip("Ray finds no address of this host but loopback: it could not expose anything")
+    home = tmp_path / "home"
+    home.mkdir()
+    run = subprocess.run([sys.executable, "-c", EXPOSED_RAY], env=ray_env(home), cwd=REPO,
+                         capture_output=True, text=True, timeout=180)  # fmt: skip
+    assert run.returncode == 0, run.stderr[-2000:]
+    error = json.loads(run.stdout.strip().splitlines()[-1])["error"]
+    assert "listened beyond loopback" in error and "constraints.txt" in error and "127.0.0.1:" not in error
+    deadline = time.monotonic() + 20
+    while _processes_with_home(home) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not _processes_with_home(home), "the exposed Ray was left running"
 
 
 def test_ray_started_from_a_job_thread_that_ends_leaves_the_coordinator_idle(tmp_path):
@@ -290,7 +322,7 @@ def test_a_served_coordinator_stopped_mid_run_leaves_no_ray_behind(tmp_path):
         server.wait(response.json()["id"], lambda v: v["evaluations_done"] >= 1, 180)
         tree = descendants(server.process.pid)
         watched = [(pid, start_ticks(pid)) for pid in tree]
-        sockets = listening_sockets({server.process.pid, *tree})
+        sockets = listening_addresses({server.process.pid, *tree})
         assert all(address.startswith("127.0.0.1:") for address in sockets), sockets
         assert any("ray::DashboardAgent" in command_line(pid) for pid in tree)  # the agents are in the count
     finally:
