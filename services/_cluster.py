@@ -242,7 +242,8 @@ def start_local_ray(num_cpus: int) -> LocalRay:
         )
     local = LocalRay()
     local.adopt()
-    exposed = [address for address in listening_addresses({os.getpid(), *local.pids}) if not _on_loopback(address)]
+    # Ray's own processes only: this one may serve the API on an address its user chose.
+    exposed = [address for address in listening_addresses(set(local.pids)) if not _on_loopback(address)]
     if exposed:
         # Security first: a Ray that ignored the single-machine mode serves every interface.
         local.stop()

@@ -100,6 +100,16 @@ except cluster.ClusterError as error:
     print(json.dumps({"error": str(error)}), flush=True)
 """
 
+# A coordinator that serves its API on every interface (the user's choice, `serve --host
+# 0.0.0.0`) starts its local Ray: only Ray's own sockets are held to loopback.
+API_EVERYWHERE = r"""
+import socket
+from services._cluster import start_local_ray
+api = socket.create_server(("0.0.0.0", 0))
+start_local_ray(1)
+print("started", flush=True)
+"""
+
 JOIN = r"""
 import sys
 from services import ClusterError
@@ -269,6 +279,14 @@ def test_a_ray_without_the_constants_it_needs_is_refused_with_the_reason(monkeyp
     with pytest.raises(ClusterError, match="lacks ENABLE_RAY_CLUSTER .*constraints.txt"):
         with DriverFlags(loopback=True):
             pass
+
+
+def test_an_api_served_on_every_interface_does_not_stop_the_local_ray(tmp_path):
+    home = tmp_path / "home"
+    home.mkdir()
+    run = subprocess.run([sys.executable, "-c", API_EVERYWHERE], env=ray_env(home), cwd=REPO,
+                         capture_output=True, text=True, timeout=180)  # fmt: skip
+    assert run.returncode == 0 and run.stdout.strip().endswith("started"), run.stderr[-2000:]
 
 
 def _processes_with_home(home: Path) -> list[int]:
