@@ -262,6 +262,15 @@ def test_a_local_ray_listens_on_loopback_asks_for_its_token_and_stops_with_the_c
     assert not left, f"left behind after {stop.name}: {left}"
 
 
+def _run_script(tmp_path: Path, script: str) -> tuple[Path, subprocess.CompletedProcess]:
+    """Run a script as a coordinator with its own HOME (tmp_path / "home"): the HOME and the finished process."""
+    home = tmp_path / "home"
+    home.mkdir()
+    run = subprocess.run([sys.executable, "-c", script], env=ray_env(home), cwd=REPO,
+                         capture_output=True, text=True, timeout=180)  # fmt: skip
+    return home, run
+
+
 def test_the_sockets_of_a_process_are_read_with_their_addresses():
     with socket.create_server(("127.0.0.1", 0)) as near, socket.create_server(("0.0.0.0", 0)) as far:
         expected = {f"127.0.0.1:{near.getsockname()[1]}", f"0.0.0.0:{far.getsockname()[1]}"}
@@ -282,10 +291,7 @@ def test_a_ray_without_the_constants_it_needs_is_refused_with_the_reason(monkeyp
 
 
 def test_an_api_served_on_every_interface_does_not_stop_the_local_ray(tmp_path):
-    home = tmp_path / "home"
-    home.mkdir()
-    run = subprocess.run([sys.executable, "-c", API_EVERYWHERE], env=ray_env(home), cwd=REPO,
-                         capture_output=True, text=True, timeout=180)  # fmt: skip
+    _, run = _run_script(tmp_path, API_EVERYWHERE)
     assert run.returncode == 0 and run.stdout.strip().endswith("started"), run.stderr[-2000:]
 
 
@@ -307,10 +313,7 @@ def test_a_local_ray_that_listens_beyond_loopback_is_stopped_and_refused(tmp_pat
 
     if get_node_ip_address().startswith("127."):
         pytest.skip("Ray finds no address of this host but loopback: it could not expose anything")
-    home = tmp_path / "home"
-    home.mkdir()
-    run = subprocess.run([sys.executable, "-c", EXPOSED_RAY], env=ray_env(home), cwd=REPO,
-                         capture_output=True, text=True, timeout=180)  # fmt: skip
+    home, run = _run_script(tmp_path, EXPOSED_RAY)
     assert run.returncode == 0, run.stderr[-2000:]
     error = json.loads(run.stdout.strip().splitlines()[-1])["error"]
     assert "listened beyond loopback" in error and "constraints.txt" in error and "127.0.0.1:" not in error
@@ -321,10 +324,7 @@ def test_a_local_ray_that_listens_beyond_loopback_is_stopped_and_refused(tmp_pat
 
 
 def test_ray_started_from_a_job_thread_that_ends_leaves_the_coordinator_idle(tmp_path):
-    home = tmp_path / "home"
-    home.mkdir()
-    run = subprocess.run([sys.executable, "-c", RAY_FROM_A_THREAD], env=ray_env(home), cwd=REPO,
-                         capture_output=True, text=True, timeout=180)  # fmt: skip
+    _, run = _run_script(tmp_path, RAY_FROM_A_THREAD)
     assert run.returncode == 0, run.stderr[-2000:]
     idle_cpu = json.loads(run.stdout.strip().splitlines()[-1])["idle_cpu"]
     assert idle_cpu < 1.0, f"the idle driver used {idle_cpu:.2f} CPU seconds in 3 s (a spinning thread)"
