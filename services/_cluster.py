@@ -66,7 +66,7 @@ class DriverFlags:
     def __init__(self, loopback: bool) -> None:
         self.loopback = loopback
 
-    #: The module constants of Ray 2.61 this sets (ray is not pinned outside constraints.txt).
+    #: The constants of Ray 2.61 that this module sets or reads (ray is not pinned outside constraints.txt).
     NAMES = ("ENABLE_RAY_CLUSTER", "RAY_DISABLE_FAILURE_SIGNAL_HANDLER", "PROCESS_TYPE_RAYLET")
 
     def __enter__(self) -> "DriverFlags":
