@@ -295,6 +295,17 @@ def test_an_api_served_on_every_interface_does_not_stop_the_local_ray(tmp_path):
     assert run.returncode == 0 and run.stdout.strip().endswith("started"), run.stderr[-2000:]
 
 
+def _host_address() -> str | None:
+    """The host's own address as Ray finds it without a node (the source of a route out), or None."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.connect(("8.8.8.8", 80))  # a UDP connect sends nothing: it only picks a route
+        except OSError:
+            return None
+        address = probe.getsockname()[0]
+    return None if address.startswith("127.") else address
+
+
 def _processes_with_home(home: Path) -> list[int]:
     """Processes whose environment has HOME=home (what a Ray started with that HOME left running)."""
     marker = f"HOME={home}".encode()
@@ -309,10 +320,8 @@ def _processes_with_home(home: Path) -> list[int]:
 
 
 def test_a_local_ray_that_listens_beyond_loopback_is_stopped_and_refused(tmp_path):
-    from ray.util import get_node_ip_address
-
-    if get_node_ip_address().startswith("127."):
-        pytest.skip("Ray finds no address of this host but loopback: it could not expose anything")
+    if _host_address() is None:
+        pytest.skip("this host has no route beyond loopback: Ray could not expose anything")
     home, run = _run_script(tmp_path, EXPOSED_RAY)
     assert run.returncode == 0, run.stderr[-2000:]
     error = json.loads(run.stdout.strip().splitlines()[-1])["error"]
