@@ -111,31 +111,29 @@ def _named_path(word: str, first: bool) -> Path | None:
     return path if path.is_file() or path.is_dir() else None
 
 
-def _digest_of(path: Path) -> str:
-    stat = path.stat()
+def _digest_of(path: Path, stat: os.stat_result | None = None) -> str:
+    stat = stat or path.stat()
     return _file_digest(str(path), stat.st_size, stat.st_mtime_ns)
 
 
 def _folder_digest(folder: Path) -> str:
     """SHA-256 over a folder's files (relative names and contents, in name order)."""
     files = sorted(path for path in folder.rglob("*") if path.is_file())
-    size = sum(path.stat().st_size for path in files[: _FOLDER_FILES + 1])
+    stats = [path.stat() for path in files[: _FOLDER_FILES + 1]]  # one stat per file: the size, the digests' keys
+    size = sum(stat.st_size for stat in stats)
     if len(files) > _FOLDER_FILES or size > _FOLDER_BYTES:
         return f"not digested: {len(files)} files, {size} bytes"
     digest = hashlib.sha256()
-    for path in files:
-        digest.update(f"{path.relative_to(folder).as_posix()}\0{_digest_of(path)}\0".encode())
+    for path, stat in zip(files, stats):
+        digest.update(f"{path.relative_to(folder).as_posix()}\0{_digest_of(path, stat)}\0".encode())
     return digest.hexdigest()
 
 
 @functools.lru_cache(maxsize=256)
 def _file_digest(path: str, size: int, mtime_ns: int) -> str:
     """SHA-256 of a file (the size and time are the cache key: a rebuilt file is digested again)."""
-    digest = hashlib.sha256()
     with open(path, "rb") as stream:
-        for block in iter(functools.partial(stream.read, 1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+        return hashlib.file_digest(stream, "sha256").hexdigest()
 
 
 @functools.lru_cache(maxsize=1)
