@@ -20,7 +20,7 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-from workers import cpu_model  # noqa: E402
+from workers import cpu_model, current_environment, source_label  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "api_load.md"
 TARGET_P99_MS = 200.0
@@ -151,16 +151,6 @@ def process_cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def code_version() -> str:
-    """The commit measured, and whether the work tree had changes beyond it."""
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True, check=True)
-        changes = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO, capture_output=True, text=True)
-    except (OSError, subprocess.CalledProcessError):
-        return "not a git checkout"
-    return commit.stdout.strip() + (" with uncommitted changes in the work tree" if changes.stdout.strip() else "")
-
-
 def percentiles(values: list[float]) -> tuple[float, float, float]:
     return tuple(float(np.percentile(values, q)) for q in (50, 95, 99))
 
@@ -236,7 +226,7 @@ def main() -> None:
         "# API under load: archive and cell endpoints during a run",
         "",
         f"Command: `{command}`  ",
-        f"Code: {code_version()}  ",
+        f"Code: {source_label(current_environment().record)}  ",
         f"Machine: {cpu_model()}, {os.cpu_count()} cores; load average {load_average[0]:.2f} / {load_average[1]:.2f} / "
         f"{load_average[2]:.2f} (1/5/15 min) at start, {os.getloadavg()[0]:.2f} at the end; date: {datetime.date.today()}.",
         "",

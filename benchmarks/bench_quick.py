@@ -22,7 +22,7 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 from services import JobStatus, Store  # noqa: E402
-from workers import cpu_model  # noqa: E402
+from workers import cpu_model, current_environment, source_label  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "quick.md"
 STAGES = ("repair", "instances", "solve", "measures")
@@ -99,7 +99,7 @@ def main() -> None:
     parser.add_argument("--cores", type=int, default=os.cpu_count() or 1)
     args = parser.parse_args()
     load_before = os.getloadavg()
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True).stdout.strip()
+    commit = source_label(current_environment().record)
     runs = [(f"`{args.config}`", args.config, yaml.safe_load((REPO / args.config).read_text()))]
     if args.paper_maps:
         paper = yaml.safe_load((REPO / args.paper_config).read_text())

@@ -19,7 +19,6 @@ import heapq
 import json
 import os
 import sqlite3
-import subprocess
 import sys
 import tempfile
 import time
@@ -32,7 +31,7 @@ from services import BUILTIN_ALGORITHMS, AlgorithmRegistry, Coordinator, Experim
 from services._cluster import DriverFlags  # noqa: E402
 from services._reaper import descendants, reap, start_ticks  # noqa: E402
 from services.generator import NCAGenerator, seed_map  # noqa: E402
-from workers import cpu_model, evaluate_map  # noqa: E402
+from workers import cpu_model, current_environment, evaluate_map, source_label  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "scaling.md"
 STAGES = ("repair", "instances", "solve", "measures")
@@ -194,7 +193,7 @@ def main() -> None:
     by_agents = {agents: cost_per_map(sized(base_dict, 32, agents), settings, args.cost_maps, 11) for agents in (25, 50, 100, 150, 200)}
     loads.append(os.getloadavg()[0])
 
-    git = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    git = source_label(current_environment().record)
     command = (f"python benchmarks/bench_scaling.py --config {args.config} --evaluations {args.evaluations} "
                f"--rounds {args.rounds} --cost-maps {args.cost_maps}")
     lines = [

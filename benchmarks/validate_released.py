@@ -3,7 +3,6 @@
 import argparse
 import datetime
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -23,7 +22,7 @@ from services import (  # noqa: E402
     report_csv,
     report_text,
 )
-from workers import cpu_model  # noqa: E402
+from workers import cpu_model, current_environment, source_label  # noqa: E402
 
 RELEASED = REPO.parent / "shared" / "data" / "qdmapper-released"
 FOLLOWER_LITE = REPO.parent / "shared" / "data" / "ltf" / "follower-lite"
@@ -183,11 +182,6 @@ def _solvers_file(study: Study, folder: Path) -> Path | None:
     return path
 
 
-def _commit() -> str:
-    done = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True)
-    return done.stdout.strip() or "unknown"
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("study", choices=sorted(STUDIES))
@@ -236,9 +230,10 @@ def main() -> None:
             "shared data: only its config.json is)." if args.ltf_weights == FOLLOWER_LITE
             else f" LTF runs with the weights folder {args.ltf_weights.name}."
         )  # fmt: skip
+    commit = source_label(current_environment().record)
     header = (
         f"# Validation on the paper's released maps: {', '.join(study.sets)}\n\n"
-        f"Command: `{command}` (project commit {_commit()}); machine: {cpu_model()}, {os.cpu_count()} cores, "
+        f"Command: `{command}` (project commit {commit}); machine: {cpu_model()}, {os.cpu_count()} cores, "
         f"load average {load_before:.1f} at the start and {os.getloadavg()[0]:.1f} at the end (a shared machine); "
         f"date: {datetime.date.today()}; {seconds:.0f} s wall.\n\n"
         f"Algorithms: {algorithms}; {instances}.{weights} 'SR (instances)' is the fraction of instances solved "

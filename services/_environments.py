@@ -2,7 +2,7 @@
 
 from collections.abc import Sequence
 
-from workers import record_differences
+from workers import record_differences, source_label
 
 
 def environment_lines(entries: Sequence[dict], unit: str) -> list[str]:
@@ -28,11 +28,7 @@ def environment_lines(entries: Sequence[dict], unit: str) -> list[str]:
 
 
 def _summary(record: dict) -> str:
-    source = record.get("qdmapper", {})
-    if source.get("git_commit"):
-        made = f"QD-MAPPER {source['git_commit'][:10]}" + (" (modified)" if source.get("git_dirty") else "")
-    else:
-        made = f"QD-MAPPER source {source.get('source_sha256', '?')[:10]}"
+    made = f"QD-MAPPER {source_label(record)}"
     programs = [f"{name} {digest[:10]}" for name, digest in record.get("programs", {}).items()]
     packages = [f"{name} {version}" for name, version in record.get("packages", {}).items() if version]
     machine = f"Python {record.get('python')}, {record.get('cpu')}"

@@ -15,7 +15,7 @@ from api import create_app
 from conftest import REPO, SOLVER_DIR, solver_binary
 from services import Coordinator, ExperimentConfig, Settings
 from tiny_config import tiny_config
-from workers import RESULT_PACKAGES, current_environment
+from workers import RESULT_PACKAGES, current_environment, source_label
 
 
 def _sha256(path) -> str:
@@ -80,6 +80,13 @@ def test_the_fingerprint_follows_the_named_files_and_not_the_flags(tmp_path):
     assert current_environment([["sh", "--time-limit", "9"]]).fingerprint == plain.fingerprint
     weights.write_bytes(b"other weights")
     assert current_environment([["sh", "--weights", str(weights)]]).fingerprint != with_weights.fingerprint
+
+
+def test_the_source_label_names_the_commit_says_modified_and_falls_back_to_the_digest():
+    commit, digest = "0123456789abcdef" * 2 + "01234567", "f" * 64
+    assert source_label({"qdmapper": {"git_commit": commit, "git_dirty": False}}) == "0123456789"
+    assert source_label({"qdmapper": {"git_commit": commit, "git_dirty": True}}) == "0123456789 (modified)"
+    assert source_label({"qdmapper": {"source_sha256": digest}}) == "source ffffffffff"
 
 
 def test_a_named_folder_is_digested_by_its_files(tmp_path):

@@ -1,6 +1,6 @@
 """The worker's pipeline: repair, instances, solver runs with hard limits, measures, scoring."""
 
-from workers._environment import RESULT_PACKAGES, Environment, cpu_model, current_environment, record_differences
+from workers._environment import RESULT_PACKAGES, Environment, cpu_model, current_environment, record_differences, source_label
 from workers._evaluation import EvaluationOutcome, EvaluationSpec, evaluate_map, evaluate_map_on_node
 from workers._objectives import (
     METRICS,
@@ -62,5 +62,6 @@ __all__ = [
     "run_map_job_on_node",
     "run_process",
     "runtime_value",
+    "source_label",
     "work_value",
 ]

@@ -65,6 +65,14 @@ def record_differences(first: dict, second: dict) -> list[str]:
     return found
 
 
+def source_label(record: dict) -> str:
+    """How a record names QD-MAPPER's source: ``e23566dedd`` or ``e23566dedd (modified)``, else its digest."""
+    source = record.get("qdmapper", {})
+    if source.get("git_commit"):
+        return source["git_commit"][:10] + (" (modified)" if source.get("git_dirty") else "")
+    return f"source {source.get('source_sha256', '?')[:10]}"
+
+
 def current_environment(argvs: Iterable[Iterable[str]] = ()) -> Environment:
     """This process's environment, with the files named by the solver commands ``argvs``.
 
