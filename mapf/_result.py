@@ -1,6 +1,7 @@
 """The solver output contract (solvers/README.md) as a pydantic model, and its two path forms."""
 
 from enum import Enum
+from typing import Annotated
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -12,6 +13,13 @@ from mapf._validator import stack_paths
 _MOVE_LETTERS = b"wudlr"
 _MOVE_ROW = np.array([0, -1, 1, 0, 0], dtype=np.int32)
 _MOVE_COL = np.array([0, 0, 0, -1, 1], dtype=np.int32)
+
+
+#: A cell coordinate: grids are far smaller, and int32 keeps a wild value from
+#: overflowing the arrays built from it.
+Coordinate = Annotated[int, Field(ge=-(2**31), lt=2**31)]
+#: A JSON number of seconds, never NaN or infinite.
+Seconds = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 
 
 def _move_codes() -> np.ndarray:
@@ -35,7 +43,7 @@ class PathMoves(BaseModel):
     """The compact path form: per agent a start [x, y] and one move letter per timestep."""
 
     model_config = ConfigDict(extra="forbid")
-    starts: list[tuple[int, int]]
+    starts: list[tuple[Coordinate, Coordinate]]
     moves: list[str]
 
     def positions_row_col(self) -> np.ndarray:
@@ -78,22 +86,35 @@ class SolverResult(BaseModel):
 
     Paths come in one of two forms: ``paths`` (readable lists of [x, y]) or
     ``path_moves`` (compact, what built-in solvers write under ``--path-format moves``).
+    No number is NaN or infinite; read a solver's file with :meth:`from_output`, which
+    also takes types strictly (a number in quotes is an error, not a number).
     """
 
     solver: str
     status: SolverStatus
     message: str = ""
     num_agents: int = Field(ge=0)
-    cpu_seconds: float = Field(ge=0)
-    first_solution_cpu_seconds: float | None = None
+    cpu_seconds: Seconds
+    first_solution_cpu_seconds: Seconds | None = None
     soc: int | None = None
     makespan: int | None = None
     agents_at_goal: int = Field(ge=0)
     lower_bound: int | None = None
     counters: dict[str, int] = Field(default_factory=dict)
-    paths: list[list[tuple[int, int]]] | None = None
+    paths: list[list[tuple[Coordinate, Coordinate]]] | None = None
     path_moves: PathMoves | None = None
-    startup_cpu_seconds: float | None = Field(None, ge=0)
+    startup_cpu_seconds: Seconds | None = None
+
+    @classmethod
+    def from_output(cls, data: bytes | str) -> "SolverResult":
+        """A solver's output file, as the contract has it: JSON with strict types.
+
+        Raises
+        ------
+        pydantic.ValidationError
+            When the file is not such a JSON object.
+        """
+        return cls.model_validate_json(data, strict=True)
 
     @model_validator(mode="after")
     def _one_path_form(self) -> "SolverResult":
@@ -104,6 +125,12 @@ class SolverResult(BaseModel):
     def has_paths(self) -> bool:
         """True when the result carries paths in either form."""
         return self.paths is not None or self.path_moves is not None
+
+    def last_timestep(self) -> int:
+        """The last timestep any path reaches (0 without paths), read before building arrays."""
+        if self.path_moves is not None:
+            return max(map(len, self.path_moves.moves), default=0)
+        return max((len(path) - 1 for path in self.paths or ()), default=0)
 
     def positions_row_col(self) -> np.ndarray | None:
         """(row, col) of every agent at every timestep, shape (horizon, agents, 2), or None.

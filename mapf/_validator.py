@@ -36,9 +36,17 @@ def _invalid(reason: str) -> PathReport:
 
 
 def sum_of_costs(paths: list[list[tuple[int, int]]], goals: list[tuple[int, int]]) -> int:
-    """Sum over agents of the time they last arrive at their goal (trailing waits excluded)."""
+    """Sum over agents of the time they last arrive at their goal (trailing waits excluded).
+
+    Raises
+    ------
+    ValueError
+        When a path does not end at its goal (its cost is not defined).
+    """
     total = 0
-    for path, goal in zip(paths, goals):
+    for agent, (path, goal) in enumerate(zip(paths, goals)):
+        if not path or tuple(path[-1]) != tuple(goal):
+            raise ValueError(f"agent {agent}'s path does not end at its goal")
         arrival = len(path) - 1
         while arrival > 0 and tuple(path[arrival - 1]) == tuple(goal):
             arrival -= 1
@@ -134,18 +142,16 @@ def validate_positions(
         return _invalid(f"{agents} paths for {len(start_array)} agents")
     if not agents:
         return PathReport(True, "", 0, 0, 0)
-    rows = np.ascontiguousarray(positions[:, :, 0], dtype=np.int32)
-    cols = np.ascontiguousarray(positions[:, :, 1], dtype=np.int32)
-    if (np.abs(positions) > np.iinfo(np.int32).max).any():
-        return _invalid("a path leaves the map")
-
-    mismatched = np.flatnonzero((rows[0] != start_array[:, 0]) | (cols[0] != start_array[:, 1]))
+    mismatched = np.flatnonzero((positions[0] != start_array).any(axis=1))
     if mismatched.size:
         return _invalid(f"agent {mismatched[0]} does not start at its start")
-    outside = (rows < 0) | (rows >= height) | (cols < 0) | (cols >= width)
+    # On the int64 values: a cast first would wrap a far-off cell onto the map.
+    outside = (positions < 0).any(axis=2) | (positions[:, :, 0] >= height) | (positions[:, :, 1] >= width)
     if outside.any():
         t, agent = np.argwhere(outside)[0]
         return _invalid(f"agent {agent} leaves the map at timestep {t}")
+    rows = np.ascontiguousarray(positions[:, :, 0], dtype=np.int32)
+    cols = np.ascontiguousarray(positions[:, :, 1], dtype=np.int32)
     cells = rows * np.int32(width) + cols
     blocked = obstacles.ravel()[cells]
     if blocked.any():

@@ -93,6 +93,9 @@ def test_validator_accepts_a_valid_plan_and_recomputes_costs():
         ([[(0, 0), (2, 2)], [(1, 1)]], "jumps"),
         ([[(1, 0), (0, 0)], [(1, 1)]], "start"),
         ([[(0, 0), (0, -1)], [(1, 1)]], "leaves"),
+        # Cast to int32 these would wrap onto the map: -2**63 -> 0, 2**32 + 1 -> 1.
+        ([[(0, 0), (0, -(2**63))], [(1, 1)]], "leaves"),
+        ([[(0, 0), (0, 2**32 + 1)], [(1, 1)]], "leaves"),
         ([[(0, 0), (0, 0), (0, 1)], [(0, 2), (0, 1)]], "collide"),
     ],
 )
@@ -100,6 +103,12 @@ def test_validator_rejects_conflicts(paths, reason):
     starts = [paths[0][0] if reason != "start" else (0, 0), paths[1][0]]
     report = validate_paths(EMPTY, starts, [(0, 1), (0, 1)], paths)
     assert not report.valid and reason in report.reason
+
+
+def test_sum_of_costs_counts_the_last_arrival_and_needs_the_goal_at_the_end():
+    assert sum_of_costs([[(0, 0), (0, 1), (0, 2), (0, 1), (0, 1)]], [(0, 1)]) == 3
+    with pytest.raises(ValueError, match="does not end at its goal"):
+        sum_of_costs([[(0, 0), (0, 1), (0, 2)]], [(0, 1)])
 
 
 def test_validator_sees_agents_staying_at_their_last_cell():

@@ -211,6 +211,44 @@ def test_garbled_moves_are_failed_runs_with_a_reason(tmp_path, path_moves, reaso
     assert run.status == "failed" and reason in run.reason, run.reason
 
 
+_STAYING = {"solver": "w", "status": "solved", "num_agents": 2, "cpu_seconds": 0.0, "agents_at_goal": 2, "soc": 0, "makespan": 0}
+
+
+@pytest.mark.parametrize(
+    ("fields", "reason"),
+    [
+        ({"paths": [[[0, 0], [0, -(2**31)]], [[3, 3]]], "soc": 1, "makespan": 1}, "invalid paths: agent 0 leaves the map"),
+        ({"paths": [[[0, 0], [0, -(2**63)]], [[3, 3]]], "soc": 1, "makespan": 1}, "unreadable output"),
+        ({"paths": [[[0, 0], [2**64, 0]], [[3, 3]]]}, "unreadable output"),
+        ({"path_moves": {"starts": [[2**64, 0], [3, 3]], "moves": ["", ""]}}, "unreadable output"),
+        ({"paths": [[[0, 0]] * 45, [[3, 3]]]}, "paths reach timestep 44, past the makespan limit 10"),
+        ({"path_moves": {"starts": [[0, 0], [3, 3]], "moves": ["w" * 11, ""]}}, "past the makespan limit 10"),
+        ({"paths": [[[0, 0]], [[3, 3]]], "soc": "0"}, "unreadable output"),
+        ({"paths": [[["0", 0]], [[3, 3]]]}, "unreadable output"),
+        ({"paths": [[[0, 0]], [[3, 3]]], "first_solution_cpu_seconds": -5.0}, "unreadable output"),
+        ({"paths": [[[0, 0]], [[3, 3]]], "first_solution_cpu_seconds": float("nan")}, "unreadable output"),
+        ({"paths": [[[0, 0]], [[3, 3]]], "cpu_seconds": float("inf")}, "unreadable output"),
+        ({"path_moves": {"starts": [[0, 0], [3, 3]], "moves": ["w" * 2_000_000, ""]}}, "more than paths of 2 agents"),
+    ],
+)
+def test_out_of_contract_numbers_are_failed_runs_with_a_reason(tmp_path, fields, reason):
+    obstacles = np.zeros((4, 4), dtype=bool)
+    entries = [ScenarioEntry(0, "m.map", 4, 4, (0, 0), (0, 0), 0.0), ScenarioEntry(0, "m.map", 4, 4, (3, 3), (3, 3), 0.0)]
+    map_path, scen_path = tmp_path / "m.map", tmp_path / "m.scen"
+    map_path.write_text(format_map(obstacles))
+    scen_path.write_text(format_scen(entries))
+    script = tmp_path / "wild_solver.py"
+    script.write_text(
+        "import sys\n"
+        "out = sys.argv[sys.argv.index('--output') + 1]\n"
+        f"open(out, 'w').write({json.dumps({**_STAYING, **fields})!r})\n"  # NaN and Infinity as JSON has them
+    )
+    command = SolverCommand("w", (sys.executable, str(script)), 2.0, 10)
+    run = run_map_job(MapJob(format_map(obstacles), (format_scen(entries),), 2, 0, (command,)))[0]
+    assert run.status == "failed" and reason in run.reason, run.reason
+    assert not run.system_failure
+
+
 def _staying_job(mode: str, count: int = 3, time_limit: float = 2.0, wall_factor: float = 4.0):
     """A map job whose agents start on their goals, run by the fake batch solver."""
     obstacles = np.zeros((4, 4), dtype=bool)
@@ -236,6 +274,13 @@ def test_batch_reports_above_the_os_figure_are_scaled_down():
     assert all(run.status == "solved" for run in runs)
     assert 0.5 < total < 5.0 and runs[0].startup_cpu_seconds == 0.0  # each reported 100 s
     assert len({run.cpu_seconds for run in runs}) == 1
+
+
+def test_one_wild_batch_report_leaves_the_others_their_share():
+    runs = run_map_job(_staying_job("wild-first"))
+    assert all(run.status == "solved" for run in runs)
+    # The first claims 100 s, more than the whole process used; each other burned 0.1 s.
+    assert runs[0].cpu_seconds < 5.0 and all(run.cpu_seconds > 0.02 for run in runs[1:]), [run.cpu_seconds for run in runs]
 
 
 def test_a_batch_that_crashes_midway_keeps_the_instances_it_finished():

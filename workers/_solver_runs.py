@@ -181,7 +181,7 @@ def run_instance(
     problem = _process_problem(command, outcome, 1)
     if problem:
         return _failed(command, instance, agents, problem, cpu, wall, system=_usage_error(outcome))
-    result = _read_output(task.output)
+    result = _read_output(task.output, command, agents)
     if isinstance(result, str):
         return _failed(command, instance, agents, result, cpu, wall)
     return _checked(command, task, agents, result, obstacles, cpu, wall)
@@ -208,8 +208,10 @@ def run_batch(
     if isinstance(outcome, str):
         return [_failed(command, task.index, agents, outcome, 0.0, 0.0, system=True) for task in tasks]
     problem = _process_problem(command, outcome, len(tasks))
-    results = {task.index: _read_output(task.output) for task in tasks}
-    reports = {index: result.cpu_seconds for index, result in results.items() if not isinstance(result, str)}
+    results = {task.index: _read_output(task.output, command, agents) for task in tasks}
+    # No instance used more than the whole process: a wilder report, left as it is, would
+    # scale the others' shares down to nothing.
+    reports = {index: min(result.cpu_seconds, outcome.cpu_seconds) for index, result in results.items() if not isinstance(result, str)}
     reported = sum(reports.values())
     scale = min(1.0, outcome.cpu_seconds / reported) if reported > 0 else 1.0
     # Scaled reports sum to the OS figure: no start-up (not the rounding of the product).
@@ -279,10 +281,21 @@ def _usage_error(outcome: ProcessOutcome) -> bool:
     return not outcome.killed and outcome.returncode == 2
 
 
-def _read_output(output: Path) -> SolverResult | str:
+#: Bytes an output file may take: a fixed part plus, per agent and timestep up to the
+#: makespan limit, more than a readable [x, y] cell needs ("[1234, 5678], " is 14), so
+#: that a runaway solver's file is refused before it is read, not parsed into memory.
+_OUTPUT_BASE_BYTES = 1 << 20
+_OUTPUT_BYTES_PER_CELL = 32
+
+
+def _read_output(output: Path, command: SolverCommand, agents: int) -> SolverResult | str:
     """The parsed output file, or why it cannot be read."""
+    limit = _OUTPUT_BASE_BYTES + _OUTPUT_BYTES_PER_CELL * agents * (command.makespan_limit + 1)
     try:
-        return SolverResult.model_validate_json(output.read_bytes())
+        size = output.stat().st_size
+        if size > limit:
+            return f"output of {size} bytes, more than paths of {agents} agents to the makespan limit can take ({limit})"
+        return SolverResult.from_output(output.read_bytes())
     except FileNotFoundError:
         return "no output file"
     except (OSError, ValidationError) as error:
@@ -299,6 +312,9 @@ def _checked(command, task: _Instance, agents, result: SolverResult, obstacles, 
     if status in (SolverStatus.SOLVED, SolverStatus.MAKESPAN_LIMIT):
         if not result.has_paths():
             return _failed(command, instance, agents, f"status {status.value} without paths", cpu, wall)
+        if result.last_timestep() > command.makespan_limit:
+            reason = f"paths reach timestep {result.last_timestep()}, past the makespan limit {command.makespan_limit}"
+            return _failed(command, instance, agents, reason, cpu, wall)
         try:
             positions = result.positions_row_col()
         except ValueError as error:

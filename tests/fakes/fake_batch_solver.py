@@ -29,7 +29,7 @@ def result(scen: str, agents: int, cpu: float, startup: float, reported: float) 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("mode", choices=("ok", "crash-after-first", "hang-after-first", "overreport", "record"))
+    parser.add_argument("mode", choices=("ok", "crash-after-first", "hang-after-first", "overreport", "wild-first", "record"))
     parser.add_argument("--map")
     parser.add_argument("--agents", type=int)
     parser.add_argument("--time-limit", type=float)
@@ -49,7 +49,8 @@ def main() -> None:
             time.sleep(3600)
         begin = time.process_time()
         burn(0.1)
-        data = result(scen, args.agents, time.process_time() - begin, startup, 100.0 if args.mode == "overreport" else -1)
+        reported = 100.0 if args.mode == "overreport" or (args.mode == "wild-first" and index == 0) else -1
+        data = result(scen, args.agents, time.process_time() - begin, startup, reported)
         if args.mode == "record":
             data["message"] = f"seed {seed} scen {os.path.basename(scen)}"
         with open(output + ".tmp", "w") as stream:
