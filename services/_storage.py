@@ -34,7 +34,7 @@ from sqlalchemy import (
     update,
 )
 from sqlalchemy import Enum as EnumType
-from sqlalchemy.engine import Engine
+from sqlalchemy.engine import Connection, Engine
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, load_only, mapped_column, sessionmaker
 
 from workers import Environment, RunResult, RunStatus
@@ -516,9 +516,32 @@ def upgrade_schema(engine: Engine) -> None:
     """
     config = Config()
     config.set_main_option("script_location", str(_MIGRATIONS))
-    with engine.begin() as connection:
-        config.attributes["connection"] = connection
-        tables = set(inspect(connection).get_table_names())
-        if "experiments" in tables and "alembic_version" not in tables:
-            command.stamp(config, _BASELINE_REVISION)
-        command.upgrade(config, "head")
+    with engine.connect() as connection, _foreign_keys_off(connection):
+        with connection.begin():
+            config.attributes["connection"] = connection
+            tables = set(inspect(connection).get_table_names())
+            if "experiments" in tables and "alembic_version" not in tables:
+                command.stamp(config, _BASELINE_REVISION)
+            command.upgrade(config, "head")
+            if connection.dialect.name == "sqlite":
+                broken = connection.exec_driver_sql("PRAGMA foreign_key_check").fetchall()
+                if broken:
+                    raise RuntimeError(f"the schema upgrade would break {len(broken)} foreign keys, e.g. {broken[0]}; nothing was changed")
+
+
+@contextmanager
+def _foreign_keys_off(connection: Connection) -> Iterator[None]:
+    """SQLite's foreign keys off while the block runs, outside any transaction (SQLite ignores the pragma inside one).
+
+    Batch migrations rebuild a table (copy, drop, rename); with the keys on, dropping a
+    table others point at is refused, or would cascade into them.
+    """
+    if connection.dialect.name != "sqlite":
+        yield
+        return
+    sqlite = connection.connection.driver_connection
+    sqlite.execute("PRAGMA foreign_keys=OFF")
+    try:
+        yield
+    finally:
+        sqlite.execute("PRAGMA foreign_keys=ON")

@@ -5,6 +5,7 @@ import threading
 from pathlib import Path
 
 from alembic import command
+from alembic.config import Config
 from alembic.script import ScriptDirectory
 from sqlalchemy import create_engine, event
 
@@ -84,7 +85,6 @@ def test_reads_do_not_wait_for_a_writer(tmp_path):
 def test_yesterdays_database_is_upgraded_and_its_data_kept(tmp_path):
     path = tmp_path / "old.db"
     engine = create_engine(f"sqlite:///{path}")
-    from alembic.config import Config
 
     config = Config()
     config.set_main_option("script_location", str(_MIGRATIONS))
@@ -110,6 +110,25 @@ def test_yesterdays_database_is_upgraded_and_its_data_kept(tmp_path):
         columns = {line[1] for line in db.execute("pragma table_info(experiments)")}
     assert "heartbeat_at" not in columns and "best_metric" not in columns
     upgrade_schema(store.engine)  # idempotent at head
+
+
+def test_a_database_with_results_is_upgraded_with_every_row_and_key(tmp_path):
+    store, experiment_id = _filled_store(tmp_path)
+    url = store.engine.url.render_as_string(hide_password=False)
+    store.engine.dispose()
+    config = Config()
+    config.set_main_option("script_location", str(_MIGRATIONS))
+    with create_engine(url).begin() as connection:  # back to 0005, as a data folder of 2026-12-23 is
+        config.attributes["connection"] = connection
+        command.downgrade(config, "0005")
+    # Rebuilding evaluations, which runs and archive cells point at, failed with foreign keys on.
+    upgraded = Store(url)
+    assert [row.batch_index for row in upgraded.evaluations(experiment_id)] == [0, 1, 2]
+    assert len(upgraded.archive(experiment_id)) == 3 and upgraded.no_solution_runs(experiment_id)
+    assert all(len(upgraded.runs(row.id)) for row in upgraded.evaluations(experiment_id))
+    with upgraded.engine.connect() as connection:
+        assert connection.exec_driver_sql("PRAGMA foreign_keys").scalar() == 1
+        assert connection.exec_driver_sql("PRAGMA foreign_key_check").fetchall() == []
 
 
 def test_the_database_url_comes_from_the_environment(tmp_path, monkeypatch):
