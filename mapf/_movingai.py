@@ -18,6 +18,10 @@ _INT_LIMIT = 2_147_483_647  # the C++ keeps |value| <= INT_MAX (so -2**31 is ref
 _MAX_CELLS = 100_000_000  # the C++ refuses larger maps as "map too large"
 _FREE_TILES = ".G"
 _BLOCKED_TILES = "@OTSW"  # the C++ blocks every other character; unknown ones are refused here (see parse_map)
+#: A row of nine tab-separated fields, none padded: non-negative ints of at most 9 ASCII
+#: digits (within the C++ int range), a map name without tabs or edge spaces, a plain
+#: decimal length. Such a row is read by this one match; any other goes field by field.
+_CANONICAL_ROW = re.compile(r"([0-9]{1,9})\t([^\t\s](?:[^\t]*[^\t\s])?)" + r"\t([0-9]{1,9})" * 6 + r"\t([0-9]+(?:\.[0-9]+)?)")
 _SCEN_INTEGER_FIELDS = (2, 3, 4, 5, 6, 7)  # width, height, start x, start y, goal x, goal y: the fields the C++ reads
 
 
@@ -237,6 +241,13 @@ def _check_inside(entry: ScenarioEntry, number: int) -> None:
 
 def _scen_entry(row: str, number: int) -> ScenarioEntry:
     """The entry of one trimmed, non-blank scen row at line ``number``."""
+    canonical = _CANONICAL_ROW.fullmatch(row)
+    if canonical:  # the rows format_scen writes (and most files hold): the checks the pattern leaves
+        bucket, name, width, height, sx, sy, gx, gy = canonical.group(1, 2, 3, 4, 5, 6, 7, 8)
+        entry = ScenarioEntry(int(bucket), name, int(width), int(height), (int(sy), int(sx)), (int(gy), int(gx)),
+                              float(canonical.group(9)))  # fmt: skip
+        _check_inside(entry, number)
+        return entry
     fields = _scen_fields(row)
     if len(fields) < 8:
         hint = " (the version line must be lowercase 'version 1')" if _ascii_lower(row).startswith("version") else ""

@@ -9,7 +9,7 @@ import pytest
 from pydantic import ValidationError
 
 from conftest import shared_data, solver_binary
-from mapf import MapFormatError, parse_map, parse_scen, read_map, read_scen
+from mapf import MapFormatError, ScenarioEntry, format_scen, parse_map, parse_scen, read_map, read_scen
 
 _ROWS = "....\n.@..\n....\n"  # 4 wide, 3 high: x = col, y = row; (x 1, y 1) is blocked
 _MAP = "type octile\nheight 3\nwidth 4\nmap\n" + _ROWS
@@ -115,6 +115,21 @@ def test_standard_scen_variants_are_read(text):
     entries = parse_scen(text)
     assert [(e.start, e.goal) for e in entries] == [((0, 0), (2, 3)), ((0, 3), (2, 0))]  # (row, col) = (y, x)
     assert {(e.bucket, e.map_name, e.width, e.height, e.optimal_length) for e in entries} == {(0, "m.map", 4, 3, 3.0)}
+
+
+def test_the_rows_format_scen_writes_read_as_the_same_rows_written_otherwise():
+    rng = np.random.default_rng(3)
+    entries = [
+        ScenarioEntry(int(rng.integers(100)), name, 32, 24, (int(rng.integers(24)), int(rng.integers(32))),
+                      (int(rng.integers(24)), int(rng.integers(32))), float(rng.integers(1000)) / 8)
+        for name in ("m.map", "a map.map", "x")
+    ]  # fmt: skip
+    text = format_scen(entries)
+    assert parse_scen(text) == entries
+    # Padded fields (read field by field, not by the one-match form) give the same entries.
+    assert parse_scen(text.replace("\t", " \t ")) == entries
+    with pytest.raises(MapFormatError, match="line 1: the start .* is outside the stated"):
+        parse_scen("0\tm.map\t4\t3\t4\t0\t0\t0\t1.0\n")  # x 4 on a map 4 wide, in the one-match form
 
 
 def test_map_names_with_spaces_need_tab_separated_fields():
