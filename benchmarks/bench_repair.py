@@ -16,6 +16,11 @@ Map families (all seeded):
             The paper configs (configs/paper/*.yaml) use these generator settings,
             sigma0 0.2 and 32x32 or 64x64 maps: nca32-s0.2 and nca64-s0.2 are their
             first-iteration outputs.
+  search    with ``--search DB``: the raw (unrepaired) maps of an experiment that
+            ``qdmapper run`` stored in the database DB, every K-th of them
+            (``--search-every K``), in ``--search-parts`` families by iteration: what
+            the repair meets as a search moves on (the paper configs' later iterations
+            reach many-region maps that the first draws above do not).
 Reproducibility: every map is repaired a second time right after the first and the two
 results compared (map, Hamming distance, bound, method); "wall-capped" counts repairs
 that the wall-clock safety cap, not their work budget, stopped.
@@ -26,6 +31,8 @@ Baselines, in the same process on the same maps: the greedy repair alone, and wi
 Run from the repository root:
   python benchmarks/bench_repair.py [--n32 50] [--noise 20] [--n64 5] [--nca 100]
                                     [--time-limit 1] [--baseline COMMIT]
+                                    [--search DB [--search-experiment 1] [--search-every 1]
+                                     [--search-parts 3]] [--output FILE]
 """
 from __future__ import annotations
 
@@ -35,6 +42,7 @@ import importlib.util
 import json
 import os
 import platform
+import sqlite3
 import subprocess
 import sys
 import tempfile
@@ -49,6 +57,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
+from mapf import parse_map  # noqa: E402
 from services.generator import NCAGenerator, seed_map  # noqa: E402
 from workers import cpu_model  # noqa: E402
 from workers.repair import repair_map  # noqa: E402
@@ -107,6 +116,26 @@ def nca_maps(rng: np.random.Generator, n: int, sigma: float, count: int) -> list
     for lo in range(0, count, 50):
         maps.extend(generator.generate(params[lo:lo + 50], seed_map(n, n)))
     return maps
+
+
+def search_families(db: Path, experiment: int, every: int, parts: int) -> list[tuple[str, list[np.ndarray], tuple[int, int]]]:
+    """The raw maps of a stored experiment, every ``every``-th, split by iteration into ``parts`` families."""
+    with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as connection:
+        found = connection.execute("SELECT config_json FROM experiments WHERE id = ?", (experiment,)).fetchone()
+        if found is None:
+            raise SystemExit(f"bench_repair: no experiment {experiment} in {db}")
+        stored = connection.execute("SELECT iteration, raw_map FROM evaluations WHERE experiment_id = ? "
+                                    "ORDER BY iteration, batch_index", (experiment,)).fetchall()  # fmt: skip
+    config = json.loads(found[0])
+    bounds = tuple(config["map"]["obstacle_bounds"])
+    chosen = stored[::every]
+    families = []
+    for part in np.array_split(np.arange(len(chosen)), parts):
+        if part.size:
+            first, last = chosen[part[0]][0], chosen[part[-1]][0]
+            maps = [parse_map(chosen[index][1]) for index in part]
+            families.append((f"search {config['name']} it. {first}-{last}", maps, bounds))
+    return families
 
 
 def bounds_for(n: int) -> tuple[int, int]:
@@ -175,6 +204,7 @@ def summarize(name: str, rows: list[dict], bounds: tuple[int, int]) -> dict:
         median=float(np.median(sec)), p90=float(np.quantile(sec, 0.9)),
         p99=float(np.quantile(sec, 0.99)), max=float(sec.max()), mean=float(sec.mean()),
         optimal=float(np.mean([r["optimal"] for r in rows])),
+        within5=float(np.mean(ham - lb <= 0.05 * lb)),
         gap=float(np.mean(ham - lb)), max_gap=int((ham - lb).max()),
         hamming=float(ham.mean()), greedy=float(gre.mean()),
         better=int((ham < gre).sum()), equal=int((ham == gre).sum()),
@@ -196,7 +226,7 @@ def _baseline_summary(rows: list[dict], sec: np.ndarray, ham: np.ndarray) -> dic
 
 
 def write_report(summaries: list[dict], command: str, time_limit: float,
-                 total: float, baseline: str | None) -> None:
+                 total: float, baseline: str | None, output: Path) -> None:
     load = os.getloadavg()
     lines = [
         "# Repair benchmark",
@@ -210,16 +240,16 @@ def write_report(summaries: list[dict], command: str, time_limit: float,
         f"{time_limit} s per map; total {total:.0f} s",
         "",
         "| family | maps | bounds | regions median | time median / p90 / p99 / max (s) | "
-        "mean (s) | proved optimal | mean / max gap to bound | mean hamming (greedy) | "
+        "mean (s) | proved optimal | within 5 % of bound | mean / max gap to bound | mean hamming (greedy) | "
         "better / equal vs greedy | greedy median (s) | methods | repeated identically | "
         "wall-capped |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in summaries:
         lines.append(
             f"| {s['family']} | {s['maps']} | {list(s['bounds'])} | {s['regions']} | "
             f"{s['median']:.3f} / {s['p90']:.3f} / {s['p99']:.3f} / {s['max']:.3f} | "
-            f"{s['mean']:.3f} | {s['optimal']:.0%} | {s['gap']:.2f} / {s['max_gap']} | "
+            f"{s['mean']:.3f} | {s['optimal']:.0%} | {s['within5']:.0%} | {s['gap']:.2f} / {s['max_gap']} | "
             f"{s['hamming']:.2f} ({s['greedy']:.2f}) | {s['better']} / {s['equal']} | "
             f"{s['greedy_median']:.3f} | {s['methods']} | {s['repeated']} / {s['maps']} | "
             f"{s['capped']} |")
@@ -254,8 +284,8 @@ def write_report(summaries: list[dict], command: str, time_limit: float,
         "the difference.",
         "Times are of the first of the two repairs of each map.",
     ]
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text("\n".join(lines) + "\n")
+    output.parent.mkdir(parents=True, exist_ok=True)
+    output.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 
@@ -267,9 +297,19 @@ def main() -> None:
     parser.add_argument("--nca", type=int, default=100, help="maps per NCA family")
     parser.add_argument("--time-limit", type=float, default=1.0)
     parser.add_argument("--baseline", help="also run workers/repair of this commit")
+    parser.add_argument("--search", type=Path, metavar="DB", help="also the raw maps of an experiment in this database")
+    parser.add_argument("--search-experiment", type=int, default=1)
+    parser.add_argument("--search-every", type=int, default=1, metavar="K")
+    parser.add_argument("--search-parts", type=int, default=3)
+    parser.add_argument("--output", type=Path, default=OUT)
     args = parser.parse_args()
     command = (f"python benchmarks/bench_repair.py --n32 {args.n32} --noise {args.noise} "
                f"--n64 {args.n64} --nca {args.nca} --time-limit {args.time_limit}")
+    if args.search:
+        command += (f" --search <{args.search.name} of a qdmapper run> --search-experiment {args.search_experiment}"
+                    f" --search-every {args.search_every} --search-parts {args.search_parts}")
+    if args.output != OUT:
+        command += f" --output {args.output.resolve().relative_to(REPO) if args.output.resolve().is_relative_to(REPO) else args.output}"
     baseline = None
     if args.baseline:
         args.baseline = subprocess.run(["git", "rev-parse", "--short", args.baseline], cwd=REPO,
@@ -278,8 +318,9 @@ def main() -> None:
         baseline = load_baseline(args.baseline)
     start = time.perf_counter()
     rng = np.random.default_rng(2024)
-    families: list[tuple[str, list[np.ndarray], tuple[int, int]]] = [
-        ("blobby32", [blobby(rng, 32) for _ in range(args.n32)], bounds_for(32))]
+    families: list[tuple[str, list[np.ndarray], tuple[int, int]]] = []
+    if args.n32:
+        families.append(("blobby32", [blobby(rng, 32) for _ in range(args.n32)], bounds_for(32)))
     if args.noise:
         families.append(("noise32", [noise(rng, 32) for _ in range(args.noise)],
                          bounds_for(32)))
@@ -293,6 +334,8 @@ def main() -> None:
             for sigma in (0.2, 0.5):
                 families.append((f"nca{n}-s{sigma}", nca_maps(rng, n, sigma, args.nca),
                                  bounds_for(n)))
+    if args.search:
+        families += search_families(args.search, args.search_experiment, args.search_every, args.search_parts)
     summaries = []
     for name, maps, bounds in families:
         rows = run_family(name, maps, bounds, args.time_limit, baseline)
@@ -302,7 +345,7 @@ def main() -> None:
             if hard:
                 summaries.append(summarize(f"{name} non-trivial", hard, bounds))
     write_report(summaries, command, args.time_limit, time.perf_counter() - start,
-                 args.baseline)
+                 args.baseline, args.output)
 
 
 if __name__ == "__main__":
