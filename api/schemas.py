@@ -3,7 +3,7 @@
 from typing import Annotated
 
 from fastapi import Path, Query
-from pydantic import BaseModel, Field
+from pydantic import AfterValidator, BaseModel, Field
 
 from services import SQLITE_INTEGER_MAX, RunStatus, ValidationRow
 
@@ -15,6 +15,21 @@ InstanceIndex = Annotated[int, Path(ge=0, le=SQLITE_INTEGER_MAX, description="an
 # The same bounds on optional query numbers; out of range there is a 422 naming the parameter.
 CellQuery = Annotated[int | None, Query(ge=0, le=SQLITE_INTEGER_MAX, description="an archive cell's flat index")]
 InstanceQuery = Annotated[int | None, Query(ge=0, le=SQLITE_INTEGER_MAX, description="an instance's number, from 0")]
+
+
+def _distinct_cells(cells: list[int]) -> list[int]:
+    """The cells as given; ValueError when one repeats (a figure would draw its map twice)."""
+    repeated = sorted({cell for cell in cells if cells.count(cell) > 1})
+    if repeated:
+        raise ValueError(f"cells repeat {repeated}: give each cell once")
+    return cells
+
+
+CellsQuery = Annotated[
+    list[Annotated[int, Field(ge=0, le=SQLITE_INTEGER_MAX)]],
+    Query(max_length=4, description="up to four distinct archive cells' flat indices"),
+    AfterValidator(_distinct_cells),
+]
 
 
 class SubmitResponse(BaseModel):

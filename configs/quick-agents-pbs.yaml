@@ -13,7 +13,6 @@ search:
   batch_size: 10
 instances:
   count: 2
-  agents: 50
   agents_range: [10, 100]
 algorithms:
   - {name: pbs, time_limit: 2}

@@ -5,7 +5,17 @@ from pathlib import Path
 from typing import Annotated, Literal, TypeVar
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializerFunctionWrapHandler,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from services.generator import NCAGenerator
@@ -147,7 +157,8 @@ class InstanceSpec(_Strict):
     """MAPF instances generated on every repaired map (even-bucket method).
 
     With an ``agents`` measure the search also chooses the number of agents, within
-    ``agents_range``; ``agents`` is then ignored.
+    ``agents_range``; ``agents`` is then refused, as it would have no effect (and left
+    out of the dump, so that a stored config reads back).
     """
 
     count: int = Field(5, ge=1, le=MAX_INSTANCES, strict=True, description="N_e instances per map")
@@ -155,13 +166,25 @@ class InstanceSpec(_Strict):
     agents_range: tuple[_Agents, _Agents] | None = Field(None, description="[min, max] agents when 'agents' is a measure")
 
     @model_validator(mode="after")
-    def _range(self) -> "InstanceSpec":
+    def _range(self, info: ValidationInfo) -> "InstanceSpec":
         if self.agents_range is not None and not self.agents_range[0] <= self.agents_range[1]:
             raise field_error(("agents_range",), "agents_range must satisfy min <= max", list(self.agents_range))
+        # model_fields_set: only an agents the caller gave is refused, not the default the model fills in.
+        if self.agents_range is not None and "agents" in self.model_fields_set and submitted(info):
+            message = "give agents or agents_range, not both: with agents_range the search chooses the agents and agents has no effect"
+            raise field_error(("agents",), message, self.agents)
         if self.count * self.max_agents > MAX_PAIRS_PER_MAP:
             message = f"count x agents = {self.count * self.max_agents} start/goal pairs per map; at most {MAX_PAIRS_PER_MAP}"
             raise field_error(("count",), message, self.count)
         return self
+
+    @model_serializer(mode="wrap")
+    def _without_unused_agents(self, handler: SerializerFunctionWrapHandler) -> dict:
+        # A stored config is its dump: with the default agents in it, it would not validate again.
+        data = handler(self)
+        if self.agents_range is not None:
+            data.pop("agents", None)
+        return data
 
     @property
     def max_agents(self) -> int:
@@ -259,7 +282,7 @@ class ExperimentConfig(_Strict):
         return measures
 
     @model_validator(mode="after")
-    def _consistent(self) -> "ExperimentConfig":
+    def _consistent(self, info: ValidationInfo) -> "ExperimentConfig":
         objective, count = self.objective, len(self.algorithms)
         problem = REALIZATIONS[objective.realization].check(count, objective.target)
         if problem:
@@ -271,6 +294,11 @@ class ExperimentConfig(_Strict):
             raise field_error(("objective", "target"), f"objective.target must name one of the algorithms {names}", objective.target)
         if objective.metric == "work" and any(a.work_limit is None for a in self.algorithms):
             raise field_error(("objective", "metric"), "the 'work' metric needs a work_limit on every algorithm", "work")
+        unused = next((index for index, a in enumerate(self.algorithms) if a.work_limit is not None), None)
+        if objective.metric != "work" and unused is not None and submitted(info):
+            metric = objective.metric or "not set (the algorithms' own, runtime or rsr)"
+            message = f"work_limit only applies with objective.metric work; the metric here is {metric}"
+            raise field_error(("algorithms", unused, "work_limit"), message, self.algorithms[unused].work_limit)
         free_cells = self.map.height * self.map.width - self.map.obstacle_bounds[1]
         if self.instances.max_agents > free_cells:
             message = f"{self.instances.max_agents} agents do not fit in {free_cells} free cells (map size minus the obstacle upper bound)"
@@ -279,8 +307,37 @@ class ExperimentConfig(_Strict):
         if has_agents != (self.instances.agents_range is not None):
             raise field_error(("instances", "agents_range"), "an 'agents' measure and instances.agents_range go together",
                               self.instances.agents_range)  # fmt: skip
+        if submitted(info):
+            self._check_measure_ranges()
         self._check_budgets()
         return self
+
+    def _reachable_values(self) -> dict[str, tuple[str, tuple[int, int]]]:
+        """The values a measure can take where the config fixes them: measure name -> (the field that does, [low, high])."""
+        instances = self.instances
+        if instances.agents_range is not None:
+            agents = ("instances.agents_range", instances.agents_range)
+        else:
+            agents = ("instances.agents", (instances.agents, instances.agents))
+        # Only these two: the other measures are properties of the map's layout, which the config does not bound.
+        return {"obstacles": ("map.obstacle_bounds", self.map.obstacle_bounds), "agents": agents}
+
+    def _check_measure_ranges(self) -> None:
+        """Refuse a measure range that misses every value the config allows (every map would land in an edge cell).
+
+        A partial overlap stands: the paper's ranges equal the obstacle bounds, and
+        values beyond a range go to its edge cell by design.
+        """
+        reachable = self._reachable_values()
+        for index, measure in enumerate(self.measures):
+            if measure.name not in reachable:
+                continue
+            field, (low, high) = reachable[measure.name]
+            side = "low" if measure.low > high else "high" if measure.high < low else None
+            if side is not None:
+                message = (f"the {measure.name} range [{measure.low:g}, {measure.high:g}] does not overlap {field} [{low}, {high}]: "
+                           "every map would land in an edge cell")  # fmt: skip
+                raise field_error(("measures", index, side), message, getattr(measure, side))
 
     def _check_budgets(self) -> None:
         """Refuse configs whose per-map CPU time, archives or covariance matrices would not fit the limits."""
@@ -319,10 +376,24 @@ class StoredRecordError(ValueError):
         super().__init__(f"the stored {what} does not validate under this version: {'; '.join(self.problems)}")
 
 
+#: The validation context of a record read back from the store (see :func:`submitted`).
+_STORED = {"stored": True}
+
+
+def submitted(info: ValidationInfo) -> bool:
+    """Whether a config or request is being submitted (not read back from the store).
+
+    Checks that refuse values without effect (an ``agents`` beside ``agents_range``, an
+    unused ``work_limit``, a measure range no map reaches) apply to what is submitted
+    only: records stored before those checks existed ran as they were and stay readable.
+    """
+    return not (info.context or {}).get("stored", False)
+
+
 def read_stored(model: type[_Record], stored: dict, what: str) -> _Record:
     """A stored config or request read back as ``model``; StoredRecordError when it no longer validates."""
     try:
-        return model.model_validate(stored)
+        return model.model_validate(stored, context=_STORED)
     except ValidationError as error:
         raise StoredRecordError(what, stored, error) from None
 

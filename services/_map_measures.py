@@ -5,11 +5,17 @@ import io
 from dataclasses import dataclass
 from pathlib import Path
 
-from services._config import ExperimentConfig
+from services._config import MAX_MAP_SIDE, ExperimentConfig
 from services._experiment_runner import build_measure_set
 from services._search import archive_cells
 from services._settings import Settings
 from services._validation import read_map_file
+
+# The measures whose cost grows much faster than the free cells: Brandes' betweenness runs a BFS from every free cell,
+# the path-end count holds Floyd-Warshall's dense (free cells)^2 matrices, lambda2 factorises the sparse Laplacian.
+# They take maps of at most MAX_MAP_SIDE a side, as experiments and validations do; the tile and WL measures are linear
+# in the cells and measure any size (the 512x512 MovingAI mazes among them).
+ALL_PAIRS_MEASURES = frozenset({"betweenness_std", "penultimate_count_std", "lambda2"})
 
 
 @dataclass(frozen=True)
@@ -43,10 +49,18 @@ class MapMeasurer:
             raise ValueError("the 'agents' measure belongs to instances, not to a map: this config cannot measure map files")
         self.config = config
         self.names = tuple(m.name for m in config.measures)
+        self._size_limited = tuple(name for name in self.names if name in ALL_PAIRS_MEASURES)
         self._measures = build_measure_set(config, settings)
 
     def measure(self, path: str | Path) -> MapMeasurement:
-        """Measure one MovingAI ``.map`` or released ``.json`` map (ValueError if unreadable)."""
+        """Measure one MovingAI ``.map`` or released ``.json`` map.
+
+        Raises
+        ------
+        ValueError
+            If it cannot be read, is under 3x3, or is over MAX_MAP_SIDE a side for an
+            all-pairs measure of the config.
+        """
         try:
             _, obstacles = read_map_file(Path(path))
         except (OSError, KeyError, TypeError, ValueError) as error:
@@ -54,6 +68,9 @@ class MapMeasurer:
         height, width = obstacles.shape
         if height < 3 or width < 3:
             raise ValueError(f"map {path} is {height}x{width}; the measures need at least 3x3")
+        if self._size_limited and max(height, width) > MAX_MAP_SIDE:
+            message = f"map {path} is {height}x{width}; {', '.join(self._size_limited)} take at most {MAX_MAP_SIDE} a side"
+            raise ValueError(f"{message} (their cost grows much faster than the free cells)")
         values = self._measures.compute(obstacles)
         cell = archive_cells(self.config, values[None])[0]
         return MapMeasurement(str(path), tuple(float(v) for v in values), tuple(int(i) for i in cell))

@@ -12,7 +12,7 @@ from typing import Annotated, Callable
 
 import numpy as np
 import ray
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, StringConstraints, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, StringConstraints, ValidationError, ValidationInfo, model_validator
 
 from mapf import format_map, format_scen, is_connected, parse_map, parse_scen
 from services._algorithms import AlgorithmRegistry
@@ -27,6 +27,7 @@ from services._config import (
     StoredRecordError,
     field_error,
     read_stored,
+    submitted,
 )
 from services._environments import environment_lines
 from services._settings import Settings
@@ -41,6 +42,8 @@ MAX_VALIDATION_RUNS = 40_000  # maps x instances x algorithms (the paper's Table
 MAX_VALIDATION_PAIRS = 4_000_000  # maps x instances x agents: the instances held in Ray's object store at once
 MAX_VALIDATION_INSTANCES = 1000  # K per map, fresh or given as scens
 MAX_SCEN_TEXT = 64 * MAX_AGENTS  # characters of one given .scen: a line per agent, ~50 characters each on 128x128 maps
+# The tiles of the released .json layouts (all 48 files use only these two), read as in MovingAI maps.
+_RELEASED_TILES = {".": False, "@": True}
 _ScenText = Annotated[str, StringConstraints(max_length=MAX_SCEN_TEXT)]
 
 
@@ -144,10 +147,14 @@ class ValidationRequest(BaseModel):
     seed: int = Field(0, ge=0, le=2**31 - 1, strict=True)
 
     @model_validator(mode="after")
-    def _fits(self) -> "ValidationRequest":
+    def _fits(self, info: ValidationInfo) -> "ValidationRequest":
         names = [a.name for a in self.algorithms]
         if len(set(names)) != len(names):
             raise field_error(("algorithms",), f"algorithms repeat a name: {names}", names)
+        for index, algorithm in enumerate(self.algorithms):
+            if algorithm.work_limit is not None and submitted(info):
+                message = "work_limit only applies with metric work; a validation reports success and runtime, not work"
+                raise field_error(("algorithms", index, "work_limit"), message, algorithm.work_limit)
         for index, source in enumerate(self.maps):
             if self.agents is None and source.scens is None:
                 raise field_error(("agents",), f"agents is needed for maps[{index}], which has no scens", None)
@@ -415,13 +422,24 @@ def read_stored_scens(path: Path) -> tuple[str, ...]:
 
 
 def _released_obstacles(record: dict) -> np.ndarray:
-    """The obstacles of a released map record (`layout`: rows of `.` and `@`)."""
+    """The obstacles of a released map record (`layout`: rows of `.` free and `@` blocked).
+
+    Raises
+    ------
+    ValueError
+        Without a `layout` of equal-length rows, or for a tile other than `.` and `@`
+        (naming its row and column): an unknown tile is not guessed free or blocked.
+    """
     layout = record.get("layout") if isinstance(record, dict) else None
     if not isinstance(layout, list) or not layout or not all(isinstance(row, str) for row in layout):
         raise ValueError("no `layout` (a list of rows of '.' and '@')")
     if len({len(row) for row in layout}) != 1:
         raise ValueError("the `layout` rows differ in length")
-    return np.array([[tile == "@" for tile in row] for row in layout])
+    for row_index, row in enumerate(layout):
+        col = next((col for col, tile in enumerate(row) if tile not in _RELEASED_TILES), None)
+        if col is not None:
+            raise ValueError(f"`layout` row {row_index}, col {col}: unknown tile {row[col]!r} (free '.', blocked '@')")
+    return np.array([[_RELEASED_TILES[tile] for tile in row] for row in layout], dtype=bool)
 
 
 def _cells(ids, key: str, height: int, width: int) -> list[tuple[int, int]]:

@@ -12,7 +12,8 @@ def _decoder(**instances) -> SolutionDecoder:
     measures = [{"name": "obstacles", "low": 76.8, "high": 179.2, "bins": 6}]
     if "agents_range" in instances:
         measures.append({"name": "agents", "low": 10, "high": 40, "bins": 6})
-    config = ExperimentConfig.model_validate(tiny_config(instances={"count": 2, "agents": 20, **instances}, measures=measures))
+    fixed = {} if "agents_range" in instances else {"agents": 20}  # the search chooses the agents within a range
+    config = ExperimentConfig.model_validate(tiny_config(instances={"count": 2, **fixed, **instances}, measures=measures))
     return SolutionDecoder(config, nca_params=7)
 
 

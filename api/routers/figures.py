@@ -1,11 +1,9 @@
 """The paper's figures of an experiment as PNG, and the data behind them as JSON."""
 
-from typing import Annotated
-
-from fastapi import APIRouter, Query, Response
+from fastapi import APIRouter, Response
 
 from api._dependencies import CoordinatorDep
-from api.schemas import CellQuery, ExperimentId
+from api.schemas import CellQuery, CellsQuery, ExperimentId
 from services import ExperimentFigures
 
 router = APIRouter(prefix="/experiments/{experiment_id}/figures", tags=["figures"])
@@ -43,7 +41,7 @@ def archive(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> Respons
 
 @router.get("/maps.png", response_class=Response, responses=_PNG_RESPONSE)
 def maps(experiment_id: ExperimentId, coordinator: CoordinatorDep,
-         cells: Annotated[list[int], Query(max_length=4)] = []) -> Response:  # noqa: B006 - FastAPI copies query defaults
+         cells: CellsQuery = []) -> Response:  # noqa: B006 - FastAPI copies query defaults
     """The archive with four representative maps (or up to four given ``cells``) joined to their cells."""
     return Response(ExperimentFigures(coordinator).maps_png(experiment_id, cells or None), media_type=_PNG)
 
