@@ -81,7 +81,9 @@ def create_app(settings: Settings | None = None, run_queue: bool = True) -> Fast
     settings : Settings | None
         Defaults to :meth:`Settings.from_env`.
     run_queue : bool
-        False serves the API without running experiments (read-only replicas, tests).
+        False serves the API without running experiments or validations (read-only
+        replicas, tests): what is submitted stays queued for a coordinator that runs them
+        (validations when it starts, experiments from its queue).
     """
     coordinator = Coordinator(settings or Settings.from_env())
 

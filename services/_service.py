@@ -56,7 +56,7 @@ class Coordinator:
         """Start the background work: the experiment queue and unfinished validations."""
         freeze_long_lived_objects()  # a serving process: its set-up is done
         self.queue.start()
-        self.validations.resume_unfinished()
+        self.validations.start()
 
     def stop(self) -> None:
         """Stop the experiment queue (the running experiment is requeued)."""

@@ -453,27 +453,38 @@ def _cells(ids, key: str, height: int, width: int) -> list[tuple[int, int]]:
 
 
 class ValidationJobs:
-    """Validation requests submitted over HTTP: stored, run in a thread each, resumed at start, cancellable."""
+    """Validation requests submitted over HTTP: stored, run in a thread each once started, cancellable.
+
+    Until :meth:`start` (a coordinator that serves without running jobs never calls it)
+    a submitted validation stays queued; ``start`` runs every one not finished.
+    """
 
     def __init__(self, store, validator: ValidationRunner, resolve_map) -> None:
         self.store = store
         self.validator = validator
         self._resolve_map = resolve_map
+        self._started = False
         # Status changes of a job and its cancellation are made under one lock, so a
         # cancelled job is never marked running or done afterwards.
         self._lock = threading.Lock()
         self._cancelled: set[int] = set()
 
     def submit(self, request: ValidationRequest) -> int:
-        """Store and start a validation; return its id."""
-        total = request.runs_total
-        job_id = self.store.add_validation(request.model_dump(mode="json"), total)
-        self._start(job_id)
+        """Store a validation and run it if started (else it stays queued); return its id."""
+        # Under the lock with start(): a job is started by one of the two, never both.
+        with self._lock:
+            job_id = self.store.add_validation(request.model_dump(mode="json"), request.runs_total)
+            started = self._started
+        if started:
+            self._start(job_id)
         return job_id
 
-    def resume_unfinished(self) -> None:
-        """Start again every validation that a previous coordinator did not finish."""
-        for job_id in self.store.unfinished_validations():
+    def start(self) -> None:
+        """Run every validation not finished (queued here, or left by a previous coordinator), and those submitted from now on."""
+        with self._lock:
+            self._started = True
+            unfinished = self.store.unfinished_validations()
+        for job_id in unfinished:
             self._start(job_id)
 
     def cancel(self, job_id: int) -> None:

@@ -53,7 +53,7 @@ def test_a_stored_validation_request_that_no_longer_validates_fails_the_job(tmp_
     settings = Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=1)
     coordinator = Coordinator(settings)
     job_id = coordinator.store.add_validation({"maps": [], "algorithms": [{"name": "pibt", "time_limit": 1}]}, 0)
-    coordinator.validations.resume_unfinished()
+    coordinator.validations.start()
     deadline = time.monotonic() + 30
     while (row := coordinator.validation(job_id)).status is not JobStatus.FAILED and time.monotonic() < deadline:
         time.sleep(0.05)

@@ -89,6 +89,21 @@ def test_validation_job_reports_per_map_and_algorithm(client):
     assert "corridor" in client.get(f"{url}/report.txt").text
 
 
+def test_a_validation_submitted_to_an_app_that_runs_no_jobs_waits_for_one_that_does(tmp_path, ray_cluster):
+    solver_binary("pibt")
+    settings = Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=2)
+    with TestClient(create_app(settings, run_queue=False)) as replica:
+        url = replica.post("/validations", json=_request(instances=1)).json()["url"]
+        time.sleep(1.0)  # long enough for a started job to leave 'queued' (it did, before)
+        assert replica.get(url).json()["status"] == "queued"
+    with TestClient(create_app(settings)) as coordinator:
+        deadline = time.monotonic() + 300
+        while (view := coordinator.get(url).json())["status"] not in ("done", "failed"):
+            assert time.monotonic() < deadline, view
+            time.sleep(0.5)
+    assert view["status"] == "done" and view["runs_done"] == 2, view
+
+
 def test_a_validation_names_the_worker_set_up_of_its_runs(client):
     view = _finished(client, _request())
     (entry,) = client.get(f"/validations/{view['id']}/environments").json()
