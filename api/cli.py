@@ -3,23 +3,75 @@
 import argparse
 import json
 import logging
+import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, NoReturn
 
 import httpx
 import yaml
 from pydantic import ValidationError
 
 from mapf import format_map
+from services import SQLITE_INTEGER_MAX
+
+if TYPE_CHECKING:  # the commands import the services they use when they run
+    from services import Coordinator, Settings
 
 DEFAULT_URL = "http://127.0.0.1:8000"
 _POLL_SECONDS = 2.0
 _FINAL = {"done", "failed", "cancelled"}
+_MAX_PORT = 65535
 
 
 class UsageError(Exception):
     """Bad input from the user: printed, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are UsageErrors, so they print as every other bad input: one `qdmapper:` line."""
+
+    def error(self, message: str) -> NoReturn:
+        """Raise the parse error as a UsageError (argparse would print its usage block and exit by itself)."""
+        command = self.prog.removeprefix("qdmapper").strip()
+        where = f"{command}: " if command else ""
+        raise UsageError(f"{where}{message} (see `{self.prog} --help`)")
+
+
+class _DuplicateKeyError(yaml.YAMLError):
+    """A YAML mapping that names one key twice (PyYAML would keep the last value silently)."""
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """A SafeLoader that refuses repeated mapping keys instead of letting the last one win."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        """Build the mapping as SafeLoader does, after checking that no key appears twice."""
+        first_lines: dict = {}
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue  # '<<: *base' brings keys this mapping may override; only its own keys must be unique
+            key = self.construct_object(key_node, deep=True)
+            line = key_node.start_mark.line + 1
+            try:
+                seen = first_lines.get(key)
+            except TypeError:
+                continue  # an unhashable key: SafeLoader's own check refuses it
+            if seen is not None:
+                raise _DuplicateKeyError(f"duplicate key {key!r} on line {line} (first on line {seen})")
+            first_lines[key] = line
+        return super().construct_mapping(node, deep=deep)
+
+
+def _yaml_problem(error: yaml.YAMLError) -> str:
+    """A YAML error on one line: its problem and where (PyYAML's own text spans several lines)."""
+    problem = getattr(error, "problem", None)
+    mark = getattr(error, "problem_mark", None)
+    if problem and mark is not None:
+        return f"{problem} at line {mark.line + 1}, column {mark.column + 1}"
+    return " ".join(str(error).split())
 
 
 def _read_config(path: str):
@@ -27,12 +79,16 @@ def _read_config(path: str):
     from services import ExperimentConfig
 
     try:
-        with open(path) as stream:
-            data = yaml.safe_load(stream)
+        text = Path(path).read_bytes().decode("utf-8")  # UTF-8 whatever the locale, as the configs are written
     except OSError as error:
         raise UsageError(f"cannot read config {path}: {error.strerror}") from error
+    except UnicodeDecodeError as error:
+        byte = error.object[error.start]
+        raise UsageError(f"cannot read config {path}: not UTF-8 text (byte {byte:#04x} at offset {error.start})") from error
+    try:
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader: no arbitrary objects
     except yaml.YAMLError as error:
-        raise UsageError(f"{path} is not valid YAML: {error}") from error
+        raise UsageError(f"{path} is not valid YAML: {_yaml_problem(error)}") from error
     try:
         return ExperimentConfig.model_validate(data)
     except ValidationError as error:
@@ -44,11 +100,13 @@ def _format_errors(errors: list[dict]) -> str:
 
 
 def _progress_line(view: dict) -> str:
+    """One line of an experiment's progress, from its HTTP view or the in-process one."""
     rate = view.get("evaluations_per_second")
     eta = view.get("eta_seconds")
     best = view.get("best_objective")
+    status = getattr(view["status"], "value", view["status"])  # in process it is a JobStatus, whose str() is 'JobStatus.DONE'
     parts = [
-        f"[{view['id']}] {view['status']}",
+        f"[{view['id']}] {status}",
         f"{view['evaluations_done']}/{view['evaluations_total']} maps ({100 * view['progress']:.0f}%)",
         f"{rate:.2f} maps/s" if rate else "- maps/s",
         f"ETA {eta:.0f} s" if eta is not None else "ETA -",
@@ -89,16 +147,73 @@ def _follow(client: httpx.Client, experiment_id: int) -> dict:
         time.sleep(_POLL_SECONDS)
 
 
+def _setting_variable(field: str) -> str:
+    """The environment variable Settings.from_env reads a field from."""
+    return "QDMAPPER_DATABASE_URL" if field == "database" else f"QDMAPPER_{field.upper()}"
+
+
+def _settings(data_dir: Path | None = None) -> "Settings":
+    """Settings from the environment and --data-dir; a bad variable is a UsageError naming it and why."""
+    from services import Settings
+
+    try:
+        return Settings.from_env(data_dir=data_dir)
+    except ValidationError as error:
+        raise UsageError("; ".join(_setting_problem(problem, data_dir) for problem in error.errors())) from error
+
+
+def _setting_problem(problem: dict, data_dir: Path | None) -> str:
+    """One refused setting as `$VARIABLE='value': reason` (or --data-dir when that gave it)."""
+    field = str(problem["loc"][0]) if problem["loc"] else "settings"
+    source = "--data-dir" if field == "data_dir" and data_dir is not None else f"${_setting_variable(field)}"
+    return f"{source}={problem.get('input')!r}: {problem['msg']}"
+
+
+def _data_dir_source(data_dir: Path | None) -> str:
+    """Where the data directory came from, for messages: the option, the variable or the default."""
+    if data_dir is not None:
+        return "--data-dir"
+    variable = _setting_variable("data_dir")
+    return f"${variable}" if os.environ.get(variable) else "the default data directory"
+
+
+def _data_settings(data_dir: Path | None) -> "Settings":
+    """Settings whose data directory is a directory or can be made one (the Coordinator makes it, and would raise)."""
+    settings = _settings(data_dir)
+    folder, source = settings.data_dir, _data_dir_source(data_dir)
+    if folder.exists() and not folder.is_dir():
+        raise UsageError(f"{source} {folder} is not a directory")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UsageError(f"{source} {folder}: cannot create it: {error.strerror}") from error
+    return settings
+
+
+def _coordinator(data_dir: Path | None) -> "Coordinator":
+    """The in-process Coordinator over the data directory, every setting checked first."""
+    from services import Coordinator, SolversFileError
+
+    try:
+        return Coordinator(_data_settings(data_dir))
+    except SolversFileError as error:
+        raise UsageError(f"$QDMAPPER_SOLVERS_FILE: {error}") from error
+
+
 def cmd_serve(args) -> int:
     """Run the HTTP coordinator (queue included) until interrupted."""
     import uvicorn
 
     from api.app import create_app
-    from services import Settings
+    from services import SolversFileError
 
-    settings = Settings.from_env(data_dir=args.data_dir)
+    settings = _data_settings(args.data_dir)
+    try:
+        app = create_app(settings)
+    except SolversFileError as error:
+        raise UsageError(f"$QDMAPPER_SOLVERS_FILE: {error}") from error
     print(f"QD-MAPPER serving on http://{args.host}:{args.port} (docs at /docs), data in {settings.data_dir.resolve()}", flush=True)
-    uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level="info")
+    uvicorn.run(app, host=args.host, port=args.port, log_level="info")
     return 0
 
 
@@ -139,10 +254,10 @@ def _report(view: dict, url: str | None, environments: list[dict]) -> int:
 
 def cmd_run(args) -> int:
     """Run a config in this process (no HTTP), with progress log lines."""
-    from services import ClusterError, ConfigProblem, Coordinator, Settings, ensure_ray
+    from services import ClusterError, ConfigProblem, ensure_ray
 
     config = _read_config(args.config)
-    coordinator = Coordinator(Settings.from_env(data_dir=args.data_dir))
+    coordinator = _coordinator(args.data_dir)
     if coordinator.settings.ray_address:
         try:
             ensure_ray(coordinator.settings)  # a cluster that refuses us is the user's to fix: exit 2
@@ -159,9 +274,11 @@ def cmd_run(args) -> int:
 
 def _algorithm_spec(text: str) -> dict:
     """NAME or NAME:TIME_LIMIT, as given to --algorithm."""
-    name, _, limit = text.partition(":")
-    if not limit:
+    name, colon, limit = text.partition(":")
+    if not colon:
         return {"name": name}
+    if not limit.strip():  # 'pibt:' is a limit left out, not a wish for the default
+        raise UsageError(f"--algorithm {text}: give the time limit in seconds after ':', or leave out the ':' for the default")
     try:
         return {"name": name, "time_limit": float(limit)}
     except ValueError as error:
@@ -187,8 +304,10 @@ def _validation_map(path: Path, stored: bool, instances: int | None) -> dict:
 
 def cmd_validate(args) -> int:
     """Run algorithms on K fresh even instances of map files, or on the ones they store; print a table, write CSV."""
-    from services import ConfigProblem, Coordinator, Settings, ValidationRequest, report_csv, report_text
+    from services import ConfigProblem, ValidationRequest, report_csv, report_text
 
+    if args.csv:
+        _check_writable(args.csv, "--csv")  # before the runs: a CSV that cannot be written would be lost after them
     if args.agents is None and not args.stored_instances:
         raise UsageError("--agents is needed unless --stored-instances runs the instances the map files store")
     fresh = {} if args.stored_instances or args.instances is None else {"instances": args.instances}
@@ -202,7 +321,7 @@ def cmd_validate(args) -> int:
         )
     except ValidationError as error:
         raise UsageError(f"invalid validation request\n{_format_errors(error.errors())}") from error
-    coordinator = Coordinator(Settings.from_env(data_dir=args.data_dir))
+    coordinator = _coordinator(args.data_dir)
     started = time.monotonic()
     shown = [0.0]
     interactive = sys.stderr.isatty()
@@ -224,18 +343,39 @@ def cmd_validate(args) -> int:
     print(file=sys.stderr)
     print(report_text(report.rows, report.environments))
     if args.csv:
-        Path(args.csv).write_text(report_csv(report.rows))
+        _write_text(args.csv, report_csv(report.rows), "--csv")
         print(f"CSV: {args.csv}")
     return 0
 
 
+def _check_writable(path: Path, option: str) -> None:
+    """UsageError unless ``path`` can be written: its folder exists and is a directory we may write into."""
+    folder = path.parent
+    if not folder.is_dir():
+        state = "is not a directory" if folder.exists() else "does not exist"
+        raise UsageError(f"{option} {path}: folder {folder} {state}")
+    if path.is_dir():
+        raise UsageError(f"{option} {path} is a directory")
+    if not os.access(path if path.exists() else folder, os.W_OK):
+        raise UsageError(f"{option} {path}: not writable")
+
+
+def _write_text(path: Path, text: str, option: str) -> None:
+    """Write a report; a failure the check before the runs could not foresee is still a UsageError."""
+    try:
+        path.write_text(text)
+    except OSError as error:
+        raise UsageError(f"{option} {path}: cannot write it: {error.strerror} (the report is printed above)") from error
+
+
 def cmd_measure(args) -> int:
     """Print the measures and archive cell of map files under a config, as CSV."""
-    from services import Settings, measure_maps
+    from services import measure_maps
 
     config = _read_config(args.config)
+    settings = _settings()
     try:
-        print(measure_maps(config, args.maps, Settings.from_env()), end="")
+        print(measure_maps(config, args.maps, settings), end="")
     except ValueError as error:
         raise UsageError(str(error)) from error
     return 0
@@ -257,14 +397,25 @@ def cmd_status(args) -> int:
     return 0
 
 
-_FIGURES = ("archive", "maps", "growth", "history")
+_FIGURE_CELLS = {"archive": 0, "maps": 4, "growth": 1, "history": 0}  # how many --cell each figure takes
+_FIGURES = tuple(_FIGURE_CELLS)
+
+
+def _check_cells(kind: str, cells: list[int] | None) -> None:
+    """UsageError when --cell is given more times than the figure shows cells (they would be ignored)."""
+    given, most = len(cells or ()), _FIGURE_CELLS[kind]
+    if given <= most:
+        return
+    takes = {0: "no --cell", 1: "one --cell"}.get(most, f"at most {most} --cell")
+    raise UsageError(f"figure {kind} takes {takes}, got {given}")
 
 
 def cmd_figure(args) -> int:
     """Write one of the paper's figures of a stored experiment as PNG."""
-    from services import Coordinator, ExperimentFigures, NotFoundError, Settings, StoredRecordError
+    from services import ExperimentFigures, NotFoundError, StoredRecordError
 
-    figures = ExperimentFigures(Coordinator(Settings.from_env(data_dir=args.data_dir)))
+    _check_cells(args.kind, args.cell)
+    figures = ExperimentFigures(_coordinator(args.data_dir))
     try:
         if args.kind == "maps":
             image = figures.maps_png(args.id, args.cell or None)
@@ -285,9 +436,9 @@ def cmd_figure(args) -> int:
 
 def cmd_export(args) -> int:
     """Write an experiment's archive as a benchmark suite: .map, even .scen files, index.csv."""
-    from services import BenchmarkExporter, Coordinator, NotFoundError, Settings
+    from services import BenchmarkExporter, NotFoundError
 
-    coordinator = Coordinator(Settings.from_env(data_dir=args.data_dir))
+    coordinator = _coordinator(args.data_dir)
     try:
         exporter = BenchmarkExporter(coordinator, scens=args.scens, per_bucket=args.per_bucket, seed=args.seed)
         index = exporter.export(args.id, args.directory)
@@ -300,20 +451,60 @@ def cmd_export(args) -> int:
     return 0
 
 
+def _bounded_int(low: int, high: int) -> Callable[[str], int]:
+    """An argparse type: an integer from ``low`` to ``high`` (ids past SQLite's range name nothing, and overflow it)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError as error:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from error
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{text} is out of range: give an integer from {low} to {high}")
+        return value
+
+    return parse
+
+
+_experiment_id = _bounded_int(1, SQLITE_INTEGER_MAX)  # as the HTTP API's ExperimentId
+_cell_index = _bounded_int(0, SQLITE_INTEGER_MAX)  # as the HTTP API's CellIndex
+_port = _bounded_int(1, _MAX_PORT)
+
+
+def _host(text: str) -> str:
+    """An argparse type: a non-empty host to listen on."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("give a host name or address to listen on")
+    return text
+
+
+def _url(text: str) -> str:
+    """An argparse type: an http(s) URL with a host, checked here so that httpx does not raise later."""
+    try:
+        url = httpx.URL(text)
+    except httpx.InvalidURL as error:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a valid URL: {error}") from error
+    if url.scheme not in ("http", "https") or not url.host:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an http(s) URL with a host, such as {DEFAULT_URL}")
+    if url.port is not None and not 1 <= url.port <= _MAX_PORT:
+        raise argparse.ArgumentTypeError(f"{text!r}: port {url.port} is out of range 1 to {_MAX_PORT}")
+    return text
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of `qdmapper`."""
-    parser = argparse.ArgumentParser(prog="qdmapper", description="Find the maps on which MAPF algorithms break.")
+    parser = _Parser(prog="qdmapper", description="Find the maps on which MAPF algorithms break.")
     commands = parser.add_subparsers(dest="command", required=True)
 
     serve = commands.add_parser("serve", help="run the HTTP coordinator")
-    serve.add_argument("--host", default="127.0.0.1")
-    serve.add_argument("--port", type=int, default=8000)
+    serve.add_argument("--host", type=_host, default="127.0.0.1")
+    serve.add_argument("--port", type=_port, default=8000, help="1 to 65535 (default 8000)")
     serve.add_argument("--data-dir", type=Path, help="SQLite file and results (default qdmapper-data or $QDMAPPER_DATA_DIR)")
     serve.set_defaults(handler=cmd_serve)
 
     for name, handler, text in (("submit", cmd_submit, "submit a YAML config over HTTP"), ("status", cmd_status, "show progress")):
         sub = commands.add_parser(name, help=text)
-        sub.add_argument("--url", default=DEFAULT_URL)
+        sub.add_argument("--url", type=_url, default=DEFAULT_URL)
         sub.add_argument("--wait-for-server", type=float, default=0.0, metavar="SECONDS",
                          help="wait this long for the server to come up")
         sub.set_defaults(handler=handler)
@@ -321,7 +512,7 @@ def build_parser() -> argparse.ArgumentParser:
             sub.add_argument("config", help="experiment config (YAML)")
             sub.add_argument("--no-wait", action="store_true", help="return after submitting")
         else:
-            sub.add_argument("id", nargs="?", type=int)
+            sub.add_argument("id", nargs="?", type=_experiment_id)
             sub.add_argument("--json", action="store_true")
 
     run = commands.add_parser("run", help="run a YAML config in this process, without HTTP")
@@ -350,16 +541,16 @@ def build_parser() -> argparse.ArgumentParser:
     measure.set_defaults(handler=cmd_measure)
 
     figure = commands.add_parser("figure", help="write a paper figure of a stored experiment (PNG)")
-    figure.add_argument("id", type=int, help="experiment id")
+    figure.add_argument("id", type=_experiment_id, help="experiment id")
     figure.add_argument("kind", choices=_FIGURES,
                         help="archive heatmap, archive with four maps, NCA growth of a map, QD score and coverage")
-    figure.add_argument("--cell", type=int, action="append", help="cell(s) to show (maps: up to 4; growth: one)")
+    figure.add_argument("--cell", type=_cell_index, action="append", help="cell(s) to show (maps: up to 4; growth: one)")
     figure.add_argument("-o", "--output", type=Path, help="PNG file (default experiment-ID-KIND.png)")
     figure.add_argument("--data-dir", type=Path)
     figure.set_defaults(handler=cmd_figure)
 
     export = commands.add_parser("export", help="write an experiment's archive as a MAPF benchmark suite")
-    export.add_argument("id", type=int, help="experiment id")
+    export.add_argument("id", type=_experiment_id, help="experiment id")
     export.add_argument("directory", type=Path)
     export.add_argument("--scens", type=int, default=25, help="even scenarios per map (default 25, as the benchmark)")
     export.add_argument("--per-bucket", type=int, default=10, help="start/goal pairs per distance bucket (default 10)")
@@ -369,12 +560,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the `qdmapper` console script."""
+def _configure_logging() -> None:
+    """Our progress lines (the qdmapper.* loggers) at INFO; chatty libraries only from WARNING."""
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s", datefmt="%H:%M:%S")
     logging.getLogger("httpx").setLevel(logging.WARNING)  # one line per poll is noise
-    args = build_parser().parse_args(argv)
+    logging.getLogger("alembic").setLevel(logging.WARNING)  # two lines per database opened, before any error we print
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `qdmapper` console script."""
+    _configure_logging()
     try:
+        args = build_parser().parse_args(argv)  # inside: its errors are UsageErrors too
         return args.handler(args)
     except UsageError as error:
         print(f"qdmapper: {error}", file=sys.stderr)

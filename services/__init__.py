@@ -1,6 +1,6 @@
 """Coordinator logic: configs, CMA-MAE search, map evaluation, storage, the job queue."""
 
-from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmInfo, AlgorithmRegistry
+from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmInfo, AlgorithmRegistry, SolversFileError
 from services._cluster import ClusterError, ensure_ray
 from services._config import SQLITE_INTEGER_MAX, ExperimentConfig, StoredRecordError, load_config
 from services._environments import environment_lines
@@ -51,6 +51,7 @@ __all__ = [
     "SQLITE_INTEGER_MAX",
     "Settings",
     "Store",
+    "SolversFileError",
     "StoredRecordError",
     "ValidationReport",
     "ValidationRequest",

@@ -177,16 +177,23 @@ class SolverEntry(BaseModel):
         )
 
 
+class SolversFileError(ValueError):
+    """A server-side solvers file that cannot be read or names a solver wrongly."""
+
+
 def load_solvers_file(path: Path) -> tuple[AlgorithmInfo, ...]:
-    """Read a server-side solvers file (YAML: ``solvers: [entries]``); ValueError on problems."""
+    """Read a server-side solvers file (YAML: ``solvers: [entries]``); SolversFileError on problems."""
     try:
         data = yaml.safe_load(Path(path).read_text()) or {}
         entries = [SolverEntry.model_validate(entry) for entry in data.get("solvers", [])]
-    except (OSError, yaml.YAMLError, ValidationError, AttributeError) as error:
-        raise ValueError(f"solvers file {path}: {error}") from error
+    except ValidationError as error:
+        problems = "; ".join(": ".join(filter(None, (".".join(map(str, problem["loc"])), problem["msg"]))) for problem in error.errors())
+        raise SolversFileError(f"solvers file {path}: {problems}") from error
+    except (OSError, yaml.YAMLError, AttributeError) as error:
+        raise SolversFileError(f"solvers file {path}: {' '.join(str(error).split())}") from error
     builtin = {info.name for info in BUILTIN_ALGORITHMS}
     names = [entry.name for entry in entries]
     clashes = sorted(builtin & set(names)) + sorted({n for n in names if names.count(n) > 1})
     if clashes:
-        raise ValueError(f"solvers file {path}: names already taken: {', '.join(clashes)}")
+        raise SolversFileError(f"solvers file {path}: names already taken: {', '.join(clashes)}")
     return tuple(entry.info() for entry in entries)
