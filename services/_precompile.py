@@ -32,7 +32,7 @@ def precompile_es_kernels(solution_dim: int = 8, seed: int = 0) -> int:
                 "seed": seed,
                 "search": {"algorithm": algorithm, "es": es, "emitters": 1, "batch_size": 4, "evaluations": 8},
                 "algorithms": [{"name": "pibt"}],
-                "measures": [{"name": "obstacles", "low": 0.0, "high": 1.0, "bins": 4}],
+                "measures": [{"name": "obstacles", "low": 307.0, "high": 717.0, "bins": 4}],  # the default map's bounds
             })
             search = MapSearch(config, solution_dim)
             for _ in range(2):

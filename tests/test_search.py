@@ -153,3 +153,10 @@ def test_a_new_process_loads_the_evolution_strategies_kernels_from_numbas_cache(
     assert kernels >= 6  # CMA-ES, sep-CMA-ES and LM-MA-ES each have some
     assert (uncached, misses) == (0, 0)
     assert hits >= kernels
+
+
+def test_the_kernel_precompilation_runs_a_search_of_every_strategy_and_algorithm():
+    # `make install` runs it on a fresh machine (its configs must pass today's checks).
+    from services._precompile import precompile_es_kernels
+
+    assert precompile_es_kernels() == 6
