@@ -67,7 +67,9 @@ def build_objective_rule(config: ExperimentConfig, registry: AlgorithmRegistry) 
     """How an experiment's maps are scored and shown, from its config and the registered algorithms."""
     commands = [registry.command(spec) for spec in config.algorithms]
     # Compared algorithms share one RSR constant C (from the largest makespan limit), so
-    # that |r_A - r_B| does not pick up a difference of constants.
+    # that |r_A - r_B| does not pick up a difference of constants; and so do maps with
+    # other agent counts (from the most agents), or an unsolved map with more agents
+    # would outrank every map with fewer in its archive cell, whatever their SR.
     shared_makespan = max(command.makespan_limit for command in commands)
     metrics = tuple(
         MetricSpec(
@@ -76,6 +78,7 @@ def build_objective_rule(config: ExperimentConfig, registry: AlgorithmRegistry) 
             makespan_limit=shared_makespan,
             work_limit=spec.work_limit,
             anytime=command.anytime,
+            constant_agents=config.instances.max_agents,
         )
         for spec, command in zip(config.algorithms, commands)
     )

@@ -14,6 +14,9 @@ def test_runtime_is_capped_and_unsolved_counts_as_the_limit():
     assert runtime_value(run(cpu=25.0), 20) == 20.0
     assert runtime_value(run("timeout", cpu=19.0, at_goal=0, soc=None), 20) == 20.0
     assert runtime_value(run("failed", cpu=0.1, at_goal=0, soc=None), 20) == 20.0
+    # "No solution" is an answer: its CPU time counts, as the authors recorded PBS's.
+    assert runtime_value(run("no_solution", cpu=0.3, at_goal=0, soc=None), 20) == 0.3
+    assert runtime_value(run("no_solution", cpu=25.0, at_goal=0, soc=None), 20) == 20.0
     assert runtime_value(run(cpu=5.0, first=0.5), 20, anytime=True) == 0.5
     assert runtime_value(run(cpu=1.0, first=3.0), 20, anytime=True) == 1.0  # a report cannot exceed the OS figure
     # Any other solver is timed by the OS alone: a claim of 0.0001 s does not lower 1.5 s.
@@ -30,6 +33,17 @@ def test_rsr_follows_the_paper():
     assert solved == 10 * 1000 + 1 - 50
     worst_solved = rsr_value(run(soc=10 * 1000), 1000)
     assert worst_solved > 0.99
+
+
+def test_the_rsr_constant_comes_from_the_most_agents_when_maps_differ_in_agents():
+    # Two maps in one cell of an 'agents' measure: 15 agents with SR 0.2 is harder than
+    # 19 agents with SR 0.95; with each map's own C the second outranked the first.
+    rsr = MetricSpec("rsr", 20.0, 300, constant_agents=20)
+    harder = rsr.hardness(rsr.mean([run("makespan_limit", at_goal=3, agents=15, soc=None)]), 15)
+    easier = rsr.hardness(rsr.mean([run("makespan_limit", at_goal=18, agents=19, soc=None)]), 19)
+    assert harder > easier
+    solved = rsr.mean([run(agents=15, at_goal=15, soc=100)])
+    assert solved == 20 * 300 + 1 - 100 and rsr.hardness(solved, 15) == 100  # SoC, as with a fixed count
 
 
 def test_hardness_grows_with_hardness():

@@ -6,7 +6,7 @@ from typing import Literal
 
 import numpy as np
 
-from workers._solver_runs import RunResult
+from workers._solver_runs import RunResult, RunStatus
 
 
 def rsr_constant(num_agents: int, makespan_limit: int) -> float:
@@ -15,7 +15,11 @@ def rsr_constant(num_agents: int, makespan_limit: int) -> float:
 
 
 def runtime_value(run: RunResult, time_limit: float, anytime: bool = False) -> float:
-    """CPU runtime capped at T; a run that did not solve counts as T.
+    """CPU runtime capped at T; a run that found no solution within T counts as T.
+
+    A run that answered ``no_solution`` (PBS gave up, or a complete search proved the
+    instance unsolvable) counts the CPU time it took to answer, as the paper's authors
+    recorded PBS's "no solution" runs (with their short real time, not T).
 
     The figure is the CPU time the OS measured for the solver's process. For an anytime
     solver (LaCAM3, or a user's solver registered as anytime), which may go on improving
@@ -23,6 +27,8 @@ def runtime_value(run: RunResult, time_limit: float, anytime: bool = False) -> f
     solution counts instead, but only when it is not above the OS figure: a report can
     never raise the figure, and no other solver can lower its figure by a claim.
     """
+    if run.status == RunStatus.NO_SOLUTION:
+        return float(min(run.cpu_seconds, time_limit))
     if not run.solved:
         return float(time_limit)
     seconds = run.cpu_seconds
@@ -31,12 +37,15 @@ def runtime_value(run: RunResult, time_limit: float, anytime: bool = False) -> f
     return float(min(seconds, time_limit))
 
 
-def rsr_value(run: RunResult, makespan_limit: int) -> float:
-    """RSR = SR if SR < 1, else SR * C - SoC (paper, eq. 1). Failed runs have SR = 0."""
+def rsr_value(run: RunResult, makespan_limit: int, constant_agents: int | None = None) -> float:
+    """RSR = SR if SR < 1, else SR * C - SoC (paper, eq. 1). Failed runs have SR = 0.
+
+    C is set by ``constant_agents`` (default: the run's own agents) and the makespan limit.
+    """
     success = run.success_rate
     if success < 1.0 or run.soc is None:
         return float(success)
-    return success * rsr_constant(run.num_agents, makespan_limit) - run.soc
+    return success * rsr_constant(constant_agents or run.num_agents, makespan_limit) - run.soc
 
 
 def work_value(run: RunResult, work_limit: int) -> float:
@@ -67,6 +76,10 @@ class MetricSpec:
         The work metric's cap.
     anytime : bool
         The solver is anytime: its first-solution CPU report counts (see :func:`runtime_value`).
+    constant_agents : int | None
+        The agent count that sets the RSR's constant C with M: the most agents any map
+        of the experiment has, so that maps with other agent counts (an ``agents``
+        measure) are scored on one scale; None: each map's own.
     """
 
     metric: "Metric"
@@ -74,6 +87,7 @@ class MetricSpec:
     makespan_limit: int
     work_limit: int | None = None
     anytime: bool = False
+    constant_agents: int | None = None
 
     @property
     def kind(self) -> "MetricKind":
@@ -127,8 +141,8 @@ METRICS: dict[str, MetricKind] = {
                    lambda run, spec: runtime_value(run, spec.time_limit, spec.anytime),
                    lambda spec, _agents: float(spec.time_limit)),
         MetricKind("rsr", False, "success rate",
-                   lambda run, spec: rsr_value(run, spec.makespan_limit),
-                   lambda spec, agents: rsr_constant(agents, spec.makespan_limit)),
+                   lambda run, spec: rsr_value(run, spec.makespan_limit, spec.constant_agents),
+                   lambda spec, agents: rsr_constant(spec.constant_agents or agents, spec.makespan_limit)),
         MetricKind("work", True, "work (capped)",
                    lambda run, spec: work_value(run, spec.work_limit),
                    lambda spec, _agents: float(spec.work_limit)),
