@@ -380,11 +380,7 @@ class ExperimentFigures:
         return config.objective.metric or self.coordinator.registry.info(config.algorithms[0].name).metric
 
     def value(self, config: ExperimentConfig, evaluation) -> float:
-        """The value a cell shows; a two-algorithm RSR difference shows success rates."""
-        if config.objective.realization == "difference" and self._metric(config) == "rsr":
-            per = evaluation.per_algorithm
-            first, second = (a.name for a in config.algorithms)
-            return per[first]["success_rate"] - per[second]["success_rate"]
+        """The value a cell shows (the objective rule's: a two-algorithm RSR difference shows success rates)."""
         return self.coordinator.display_value(config, evaluation).value
 
     def archive_data(self, experiment_id: int) -> ArchiveFigureData:

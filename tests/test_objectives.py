@@ -100,6 +100,10 @@ def test_every_realization_says_what_its_heatmap_shows():
     assert runtime.value == 7.5 and "CPU seconds" in runtime.label
     difference = _rule("difference", ["eecbs", "pbs"]).shown({"signed_difference": -2.0}, {})
     assert (difference.value, difference.cmap) == (-2.0, "coolwarm") and "eecbs - pbs" in difference.label
+    # RSR differences show the success rates' difference, not the RSR's (C - SoC against an SR).
+    per = {"pibt": {"success_rate": 1.0, "metric": 149_000.0}, "ltf": {"success_rate": 0.75, "metric": 0.75}}
+    rsr = _rule("difference", ["pibt", "ltf"], metric="rsr").shown({"signed_difference": 148_999.25}, per)
+    assert rsr.value == pytest.approx(0.25) and "success rate: pibt - ltf" in rsr.label
     assert _rule("rank", ["a", "b"], target="a").shown({"margin": 3.0}, {}).value == 3.0
 
 

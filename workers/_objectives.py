@@ -227,8 +227,12 @@ class DifferenceRealization(_RealizationKind):
         return rule.oriented(gap, num_agents, {"signed_difference": signed, "gap": gap})
 
     def shown(self, rule: "ObjectiveRule", details: dict, per_algorithm: dict) -> Shown:
-        """The signed difference A - B, on a diverging scale."""
+        """The signed difference A - B, on a diverging scale; of the mean success rates for RSR (as the paper plots it)."""
         first, second = rule.algorithms
+        if rule.metrics[0].metric == "rsr":
+            # The RSR's own difference sits on a scale of C whenever one algorithm solves every instance.
+            difference = per_algorithm[first]["success_rate"] - per_algorithm[second]["success_rate"]
+            return Shown(difference, f"success rate: {first} - {second}", "coolwarm")
         return Shown(details["signed_difference"], f"{rule.metrics[0].metric}: {first} - {second}", "coolwarm")
 
 
