@@ -17,7 +17,7 @@ _DECIMAL = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?")
 _INT_LIMIT = 2_147_483_647  # the C++ keeps |value| <= INT_MAX (so -2**31 is refused too)
 _MAX_CELLS = 100_000_000  # the C++ refuses larger maps as "map too large"
 _FREE_TILES = ".G"
-_BLOCKED_TILES = "@OTSW"  # the C++ blocks every other character; unknown ones are refused here (see parse_map)
+_BLOCKED_TILES = "@OTSW"  # any other character is refused, here and in the C++
 #: A row of nine tab-separated fields, none padded: non-negative ints of at most 9 ASCII
 #: digits (within the C++ int range), a map name without tabs or edge spaces, a plain
 #: decimal length. Such a row is read by this one match; any other goes field by field.
@@ -169,8 +169,7 @@ def parse_map(text: str) -> np.ndarray:
     Raises
     ------
     MapFormatError
-        A ValueError naming the line and what is wrong. Stricter than the C++ in one rule only: a tile
-        outside '.G@OTSW' is refused here, where the C++ would read it as blocked.
+        A ValueError naming the line and what is wrong (a tile outside '.G@OTSW' included).
     """
     lines = _lines(text)
     height, width, first = _map_header(lines)

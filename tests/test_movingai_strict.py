@@ -155,6 +155,7 @@ def test_file_readers_keep_line_endings(tmp_path):
 AGREEMENT = [
     ("standard", _MAP, _SCEN, 2),
     ("tiles", _map_with(rows="..O.\nS@TW\n.G..\n"), _SCEN, 2),
+    ("unknown-tile", _map_with(rows="....\n.x..\n....\n"), _SCEN, 2),
     *((f"map-{p.id}", p.values[0], _SCEN, 2) for p in MAP_REFUSED),
     ("map-crlf", _MAP.replace("\n", "\r\n"), _SCEN, 2),
     ("map-trailing-spaces", _map_with(rows="....  \n.@..\t\n....\r\n\n  \n"), _SCEN, 2),
@@ -186,9 +187,8 @@ AGREEMENT = [
 ]
 
 # Where Python refuses what the C++ would run: values the C++ never reads (bucket, optimal length, rows past
-# the agents it runs) and tiles outside '.G@OTSW' (the C++ reads any of them as blocked).
+# the agents it runs).
 PYTHON_ONLY = [
-    ("unknown-tile", _map_with(rows="....\n.x..\n....\n"), _SCEN, 2),
     ("bucket-not-integer", _MAP, "version 1\n" + _row(bucket="b"), 1),
     ("bucket-underscore", _MAP, "version 1\n" + _row(bucket="1_0"), 1),
     ("eight-fields", _MAP, "version 1\n0\tm.map\t4\t3\t0\t0\t3\t2\n", 1),

@@ -267,7 +267,7 @@ def test_makespan_limit_returns_partial_paths(pibt, tmp_path):
     check_against_validator(map_path, scen_path, data)
 
 
-def test_tiny_time_limit_is_timeout_with_valid_partial_paths(pibt, tmp_path):
+def test_tiny_time_limit_is_timeout_without_paths(pibt, tmp_path):
     # 100 agents on a 150x150 grid: their distance tables alone take far more than 1 us.
     rows = ["." * 150] * 150
     pairs = [((i, 0), (149 - i, 149)) for i in range(100)]
@@ -276,8 +276,8 @@ def test_tiny_time_limit_is_timeout_with_valid_partial_paths(pibt, tmp_path):
                             *common_args(map_path, scen_path, 100, time_limit=1e-6))
     assert proc.returncode == 0
     assert data["status"] == "timeout" and data["soc"] is None
-    assert data["paths"] is not None and len(data["paths"]) == 100
-    check_against_validator(map_path, scen_path, data)
+    # No paths: the contract reads none for a timeout, and writing them cost CPU past the limit.
+    assert data["paths"] is None and data["agents_at_goal"] == 0
 
 
 def test_generated_map_roundtrip_with_format_map(pibt, tmp_path):

@@ -155,9 +155,11 @@ def test_same_seed_gives_the_same_output(lacam3: Path, tmp_path: Path) -> None:
     assert outputs[0] == outputs[1]
 
 
-def test_bad_flag_value_exits_2_without_output(lacam3: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize(("flag", "value"), [("--pibt-runs", "0"), ("--restart-prob", "2"), ("--jump-prob", "-1"),
+                                           ("--restart-prob", "nan")])
+def test_bad_flag_value_exits_2_without_output(lacam3: Path, tmp_path: Path, flag: str, value: str) -> None:
     map_path, scen_path = write_instance(tmp_path, [".."], [((0, 0), (0, 1))])
     out = tmp_path / "out.json"
-    proc, data = run(lacam3, out, map_path, scen_path, 1, "--pibt-runs", "0")
+    proc, data = run(lacam3, out, map_path, scen_path, 1, flag, value)
     assert proc.returncode == 2
-    assert data is None and "pibt-runs" in proc.stderr
+    assert data is None and flag.removeprefix("--") in proc.stderr

@@ -88,6 +88,9 @@ MapHeader read_map_header(std::istream& in, const std::string& name) {
 
 bool is_passable(char c) { return c == '.' || c == 'G'; }
 
+// MovingAI's blocked tiles (out of bounds, trees, swamp, water: no MAPF move enters them).
+bool is_blocked(char c) { return c == '@' || c == 'O' || c == 'T' || c == 'S' || c == 'W'; }
+
 }  // namespace
 
 Grid parse_map(std::istream& in, const std::string& name) {
@@ -111,7 +114,13 @@ Grid parse_map(std::istream& in, const std::string& name) {
                                 " cells, expected " + std::to_string(header.width));
     }
     for (int col = 0; col < header.width; ++col) {
-      free_cells[static_cast<std::size_t>(row) * header.width + col] = is_passable(text[col]);
+      const char tile = text[col];
+      if (!is_passable(tile) && !is_blocked(tile)) {
+        throw map_error(name, "row " + std::to_string(row) + ", col " + std::to_string(col) +
+                                  ": unknown tile '" + std::string(1, tile) +
+                                  "' (free: .G, blocked: @OTSW)");
+      }
+      free_cells[static_cast<std::size_t>(row) * header.width + col] = is_passable(tile);
     }
   }
   while (std::getline(in, line)) {

@@ -39,12 +39,16 @@ SolverResult solve_guarded(const SolveFunction& solve, const Instance& instance,
   return result;
 }
 
-// Solved paths must be complete; partial paths (makespan limit, timeout) must still be
-// conflict-free. An invalid answer is reported as an error, never passed on.
+// Solved paths must be complete; partial paths (makespan limit) must still be
+// conflict-free. An invalid answer is reported as an error, never passed on. Other
+// statuses carry no paths (the contract reads none): checking and writing a timed-out
+// run's partial plan would spend CPU past the time limit (seconds for long plans).
 void self_validate(const Instance& instance, SolverResult& result) {
   const bool solved = result.status == Status::Solved;
-  const bool needs_paths = solved || result.status == Status::MakespanLimit;
-  if (!needs_paths && result.paths.empty()) return;
+  if (!solved && result.status != Status::MakespanLimit) {
+    result.paths.clear();
+    return;
+  }
   const Validation check = validate(instance, result.paths, solved);
   if (check.ok) return;
   result.message = "invalid " + status_name(result.status) + " result: " + check.reason;

@@ -28,6 +28,12 @@ PlannerOptions planner_options(const mapf::CommonOptions& common, const mapf::Ar
   if (options.threads < 1) throw mapf::UsageError("--threads must be at least 1");
   if (options.refiners < 0) throw mapf::UsageError("--refiners must be non-negative");
   if (options.scatter_margin < 0) throw mapf::UsageError("--scatter-margin must be non-negative");
+  for (const auto& [flag, value] : {std::pair{"--restart-prob", options.restart_probability},
+                                    std::pair{"--jump-prob", options.jump_probability}}) {
+    if (!(value >= 0.0 && value <= 1.0)) {
+      throw mapf::UsageError(std::string(flag) + " must be a probability in [0, 1]");
+    }
+  }
   if (options.improve_time < 0.0 && !parser.get_flag("anytime")) {
     throw mapf::UsageError("--improve-time must be non-negative (use --anytime)");
   }
