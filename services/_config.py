@@ -109,8 +109,9 @@ class SearchSpec(_Strict):
     """The quality-diversity search (pyribs).
 
     ``cma-mae`` is what the paper's text describes: a soft archive (``learning_rate``,
-    ``threshold_min``) drives improvement-ranked emitters, with mu selection and
-    restarts only on CMA-ES's own convergence rules. ``cma-me`` is what the authors ran
+    ``threshold_min``) drives improvement-ranked emitters, with mu selection and a
+    restart whenever no solution of a batch improved the archive (the paper is silent
+    on restarts; this is the rule of the parent work's CMA-MAE runs). ``cma-me`` is what the authors ran
     (pyribs 0.4's ImprovementEmitter): a plain elitist archive, two-stage improvement
     ranking (new cells first), parents = the solutions that entered the archive
     ("filter"), and a restart from a random elite whenever no solution of a batch

@@ -17,7 +17,8 @@ from services._es_kernels import cache_es_kernels
 # rule, restart rule. "2imp" is pyribs 0.4's ImprovementEmitter ranking (new cells
 # first, then by improvement); "imp" is CMA-MAE's improvement ranking.
 _EMITTER_RULES = {
-    "cma-mae": {"ranker": "imp", "selection_rule": "mu", "restart_rule": "basic"},
+    # cma-mae as the parent work ran it (the NCA environment-generation code): restart on no improvement.
+    "cma-mae": {"ranker": "imp", "selection_rule": "mu", "restart_rule": "no_improvement"},
     "cma-me": {"ranker": "2imp", "selection_rule": "filter", "restart_rule": "no_improvement"},
 }
 # Ranking value of a failed evaluation: far below every real improvement, so it is never

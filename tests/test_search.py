@@ -89,14 +89,15 @@ def test_cma_me_archive_is_elitist_and_restarts_without_improvement():
     assert [e.restarts for e in search.emitters] == [1, 1]
 
 
-def test_cma_mae_does_not_restart_when_nothing_enters():
+def test_cma_mae_restarts_an_emitter_whose_batch_improves_nothing():
     search = MapSearch(config("cma-mae"), DIM)
     step(search)
     solutions = search.ask()
     _, measures = evaluate(solutions)
-    # Below threshold_min (0): nothing enters, but the ranking is not flat either.
+    # Below threshold_min (0): nothing enters, though the ranking is not flat (the CMA-ES
+    # itself would go on): the parent work's rule restarts on no improvement.
     search.tell(solutions, -np.arange(1.0, 9.0), measures, np.ones(8, bool), np.arange(8))
-    assert [e.restarts for e in search.emitters] == [0, 0]
+    assert [e.restarts for e in search.emitters] == [1, 1]
 
 
 def test_cma_me_refuses_the_cma_mae_settings():
