@@ -163,3 +163,15 @@ def test_bad_flag_value_exits_2_without_output(lacam3: Path, tmp_path: Path, fla
     proc, data = run(lacam3, out, map_path, scen_path, 1, flag, value)
     assert proc.returncode == 2
     assert data is None and flag.removeprefix("--") in proc.stderr
+
+
+def test_a_plan_within_the_makespan_limit_is_found_when_the_least_loss_one_is_longer(lacam3: Path, tmp_path: Path) -> None:
+    # Agent 0 waits on its goal in agent 1's way: the least-loss chain of configurations
+    # found here takes 5 timesteps, a known chain 4 (found by a review: it said makespan_limit).
+    map_path, scen_path = write_instance(tmp_path, ["....", "....", "@@@."], [((0, 1), (0, 1)), ((0, 0), (0, 3))])
+    proc, data = run(lacam3, tmp_path / "out.json", map_path, scen_path, 2, "--makespan-limit", "4")
+    assert proc.returncode == 0 and data["status"] == "solved", data["message"]
+    assert data["makespan"] <= 4
+    report = validate_paths(read_map(map_path), [(0, 1), (0, 0)], [(0, 1), (0, 3)],
+                            [[(y, x) for x, y in path] for path in data["paths"]])
+    assert report.valid and report.makespan == data["makespan"]

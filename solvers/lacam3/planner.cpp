@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <chrono>
 #include <climits>
+#include <deque>
+#include <unordered_map>
 
 #include "refiner.hpp"
 
@@ -203,6 +205,25 @@ Plan Planner::backtrack(const HNode* node) const {
   return plan;
 }
 
+// The plan of fewest timesteps from the start to `node` over the known transitions (each
+// valid both ways): the parents follow the least loss, which can take more timesteps
+// than the node's depth, past a makespan limit that a shorter known plan keeps.
+Plan Planner::fewest_steps(const HNode* node) const {
+  std::unordered_map<const HNode*, const HNode*> previous{{start_, nullptr}};
+  std::deque<const HNode*> queue{start_};
+  while (!queue.empty() && previous.count(node) == 0) {
+    const HNode* current = queue.front();
+    queue.pop_front();
+    for (const HNode* next : current->neighbors) {
+      if (previous.emplace(next, current).second) queue.push_back(next);
+    }
+  }
+  Plan plan;
+  for (const HNode* h = node; h != nullptr; h = previous.at(h)) plan.push_back(h->config);
+  std::reverse(plan.begin(), plan.end());
+  return plan;
+}
+
 // Threads a refined plan through the search graph, creating the configurations it adds.
 void Planner::apply_plan(const Plan& plan) {
   if (plan.empty() || plan.front() != instance_.starts) return;
@@ -266,6 +287,9 @@ SearchOutcome Planner::outcome() const {
   out.first_solution_seconds = first_solution_seconds_;
   if (goal_ != nullptr) {
     out.solution = backtrack(goal_);
+    if (static_cast<int>(out.solution.size()) - 1 > options_.makespan_limit) {
+      out.solution = fewest_steps(goal_);
+    }
   } else if (closest_ != nullptr) {
     out.closest = backtrack(closest_);
   }

@@ -67,6 +67,7 @@ class Planner {
   bool generate(const HNode& node, const LNode& constraint, mapf::Config& out);
   void rewrite(HNode* from, HNode* to);
   Plan backtrack(const HNode* node) const;
+  Plan fewest_steps(const HNode* node) const;
   void apply_plan(const Plan& plan);
   void after_goal_update();
   void refine_inline();
