@@ -112,7 +112,7 @@ def _progress_line(view: dict) -> str:
         f"ETA {eta:.0f} s" if eta is not None else "ETA -",
         f"coverage {100 * view['coverage']:.1f}%",
         f"QD score {view['qd_score']:.4g}",
-        f"best {best:.4g}" if best is not None else "best -",
+        f"best {best:.10g}" if best is not None else "best -",
     ]
     return ", ".join(parts)
 

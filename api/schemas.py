@@ -100,6 +100,7 @@ class RunOut(BaseModel):
 
     algorithm: str
     instance: int
+    seed: int = Field(description="the --seed the solver ran with (the map's instance seed + the instance number)")
     status: RunStatus
     reason: str
     cpu_seconds: float = Field(description="CPU seconds of this instance (OS-measured; in a batch, its share)")
@@ -108,6 +109,7 @@ class RunOut(BaseModel):
     agents_at_goal: int
     num_agents: int
     soc: int | None
+    makespan: int | None
 
 
 class EliteOut(CellOut):

@@ -21,10 +21,12 @@ QD-MAPPER benchmark suite: experiment {experiment_id} ({name}), {count} maps.
 maps/NAME.map                 one map per filled archive cell (MovingAI .map)
 scen-even/NAME-even-K.scen    {scens} scenarios per map, "even" buckets as in the MovingAI
                               MAPF benchmark: {per_bucket} start/goal pairs per octile-distance
-                              bucket floor(d / 4), for every bucket the map can fill with
-                              distinct starts and distinct goals (a map too small for that holds
-                              the most agents it can, spread evenly over all its buckets)
-scen-search/NAME-search-I.scen  the instances the search evaluated the map on
+                              bucket floor(d / 4), in buckets 0 to B - 1, the ones every
+                              scenario of the map fills with distinct starts and distinct goals
+                              (a map too small for that holds the most agents it can, spread
+                              evenly over all its buckets)
+scen-search/NAME-search-I.scen  the instances the search evaluated the map on; the solvers ran
+                              instance I with --seed search_seed + I - 1 (index.csv)
 index.csv                     one row per map: cell, measures, objective, per-algorithm results, files
 """
 
@@ -46,15 +48,20 @@ class EvenScenario:
         return len({entry.bucket for entry in self.entries})
 
 
-def _even_rows(instance: Instance, map_name: str, obstacles: np.ndarray, per_bucket: int | None) -> EvenScenario:
-    """Rows sorted by bucket; with ``per_bucket``, that many of every bucket that has them."""
+def _by_bucket(instance: Instance, map_name: str, obstacles: np.ndarray) -> dict[int, list[ScenarioEntry]]:
+    """An instance's rows grouped by bucket, in the generator's order within each."""
     kept: dict[int, list[ScenarioEntry]] = {}
     for entry in instance_to_scen_entries(instance, map_name, obstacles):
         kept.setdefault(entry.bucket, []).append(entry)
-    if per_bucket is None:
-        return EvenScenario([entry for bucket in sorted(kept) for entry in kept[bucket]], None)
-    rows = [entry for bucket in sorted(kept) if len(kept[bucket]) >= per_bucket for entry in kept[bucket][:per_bucket]]
-    return EvenScenario(rows, per_bucket)
+    return kept
+
+
+def _filled_buckets(kept: dict[int, list[ScenarioEntry]], per_bucket: int) -> int:
+    """How many buckets from 0 on hold at least ``per_bucket`` rows (the first short one ends them)."""
+    count = 0
+    while len(kept.get(count, ())) >= per_bucket:
+        count += 1
+    return count
 
 
 def even_scenarios(obstacles: np.ndarray, map_name: str, count: int, per_bucket: int, seed: int) -> list[EvenScenario]:
@@ -62,9 +69,11 @@ def even_scenarios(obstacles: np.ndarray, map_name: str, count: int, per_bucket:
 
     The instance generator deals pairs round-robin over the buckets, so asking for
     ``per_bucket`` times the number of buckets gives ``per_bucket`` in each bucket that
-    has enough pairs with unused starts and goals; buckets left short are dropped. A map
-    too small for that many distinct starts and goals gets the most agents it can hold
-    (tried from its free cell count down, by tenths), spread evenly over all buckets.
+    has enough pairs with unused starts and goals. Every scenario of the map keeps the
+    buckets 0 to B - 1 that all of them fill (the benchmark's buckets run without a gap,
+    and its scenarios of a map hold equally many agents). A map too small for that many
+    distinct starts and goals gets the most agents it can hold (tried from its free cell
+    count down, by tenths), spread evenly over all buckets.
     """
     rng = np.random.default_rng(seed)
     # One agent goes to the highest bucket first: that gives the number of buckets.
@@ -78,8 +87,14 @@ def even_scenarios(obstacles: np.ndarray, map_name: str, count: int, per_bucket:
             if agents == 1:
                 raise
             agents = max(1, int(agents * 0.9))
-    keep = per_bucket if agents == wanted else None
-    return [_even_rows(instance, map_name, obstacles, keep) for instance in instances]
+    grouped = [_by_bucket(instance, map_name, obstacles) for instance in instances]
+    if agents != wanted:
+        return [EvenScenario([entry for bucket in sorted(kept) for entry in kept[bucket]], None) for kept in grouped]
+    buckets = min(_filled_buckets(kept, per_bucket) for kept in grouped)
+    if buckets == 0:  # not even bucket 0 everywhere: spread, as on a small map
+        return [EvenScenario([entry for bucket in sorted(kept) for entry in kept[bucket]], None) for kept in grouped]
+    return [EvenScenario([entry for bucket in range(buckets) for entry in kept[bucket][:per_bucket]], per_bucket)
+            for kept in grouped]  # fmt: skip
 
 
 def _slug(text: str) -> str:
@@ -122,7 +137,7 @@ class BenchmarkExporter:
         header = [
             "map", "cell", *[f"grid_{i}" for i in range(len(config.measures))], *[m.name for m in config.measures],
             "objective", "shown_value", *[f"{n}_metric" for n in names], *[f"{n}_success_rate" for n in names],
-            "search_agents", "search_scens", "even_scens", "even_per_bucket", "even_buckets", "even_agents",
+            "search_agents", "search_scens", "search_seed", "even_scens", "even_per_bucket", "even_buckets", "even_agents",
             "evaluation_id",
         ]  # fmt: skip
         pairs = sorted(self.coordinator.archive(experiment_id), key=lambda pair: -pair[0].objective)
@@ -144,7 +159,8 @@ class BenchmarkExporter:
                 writer.writerow([
                     f"maps/{map_name}", cell.cell_index, *cell.grid_index, *cell.measures, cell.objective,
                     figures.value(config, evaluation), *[per[n]["metric"] for n in names],
-                    *[per[n]["success_rate"] for n in names], evaluation.agents, len(evaluation.scens), len(scenarios),
+                    *[per[n]["success_rate"] for n in names], evaluation.agents, len(evaluation.scens), evaluation.instance_seed,
+                    len(scenarios),
                     scenarios[0].per_bucket or "", min(s.buckets for s in scenarios), min(len(s.entries) for s in scenarios), evaluation.id,
                 ])  # fmt: skip
         (folder / "README.txt").write_text(

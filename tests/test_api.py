@@ -1,6 +1,8 @@
 """The HTTP API end to end: real app, real Ray (local), real SQLite file, real PIBT."""
 
+import json
 import sqlite3
+import subprocess
 import time
 
 import pytest
@@ -97,6 +99,18 @@ def test_a_pibt_experiment_end_to_end(client):
         assert len(set(starts)) == 20 and not any(obstacles[s] for s in starts)
         assert len(elite["runs"]) == config["instances"]["count"]
         assert {run["status"] for run in elite["runs"]} <= {"solved", "makespan_limit", "timeout"}
+    # A run is reproduced from what the API gives: its map, its scen, its seed (PIBT breaks ties at random).
+    run = elite["runs"][0]
+    tmp = client.app.state.coordinator.settings.data_dir / "rerun"
+    tmp.mkdir(exist_ok=True)
+    (tmp / "m.map").write_text(client.get(elite["map_url"]).text)
+    (tmp / "m.scen").write_text(client.get(elite["scen_urls"][run["instance"]]).text)
+    limit = config["algorithms"][0]["makespan_limit"]
+    subprocess.run([str(solver_binary("pibt")), "--map", str(tmp / "m.map"), "--scen", str(tmp / "m.scen"),
+                    "--agents", str(run["num_agents"]), "--time-limit", "20", "--makespan-limit", str(limit),
+                    "--seed", str(run["seed"]), "--output", str(tmp / "out.json")], check=True, timeout=60)  # fmt: skip
+    again = json.loads((tmp / "out.json").read_text())
+    assert (again["agents_at_goal"], again["soc"], again["makespan"]) == (run["agents_at_goal"], run["soc"], run["makespan"])
     assert client.get(elite["png_url"]).content.startswith(PNG)
     assert client.get(elite["png_url"], params={"instance": 1}).content.startswith(PNG)
     assert client.get(f"/experiments/{experiment_id}/archive/{cells[0]['index']}/scen/9").status_code == 404

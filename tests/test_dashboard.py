@@ -158,6 +158,9 @@ def test_clicking_a_cell_shows_its_map(server, browser, screenshots):
     links = {a.text: a.get_attribute("href") for a in panel.find_elements(By.CSS_SELECTOR, ".downloads a")}
     assert links[".map"].endswith(elite["map_url"]) and links[".scen 1"].endswith(elite["scen_urls"][0])
     assert "repair record" in panel.text.lower()
+    # RSR objectives (C - RSR, about 150000.x) keep the decimals that tell cells apart.
+    shown = browser.execute_script("return [150000.8933, 150000.0933, 0.0001234, 2.5e13, 12.3456].map(v => formatNumber(v, 5));")
+    assert shown == ["150000.89", "150000.09", "1.23e-4", "2.50e+13", "12.346"]
     # The map canvas really shows the elite: obstacles are dark pixels where the .map has '@'.
     dark = browser.execute_script(
         "const c = arguments[0]; const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;"

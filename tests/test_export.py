@@ -7,11 +7,13 @@ from collections import Counter
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from conftest import REPO
 from mapf import is_connected, read_map, read_scen
 from services import BenchmarkExporter, Coordinator
 from services._export import even_scenarios
+from workers.repair import repair_map
 
 
 @pytest.fixture(scope="module")
@@ -38,6 +40,20 @@ def test_an_open_map_gets_ten_pairs_in_every_bucket():
         counts = _check_even(scenario.entries, "open.map", obstacles, 10)
         assert set(counts.values()) == {10} and len(counts) >= 9
         assert sorted(counts) == list(range(len(counts)))  # buckets 0..B-1, as the benchmark's
+
+
+def test_every_even_scenario_of_a_map_holds_the_same_buckets_without_a_gap():
+    # A blobby 32x32 map (repaired) where one of ten scenarios could fill bucket 17 but not 16.
+    rng = np.random.default_rng(56)
+    field = ndimage.gaussian_filter(rng.random((32, 32)), 1.2)
+    obstacles = repair_map(field < np.quantile(field, 0.5), (307, 717), 1.0).obstacles
+    scenarios = even_scenarios(obstacles, "blobby.map", count=10, per_bucket=10, seed=56)
+    shapes = set()
+    for scenario in scenarios:
+        counts = _check_even(scenario.entries, "blobby.map", obstacles, 10)
+        assert set(counts.values()) == {10} and sorted(counts) == list(range(len(counts)))
+        shapes.add(len(counts))
+    assert len(shapes) == 1 and shapes.pop() >= 10
 
 
 def test_export_writes_a_usable_suite(experiment, tmp_path):
@@ -67,6 +83,7 @@ def test_export_writes_a_usable_suite(experiment, tmp_path):
                 assert len(counts) == max(counts) + 1
         searched = sorted((tmp_path / "suite" / "scen-search").glob(f"{stem}-search-*.scen"))
         assert len(searched) == int(row["search_scens"]) == 2
+        assert int(row["search_seed"]) == evaluation.instance_seed
         entries = read_scen(searched[0])
         assert len(entries) >= 20 and entries[0].map_name == map_path.name
     assert "10 start/goal pairs per octile-distance" in (tmp_path / "suite" / "README.txt").read_text()

@@ -101,7 +101,8 @@ async def elite(experiment_id: ExperimentId, cell_index: CellIndex, request: Req
         cell, evaluation = coordinator.elite(experiment_id, cell_index)
         base = f"/experiments/{experiment_id}/archive/{cell_index}"
         count = len(evaluation.scens)
-        runs = [RunOut(**{k: getattr(r, k) for k in RunOut.model_fields}) for r in coordinator.runs(evaluation)]
+        runs = [RunOut(**{k: getattr(r, k) for k in RunOut.model_fields if k != "seed"}, seed=evaluation.instance_seed + r.instance)
+                for r in coordinator.runs(evaluation)]  # fmt: skip
         return EliteOut(
             **_cell_out(experiment_id, cell, evaluation, coordinator.no_solution_runs(experiment_id, evaluation.id)),
             map=evaluation.repaired_map,

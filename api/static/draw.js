@@ -1,10 +1,13 @@
 // Canvas drawings of the dashboard: archive heatmaps, maps with agents, and line charts.
 "use strict";
 
+// Large values keep two decimals: RSR objectives are C - RSR (about 150000.x), which
+// differ only there; beyond 1e12 and below 1e-3 the exponent form.
 function formatNumber(value, digits = 3) {
   if (value === null || value === undefined || Number.isNaN(value)) return "-";
   const size = Math.abs(value);
-  if (size !== 0 && (size >= 1e5 || size < 1e-3)) return value.toExponential(2);
+  if (size !== 0 && (size >= 1e12 || size < 1e-3)) return value.toExponential(2);
+  if (size >= 10 ** digits) return Number(value.toFixed(2)).toString();
   return Number(value.toPrecision(digits)).toString();
 }
 
