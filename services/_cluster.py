@@ -150,6 +150,11 @@ class LocalRay:
                 self._watched.append((pid, ticks))
 
 
+#: Ray is one per process: jobs that start at once (experiment and validation threads)
+#: must start it once, the others waiting and then using it.
+_RAY_START = threading.Lock()
+
+
 def ensure_ray(settings: Settings) -> None:
     """Start or join Ray once per process.
 
@@ -166,17 +171,18 @@ def ensure_ray(settings: Settings) -> None:
         When the cluster at ``settings.ray_address`` refuses this process (its token is
         missing or wrong) or cannot be reached.
     """
-    if ray.is_initialized():
-        return
-    if settings.ray_address:
-        start = lambda: join_ray(settings.ray_address)  # noqa: E731
-    else:
-        start = lambda: start_local_ray(settings.num_cpus)  # noqa: E731
-    if threading.current_thread() is threading.main_thread():
-        start()
-    else:
-        _start_on_driver_thread(start)
-    freeze_long_lived_objects()  # Ray's own objects live as long as the connection
+    with _RAY_START:
+        if ray.is_initialized():
+            return
+        if settings.ray_address:
+            start = lambda: join_ray(settings.ray_address)  # noqa: E731
+        else:
+            start = lambda: start_local_ray(settings.num_cpus)  # noqa: E731
+        if threading.current_thread() is threading.main_thread():
+            start()
+        else:
+            _start_on_driver_thread(start)
+        freeze_long_lived_objects()  # Ray's own objects live as long as the connection
 
 
 def _start_on_driver_thread(start: Callable[[], object]) -> None:

@@ -87,6 +87,26 @@ time.sleep(3.0)
 print(json.dumps({"idle_cpu": time.process_time() - cpu}), flush=True)
 """
 
+# Jobs that start together (validations submitted at once) each ask for Ray.
+RAY_FROM_JOBS_AT_ONCE = r"""
+import json, threading
+import ray
+from services import Settings, ensure_ray
+errors = []
+def job():
+    try:
+        ensure_ray(Settings(num_cpus=1))
+        assert ray.get(ray.remote(lambda: 1).remote()) == 1
+    except BaseException as error:
+        errors.append(repr(error))
+jobs = [threading.Thread(target=job) for _ in range(4)]
+for thread in jobs:
+    thread.start()
+for thread in jobs:
+    thread.join()
+print(json.dumps({"errors": errors}), flush=True)
+"""
+
 # A Ray that ignores the single-machine mode (as a later Ray might): the loopback flag is
 # not set, so Ray serves the host's address; start_local_ray must stop it and refuse.
 EXPOSED_RAY = r"""
@@ -330,6 +350,16 @@ def test_a_local_ray_that_listens_beyond_loopback_is_stopped_and_refused(tmp_pat
     while _processes_with_home(home) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert not _processes_with_home(home), "the exposed Ray was left running"
+
+
+def test_jobs_that_start_at_once_start_one_ray_and_leave_nothing_behind(tmp_path):
+    home, run = _run_script(tmp_path, RAY_FROM_JOBS_AT_ONCE)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert json.loads(run.stdout.strip().splitlines()[-1])["errors"] == []  # were: "called ray.init twice"
+    deadline = time.monotonic() + 20
+    while _processes_with_home(home) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not _processes_with_home(home), "a Ray was left running"
 
 
 def test_ray_started_from_a_job_thread_that_ends_leaves_the_coordinator_idle(tmp_path):
