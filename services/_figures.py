@@ -403,7 +403,8 @@ class ExperimentFigures:
     def history(self, experiment_id: int) -> dict:
         """QD score, coverage and iteration after each stored evaluation."""
         config = self.coordinator.config(self.coordinator.experiment(experiment_id))
-        return archive_history(config, self.coordinator.evaluations(experiment_id))
+        scores = self.coordinator.evaluations(experiment_id, ("iteration", "batch_index", "success", "objective", "measures"))
+        return archive_history(config, scores)
 
     def growth(self, experiment_id: int, cell_index: int, steps: tuple[int, ...] = GROWTH_STEPS) -> list[tuple[str, np.ndarray]]:
         """The elite's map after each NCA step count (up to the config's), then repaired.

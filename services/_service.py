@@ -339,10 +339,10 @@ class Coordinator:
         return folder
 
     # -- dashboard, figures and export: read-only views (added with the dashboard) ----
-    def evaluations(self, experiment_id: int) -> list[EvaluationRow]:
-        """Every stored evaluation of an experiment, in the order CMA-MAE was told them."""
+    def evaluations(self, experiment_id: int, columns: tuple[str, ...] | None = None) -> list[EvaluationRow]:
+        """Every stored evaluation of an experiment, in the order CMA-MAE was told them (only ``columns``, if given)."""
         self.experiment(experiment_id)
-        return self.store.evaluations(experiment_id)
+        return self.store.evaluations(experiment_id, columns)
 
     def validation_jobs(self) -> list[ValidationJobRow]:
         """All validation jobs, newest first."""

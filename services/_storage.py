@@ -366,13 +366,19 @@ class Store:
                 counts.setdefault(evaluation_id, {})[algorithm] = count
         return counts
 
-    def evaluations(self, experiment_id: int) -> list[EvaluationRow]:
-        """Every evaluation of an experiment, in the order CMA-MAE was told them."""
+    def evaluations(self, experiment_id: int, columns: tuple[str, ...] | None = None) -> list[EvaluationRow]:
+        """Every evaluation of an experiment, in the order CMA-MAE was told them.
+
+        With ``columns``, only those attributes are loaded (an experiment's maps, scens and
+        parameters can take gigabytes; a history needs a few numbers of each).
+        """
         query = (
             select(EvaluationRow)
             .where(EvaluationRow.experiment_id == experiment_id)
             .order_by(EvaluationRow.iteration, EvaluationRow.batch_index)
         )
+        if columns is not None:
+            query = query.options(load_only(*(getattr(EvaluationRow, name) for name in columns), raiseload=True))
         with self.session() as session:
             return list(session.scalars(query))
 

@@ -70,6 +70,16 @@ def test_an_archive_is_read_in_one_query(tmp_path):
     assert [cell.cell_index for cell, _ in store.archive(experiment_id, 15)] == [15]
 
 
+def test_a_history_reads_its_numbers_not_the_maps_and_scens(tmp_path):
+    store, experiment_id = _filled_store(tmp_path)
+    selects = []
+    event.listen(store.engine, "before_cursor_execute", lambda *args: selects.append(args[2]) if args[2].startswith("SELECT") else None)
+    rows = store.evaluations(experiment_id, ("iteration", "batch_index", "success", "objective", "measures"))
+    assert [row.objective for row in rows] == [0.0, 1.0, 2.0] and rows[1].measures == [1.0, 2.0]
+    (query,) = selects
+    assert "objective" in query and not any(column in query for column in ("scen_json", "raw_map", "repaired_map", "params"))
+
+
 def test_reads_do_not_wait_for_a_writer(tmp_path):
     store, experiment_id = _filled_store(tmp_path)
     reader = Store(store.engine.url.render_as_string(hide_password=False))
