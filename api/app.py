@@ -1,10 +1,12 @@
 """The FastAPI coordinator app: routers, a request-body limit, error handlers and a lifespan that owns the job queue."""
 
+from collections.abc import Sequence
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI, HTTPException, Request, status
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from starlette.middleware.trustedhost import TrustedHostMiddleware
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from api._archive_responses import ArchiveResponses
@@ -62,6 +64,37 @@ class RequestBodyLimit:
         return JSONResponse({"detail": self._reason()}, status_code=status.HTTP_413_CONTENT_TOO_LARGE)
 
 
+class SameOriginWrites:
+    """ASGI middleware: a request that changes state (POST, PUT, PATCH, DELETE) from a web page of another origin is 403.
+
+    Browsers send such a request without asking first when it carries no JSON (a form
+    POST to a cancel endpoint), so any page a user opens could cancel their jobs; they
+    also send its ``Origin``, which names the page's origin. Clients that are not
+    browsers (the CLI, scripts) send no ``Origin`` and pass.
+
+    Parameters
+    ----------
+    app : ASGIApp
+        The application behind the check.
+    """
+
+    _WRITES = frozenset({"POST", "PUT", "PATCH", "DELETE"})
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] == "http" and scope["method"] in self._WRITES:
+            headers = dict(scope["headers"])
+            origin = headers.get(b"origin")
+            if origin is not None and origin.split(b"://", 1)[-1] != headers.get(b"host", b""):
+                refused = JSONResponse({"detail": "a request from another origin may not change anything here"},
+                                       status_code=status.HTTP_403_FORBIDDEN)  # fmt: skip
+                await refused(scope, receive, send)
+                return
+        await self.app(scope, receive, send)
+
+
 def _short(text: str) -> str:
     """Text cut to what an error answer may echo."""
     return text if len(text) <= _MAX_TEXT else text[:_MAX_TEXT] + "..."
@@ -73,13 +106,17 @@ def _error(location: list, message: str, kind: str) -> dict:
     return {"loc": where, "msg": _short(message), "type": kind}
 
 
-def create_app(settings: Settings | None = None, run_queue: bool = True) -> FastAPI:
+def create_app(settings: Settings | None = None, run_queue: bool = True, allowed_hosts: Sequence[str] | None = None) -> FastAPI:
     """Build the app; the queue thread starts and stops with the app's lifespan.
 
     Parameters
     ----------
     settings : Settings | None
         Defaults to :meth:`Settings.from_env`.
+    allowed_hosts : sequence of str | None
+        Host names a request may address (its ``Host`` header); others get a 400. A
+        server on loopback gives its own names, so that a web page whose name was made
+        to resolve to 127.0.0.1 (DNS rebinding) cannot reach it. None: any.
     run_queue : bool
         False serves the API without running experiments or validations (read-only
         replicas, tests): what is submitted stays queued for a coordinator that runs them
@@ -104,6 +141,9 @@ def create_app(settings: Settings | None = None, run_queue: bool = True) -> Fast
     app.state.coordinator = coordinator
     app.state.archive_responses = ArchiveResponses()
     app.add_middleware(RequestBodyLimit, max_bytes=MAX_BODY_BYTES)
+    app.add_middleware(SameOriginWrites)
+    if allowed_hosts is not None:
+        app.add_middleware(TrustedHostMiddleware, allowed_hosts=list(allowed_hosts))
 
     @app.exception_handler(RequestValidationError)
     async def invalid_request(_request: Request, error: RequestValidationError) -> JSONResponse:

@@ -24,6 +24,7 @@ DEFAULT_URL = "http://127.0.0.1:8000"
 _POLL_SECONDS = 2.0
 _FINAL = {"done", "failed", "cancelled"}
 _MAX_PORT = 65535
+_LOOPBACK_HOSTS = ("127.0.0.1", "localhost")
 
 
 class UsageError(Exception):
@@ -208,8 +209,10 @@ def cmd_serve(args) -> int:
     from services import SolversFileError
 
     settings = _data_settings(args.data_dir)
+    # On loopback, requests must address the server by a loopback name (DNS rebinding).
+    allowed = _LOOPBACK_HOSTS if args.host in _LOOPBACK_HOSTS else None
     try:
-        app = create_app(settings)
+        app = create_app(settings, allowed_hosts=allowed)
     except SolversFileError as error:
         raise UsageError(f"$QDMAPPER_SOLVERS_FILE: {error}") from error
     print(f"QD-MAPPER serving on http://{args.host}:{args.port} (docs at /docs), data in {settings.data_dir.resolve()}", flush=True)

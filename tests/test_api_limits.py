@@ -246,3 +246,26 @@ def test_the_tiny_config_itself_is_accepted(client):
     assert row_counts(client.app)["experiments"] == before["experiments"] + 1
     stored = client.get(response.json()["url"] + "/config").json()
     assert stored["search"]["evaluations"] == 16 and stored["seed"] == 3
+
+
+def test_a_web_page_of_another_origin_cannot_cancel_or_submit(client):
+    experiment_id = client.post("/experiments", json=tiny_config()).json()["id"]
+    # A form POST (no preflight) from another site, as any open web page could send it.
+    foreign = {"origin": "http://evil.example", "content-type": "application/x-www-form-urlencoded"}
+    assert client.post(f"/experiments/{experiment_id}/cancel", headers=foreign).status_code == 403
+    as_json = {**foreign, "content-type": "application/json"}
+    assert client.post("/experiments", content=json.dumps(tiny_config()), headers=as_json).status_code == 403
+    assert client.get(f"/experiments/{experiment_id}").json()["status"] == "queued"  # nothing changed
+    assert client.get(f"/experiments/{experiment_id}", headers=foreign).status_code == 200  # reading is not refused
+    # The dashboard (same origin) and clients without an Origin (the CLI) may.
+    assert client.post(f"/experiments/{experiment_id}/cancel", headers={"origin": "http://testserver"}).status_code == 200
+
+
+def test_a_loopback_server_answers_only_to_its_own_names(tmp_path):
+    settings = Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=1)
+    app = create_app(settings, run_queue=False, allowed_hosts=("127.0.0.1", "localhost"))
+    with TestClient(app, base_url="http://127.0.0.1:8000") as local:
+        assert local.get("/algorithms").status_code == 200
+        assert local.get("/algorithms", headers={"host": "localhost:8000"}).status_code == 200
+        # A name made to resolve to 127.0.0.1 (DNS rebinding) reaches the socket, not the app.
+        assert local.get("/algorithms", headers={"host": "rebind.evil.example:8000"}).status_code == 400
