@@ -328,6 +328,10 @@ class ValidationRunner:
         commands = tuple(self.registry.command(spec) for spec in request.algorithms)
         pending, results = {}, {}
         for map_index, ((name, obstacles), source) in enumerate(zip(maps, request.maps)):
+            if should_stop():  # generating a thousand maps' instances takes minutes of this process's CPU
+                for ref in pending:
+                    ray.cancel(ref)
+                return None
             map_text = format_map(obstacles)
             agents = request.agents_per_instance(source)
             for number, scen in enumerate(self._scens(source, name, obstacles, request, map_index)):
@@ -452,11 +456,17 @@ def _cells(ids, key: str, height: int, width: int) -> list[tuple[int, int]]:
     return [divmod(cell, width) for cell in ids]
 
 
+#: Validations that run at once; the others wait, queued (each generates its maps'
+#: instances in the coordinator's process before its runs go to the workers).
+MAX_RUNNING_VALIDATIONS = 2
+
+
 class ValidationJobs:
     """Validation requests submitted over HTTP: stored, run in a thread each once started, cancellable.
 
     Until :meth:`start` (a coordinator that serves without running jobs never calls it)
-    a submitted validation stays queued; ``start`` runs every one not finished.
+    a submitted validation stays queued; ``start`` runs every one not finished, at most
+    :data:`MAX_RUNNING_VALIDATIONS` at once.
     """
 
     def __init__(self, store, validator: ValidationRunner, resolve_map) -> None:
@@ -464,6 +474,7 @@ class ValidationJobs:
         self.validator = validator
         self._resolve_map = resolve_map
         self._started = False
+        self._running = threading.BoundedSemaphore(MAX_RUNNING_VALIDATIONS)
         # Status changes of a job and its cancellation are made under one lock, so a
         # cancelled job is never marked running or done afterwards.
         self._lock = threading.Lock()
@@ -507,6 +518,10 @@ class ValidationJobs:
             return True
 
     def _run(self, job_id: int) -> None:
+        with self._running:
+            self._run_now(job_id)
+
+    def _run_now(self, job_id: int) -> None:
         row = self.store.validation(job_id)
         try:
             request = read_stored(ValidationRequest, row.request, f"request of validation {job_id}")

@@ -77,3 +77,45 @@ def test_validating_an_archive_cell_with_more_agents_than_free_cells_is_422(fini
         assert row_counts(client.app) == before
         # As many agents as free cells fit (checked without starting the job).
         client.app.state.coordinator.check_validation(ValidationRequest.model_validate({**body, "agents": free_cells}))
+
+
+def test_at_most_two_validations_run_at_once_and_the_rest_wait_queued(tmp_path):
+    import threading
+
+    from services._validation import MAX_RUNNING_VALIDATIONS, ValidationJobs
+
+    class BlockingValidator:
+        """Runs nothing: holds each job until released, counting how many run at once."""
+
+        def __init__(self) -> None:
+            self.release, self.lock, self.running, self.most, self.runs = threading.Event(), threading.Lock(), 0, 0, 0
+
+        def run(self, maps, request, progress, should_stop):
+            with self.lock:
+                self.running += 1
+                self.runs += 1
+                self.most = max(self.most, self.running)
+            self.release.wait(30)
+            with self.lock:
+                self.running -= 1
+
+    settings = Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=1)
+    store = Coordinator(settings).store
+    validator = BlockingValidator()
+    jobs = ValidationJobs(store, validator, lambda source, index: ("m", None))
+    jobs.start()
+    request = ValidationRequest.model_validate({"maps": [{"map": "type octile\nheight 4\nwidth 4\nmap\n" + "....\n" * 4}],
+                                                "algorithms": [{"name": "pibt"}], "agents": 2})  # fmt: skip
+    ids = [jobs.submit(request) for _ in range(4)]
+    deadline = time.monotonic() + 10
+    while validator.running < MAX_RUNNING_VALIDATIONS and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)  # a job past the limit would have started by now
+    statuses = [store.validation(job_id).status for job_id in ids]
+    assert validator.running == MAX_RUNNING_VALIDATIONS == 2
+    assert statuses.count(JobStatus.RUNNING) == 2 and statuses.count(JobStatus.QUEUED) == 2
+    validator.release.set()  # the waiting ones run next
+    deadline = time.monotonic() + 10
+    while (validator.runs < 4 or validator.running) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert validator.runs == 4 and validator.most == 2

@@ -130,7 +130,8 @@ def test_given_scens_run_instead_of_fresh_instances_and_statuses_are_counted(cli
     swap_pbs, swap_eecbs = lines["swap", "pbs"], lines["swap", "eecbs"]
     assert swap_pbs["instances"] == 2 and swap_pbs["no_solution_runs"] == 2 and swap_pbs["solved_runs"] == 0
     assert swap_eecbs["timeout_runs"] == 2 and swap_eecbs["failed_runs"] == 0
-    assert swap_eecbs["mean_runtime"] == pytest.approx(1.0) and swap_pbs["mean_runtime"] == pytest.approx(5.0)
+    # A timeout counts as T; PBS's "no solution" its own (short) time, as the authors recorded it.
+    assert swap_eecbs["mean_runtime"] == pytest.approx(1.0) and swap_pbs["mean_runtime"] < 1.0
     for algorithm in ("pbs", "eecbs"):
         follow = lines["follow", algorithm]
         assert follow["instances"] == 1 and follow["solved_runs"] == 1 and follow["solved_fraction"] == 1.0
