@@ -1,6 +1,6 @@
 # A Ray head running the coordinator plus N workers: `docker compose -f docker/compose.yaml up --scale worker=4`.
 # Every node reads the cluster's Ray token from the secret file docker/ray_token (make it
-# once with `ray get-auth-token --generate > docker/ray_token`; never commit it). The
+# once with `(umask 077; ray get-auth-token --generate > docker/ray_token)`; never commit it). The
 # coordinator's HTTP port is published on the host's loopback only; Ray's ports (6379-6385,
 # 10002-10199, fixed in the images) stay on the compose network: publish none of them.
 services:

@@ -14,13 +14,17 @@ COPY configs configs
 ARG PIP_EXTRA_INDEX_URL=""
 RUN pip install --no-cache-dir -c constraints.txt torch==2.13.0 \
  && pip install --no-cache-dir -c constraints.txt -e . \
- && make solvers \
- && python -m workers._precompile && python -m services._precompile
+ && make solvers
+# Ray, the service and every solver run as an unprivileged user (maps come from HTTP clients);
+# the kernels are compiled as that user, so the caches sit where it can read and extend them.
+RUN useradd --create-home --uid 1000 qdmapper && mkdir -p /data && chown -R qdmapper /opt/qdmapper /data
+USER qdmapper
+RUN python -m workers._precompile && python -m services._precompile
 # Ray keeps token authentication on: the token comes from the compose secret (see README).
 ENV RAY_AUTH_TOKEN_PATH=/run/secrets/ray_token QDMAPPER_DATA_DIR=/data QDMAPPER_RAY_ADDRESS=auto \
     QDMAPPER_SOLVER_DIR=/opt/qdmapper/solvers/build/bin
 VOLUME /data
-EXPOSE 8000 6379
+EXPOSE 8000
 # Every port Ray opens is fixed (GCS 6379 on the head; 6380-6385 and workers 10002-10199 on each node),
 # so a firewall can let the cluster's own nodes, and nobody else, reach them (see README).
 CMD ["sh", "-c", "ray start --head --port=6379 --node-manager-port=6380 --object-manager-port=6381 --dashboard-agent-grpc-port=6382 --dashboard-agent-listen-port=6383 --runtime-env-agent-port=6384 --metrics-export-port=6385 --min-worker-port=10002 --max-worker-port=10199 --num-cpus=${NUM_CPUS:-2} --include-dashboard=false --disable-usage-stats && qdmapper serve --host 0.0.0.0 --port 8000"]

@@ -13,8 +13,12 @@ COPY solvers solvers
 ARG PIP_EXTRA_INDEX_URL=""
 RUN pip install --no-cache-dir -c constraints.txt torch==2.13.0 \
  && pip install --no-cache-dir -c constraints.txt -e . \
- && make solvers \
- && python -m workers._precompile
+ && make solvers
+# Ray, the service and every solver run as an unprivileged user (maps come from HTTP clients);
+# the kernels are compiled as that user, so the caches sit where it can read and extend them.
+RUN useradd --create-home --uid 1000 qdmapper && mkdir -p /data && chown -R qdmapper /opt/qdmapper /data
+USER qdmapper
+RUN python -m workers._precompile
 # The head's token (compose secret) lets this node join; without it Ray refuses the node.
 ENV RAY_AUTH_TOKEN_PATH=/run/secrets/ray_token QDMAPPER_SOLVER_DIR=/opt/qdmapper/solvers/build/bin
 # Every port Ray opens is fixed (GCS 6379 on the head; 6380-6385 and workers 10002-10199 on each node),

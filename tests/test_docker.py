@@ -106,3 +106,12 @@ def test_compose_keeps_ray_authenticated_and_the_api_on_loopback() -> None:
         text = dockerfile.read_text()
         assert "RAY_AUTH_MODE=disabled" not in text, f"{dockerfile.name} turns Ray's authentication off"
         assert "RAY_AUTH_TOKEN_PATH=/run/secrets/ray_token" in text, f"{dockerfile.name} does not read the token"
+
+
+@pytest.mark.parametrize("dockerfile", DOCKERFILES, ids=lambda p: p.name)
+def test_images_run_as_an_unprivileged_user_and_expose_no_ray_port(dockerfile: Path) -> None:
+    steps = dockerfile_steps(dockerfile)
+    users = [arguments.strip() for instruction, arguments in steps if instruction == "USER"]
+    assert users and users[-1] not in ("root", "0"), f"{dockerfile.name} runs as root"
+    exposed = " ".join(arguments for instruction, arguments in steps if instruction == "EXPOSE").split()
+    assert not any(port.split("/")[0] in ("6379", "6380", "6381") for port in exposed), f"{dockerfile.name} exposes {exposed}"
