@@ -228,6 +228,8 @@ def cmd_submit(args) -> int:
         response = client.post("/experiments", json=config.model_dump(mode="json"))
         if response.status_code == 422:
             raise UsageError(f"the server rejected {args.config}:\n{_format_errors(response.json()['detail'])}")
+        if response.status_code == 429:
+            raise UsageError(f"the server refused {args.config}: {response.json()['detail']}")
         response.raise_for_status()
         experiment_id = response.json()["id"]
         print(f"submitted experiment {experiment_id} ({config.name}) to {args.url}", flush=True)
@@ -257,7 +259,7 @@ def _report(view: dict, url: str | None, environments: list[dict]) -> int:
 
 def cmd_run(args) -> int:
     """Run a config in this process (no HTTP), with progress log lines."""
-    from services import ClusterError, ConfigProblem, ensure_ray
+    from services import ClusterError, ConfigProblem, QueueFull, ensure_ray
 
     config = _read_config(args.config)
     coordinator = _coordinator(args.data_dir)
@@ -268,7 +270,7 @@ def cmd_run(args) -> int:
             raise UsageError(str(error)) from error
     try:
         row = coordinator.run_in_process(config)
-    except ConfigProblem as problem:
+    except (ConfigProblem, QueueFull) as problem:
         raise UsageError(str(problem)) from problem
     view = coordinator.progress(row)
     print(_progress_line(view), flush=True)

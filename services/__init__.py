@@ -10,7 +10,7 @@ from services._figures import ExperimentFigures
 from services._map_measures import MapMeasurement, MapMeasurer, measure_maps
 from services._queue import ClusterLoad, ExperimentQueue
 from services._search import ArchiveStats, ClippingSummary, MapSearch, archive_cells, clipping_summary
-from services._service import ConfigProblem, Coordinator, NotFoundError
+from services._service import ConfigProblem, Coordinator, NotFoundError, QueueFull
 from services._settings import Settings
 from services._storage import JobStatus, Store
 from services._validation import (
@@ -47,6 +47,7 @@ __all__ = [
     "MapSearch",
     "MapSource",
     "NotFoundError",
+    "QueueFull",
     "RunStatus",
     "SQLITE_INTEGER_MAX",
     "Settings",

@@ -53,6 +53,8 @@ MAX_ARCHIVE_BYTES = 4 * 2**30  # cells x dimension x 8 B x 2 archives (pyribs st
 MAX_COVARIANCE_BYTES = 2 * 2**30  # full CMA-ES: emitters x dimension^2 x 8 B
 MAX_MEASURE_MAGNITUDE = 1e9  # measure ranges and thresholds stay finite when subtracted
 MAX_ALGORITHMS = 8
+MAX_UNFINISHED_EXPERIMENTS = 100  # queued or running at once: what submitted but unrun work may store
+MAX_UNFINISHED_VALIDATIONS = 20  # queued or running at once (two run, the rest wait)
 MAX_NAME_LENGTH = 200
 SQLITE_INTEGER_MAX = 2**63 - 1  # ids beyond it cannot be stored, so they name nothing
 _Record = TypeVar("_Record", bound=BaseModel)

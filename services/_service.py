@@ -9,7 +9,7 @@ import numpy as np
 
 from mapf import format_scen, parse_map, parse_scen
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmRegistry, load_solvers_file
-from services._config import ExperimentConfig, read_stored
+from services._config import MAX_UNFINISHED_EXPERIMENTS, MAX_UNFINISHED_VALIDATIONS, ExperimentConfig, read_stored
 from services._experiment_runner import ExperimentRunner, build_objective_rule, evaluation_rate
 from services._figures import archive_heatmap_png, render_map_png
 from services._memory import freeze_long_lived_objects
@@ -22,6 +22,10 @@ from workers import ObjectiveRule, Shown
 
 class NotFoundError(LookupError):
     """An experiment, cell or instance that does not exist."""
+
+
+class QueueFull(RuntimeError):
+    """As many jobs of a kind are queued or running as the server keeps: one must end (or be cancelled) first."""
 
 
 class ConfigProblem(ValueError):
@@ -88,8 +92,11 @@ class Coordinator:
                 raise ConfigProblem(("objective", "metric"), f"the algorithms' own metrics differ ({metrics}): set one")
 
     def submit(self, config: ExperimentConfig) -> int:
-        """Queue an experiment; return its id."""
+        """Queue an experiment; return its id (QueueFull past MAX_UNFINISHED_EXPERIMENTS)."""
         self.check(config)
+        if self.store.unfinished_experiments() >= MAX_UNFINISHED_EXPERIMENTS:
+            raise QueueFull(f"{MAX_UNFINISHED_EXPERIMENTS} experiments are queued or running, the most this server keeps: "
+                            "submit again when one has ended, or cancel one")  # fmt: skip
         total = config.search.iterations * config.search.maps_per_iteration
         experiment_id = self.store.add_experiment(config.name, config.model_dump(mode="json"), total)
         self.queue.notify()
@@ -257,8 +264,11 @@ class Coordinator:
                 raise ConfigProblem(("agents",), message)
 
     def submit_validation(self, request: ValidationRequest) -> int:
-        """Check and start a validation job; return its id."""
+        """Check and start a validation job; return its id (QueueFull past MAX_UNFINISHED_VALIDATIONS)."""
         self.check_validation(request)
+        if len(self.store.unfinished_validations()) >= MAX_UNFINISHED_VALIDATIONS:
+            raise QueueFull(f"{MAX_UNFINISHED_VALIDATIONS} validations are queued or running, the most this server keeps: "
+                            "submit again when one has ended, or cancel one")  # fmt: skip
         return self.validations.submit(request)
 
     def validate_in_process(self, request: ValidationRequest, progress=None) -> ValidationReport:

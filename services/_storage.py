@@ -480,6 +480,12 @@ class Store:
         with self.session() as session:
             return list(session.scalars(select(ValidationJobRow).order_by(ValidationJobRow.id.desc())))
 
+    def unfinished_experiments(self) -> int:
+        """How many experiments are queued or running."""
+        with self.session() as session:
+            query = select(func.count()).select_from(ExperimentRow).where(ExperimentRow.status.in_((JobStatus.QUEUED, JobStatus.RUNNING)))
+            return int(session.scalar(query))
+
     def unfinished_validations(self) -> list[int]:
         """Validation jobs that are queued or were running when a coordinator stopped."""
         with self.session() as session:

@@ -269,3 +269,22 @@ def test_a_loopback_server_answers_only_to_its_own_names(tmp_path):
         assert local.get("/algorithms", headers={"host": "localhost:8000"}).status_code == 200
         # A name made to resolve to 127.0.0.1 (DNS rebinding) reaches the socket, not the app.
         assert local.get("/algorithms", headers={"host": "rebind.evil.example:8000"}).status_code == 400
+
+
+def test_past_the_unfinished_job_caps_submissions_get_429_and_nothing_is_stored(tmp_path, monkeypatch):
+    import services._service as service
+
+    monkeypatch.setattr(service, "MAX_UNFINISHED_EXPERIMENTS", 2)
+    monkeypatch.setattr(service, "MAX_UNFINISHED_VALIDATIONS", 1)
+    settings = Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=1)
+    with TestClient(create_app(settings, run_queue=False)) as client:  # nothing runs: submissions stay queued
+        first = [client.post("/experiments", json=tiny_config()).status_code for _ in range(2)]
+        before = row_counts(client.app)
+        refused = client.post("/experiments", json=tiny_config())
+        assert first == [201, 201] and refused.status_code == 429 and "2 experiments are queued or running" in refused.json()["detail"]
+        body = {"maps": [{"map": format_map(np.zeros((4, 4), dtype=bool))}], "algorithms": PIBT, "agents": 2}
+        assert client.post("/validations", json=body).status_code == 201
+        assert client.post("/validations", json=body).status_code == 429
+        assert row_counts(client.app)["validations"] == before["validations"] + 1
+        client.post("/experiments/1/cancel")  # a cancelled one has ended: room for another
+        assert client.post("/experiments", json=tiny_config()).status_code == 201
