@@ -148,11 +148,6 @@ def _follow(client: httpx.Client, experiment_id: int) -> dict:
         time.sleep(_POLL_SECONDS)
 
 
-def _setting_variable(field: str) -> str:
-    """The environment variable Settings.from_env reads a field from."""
-    return "QDMAPPER_DATABASE_URL" if field == "database" else f"QDMAPPER_{field.upper()}"
-
-
 def _settings(data_dir: Path | None = None) -> "Settings":
     """Settings from the environment and --data-dir; a bad variable is a UsageError naming it and why."""
     from services import Settings
@@ -165,8 +160,10 @@ def _settings(data_dir: Path | None = None) -> "Settings":
 
 def _setting_problem(problem: dict, data_dir: Path | None) -> str:
     """One refused setting as `$VARIABLE='value': reason` (or --data-dir when that gave it)."""
+    from services import Settings
+
     field = str(problem["loc"][0]) if problem["loc"] else "settings"
-    source = "--data-dir" if field == "data_dir" and data_dir is not None else f"${_setting_variable(field)}"
+    source = "--data-dir" if field == "data_dir" and data_dir is not None else f"${Settings.VARIABLES.get(field, field)}"
     return f"{source}={problem.get('input')!r}: {problem['msg']}"
 
 
@@ -174,7 +171,9 @@ def _data_dir_source(data_dir: Path | None) -> str:
     """Where the data directory came from, for messages: the option, the variable or the default."""
     if data_dir is not None:
         return "--data-dir"
-    variable = _setting_variable("data_dir")
+    from services import Settings
+
+    variable = Settings.VARIABLES["data_dir"]
     return f"${variable}" if os.environ.get(variable) else "the default data directory"
 
 

@@ -88,10 +88,9 @@ def even_scenarios(obstacles: np.ndarray, map_name: str, count: int, per_bucket:
                 raise
             agents = max(1, int(agents * 0.9))
     grouped = [_by_bucket(instance, map_name, obstacles) for instance in instances]
-    if agents != wanted:
-        return [EvenScenario([entry for bucket in sorted(kept) for entry in kept[bucket]], None) for kept in grouped]
-    buckets = min(_filled_buckets(kept, per_bucket) for kept in grouped)
-    if buckets == 0:  # not even bucket 0 everywhere: spread, as on a small map
+    # A small map, or one where not even bucket 0 is full everywhere: every pair, spread.
+    buckets = min(_filled_buckets(kept, per_bucket) for kept in grouped) if agents == wanted else 0
+    if buckets == 0:
         return [EvenScenario([entry for bucket in sorted(kept) for entry in kept[bucket]], None) for kept in grouped]
     return [EvenScenario([entry for bucket in range(buckets) for entry in kept[bucket][:per_bucket]], per_bucket)
             for kept in grouped]  # fmt: skip

@@ -94,9 +94,7 @@ class Coordinator:
     def submit(self, config: ExperimentConfig) -> int:
         """Queue an experiment; return its id (QueueFull past MAX_UNFINISHED_EXPERIMENTS)."""
         self.check(config)
-        if self.store.unfinished_experiments() >= MAX_UNFINISHED_EXPERIMENTS:
-            raise QueueFull(f"{MAX_UNFINISHED_EXPERIMENTS} experiments are queued or running, the most this server keeps: "
-                            "submit again when one has ended, or cancel one")  # fmt: skip
+        _check_room("experiments", self.store.unfinished_experiments(), MAX_UNFINISHED_EXPERIMENTS)
         total = config.search.iterations * config.search.maps_per_iteration
         experiment_id = self.store.add_experiment(config.name, config.model_dump(mode="json"), total)
         self.queue.notify()
@@ -266,9 +264,7 @@ class Coordinator:
     def submit_validation(self, request: ValidationRequest) -> int:
         """Check and start a validation job; return its id (QueueFull past MAX_UNFINISHED_VALIDATIONS)."""
         self.check_validation(request)
-        if len(self.store.unfinished_validations()) >= MAX_UNFINISHED_VALIDATIONS:
-            raise QueueFull(f"{MAX_UNFINISHED_VALIDATIONS} validations are queued or running, the most this server keeps: "
-                            "submit again when one has ended, or cancel one")  # fmt: skip
+        _check_room("validations", len(self.store.unfinished_validations()), MAX_UNFINISHED_VALIDATIONS)
         return self.validations.submit(request)
 
     def validate_in_process(self, request: ValidationRequest, progress=None) -> ValidationReport:
@@ -357,6 +353,12 @@ class Coordinator:
     def validation_jobs(self) -> list[ValidationJobRow]:
         """All validation jobs, newest first."""
         return self.store.validations()
+
+
+def _check_room(kind: str, unfinished: int, most: int) -> None:
+    """QueueFull when ``unfinished`` jobs of a kind (queued or running) are already the most the server keeps."""
+    if unfinished >= most:
+        raise QueueFull(f"{most} {kind} are queued or running, the most this server keeps: submit again when one has ended, or cancel one")
 
 
 def _empty_cell(experiment_id: int, cell_index: int) -> NotFoundError:

@@ -2,6 +2,7 @@
 
 import os
 from pathlib import Path
+from typing import ClassVar
 
 from pydantic import BaseModel, Field
 
@@ -45,6 +46,19 @@ class Settings(BaseModel):
     database: str | None = None
     cache_dir: Path = Field(default_factory=lambda: Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "qdmapper")
 
+    #: The environment variable each field is read from by :meth:`from_env`.
+    VARIABLES: ClassVar[dict[str, str]] = {
+        "data_dir": "QDMAPPER_DATA_DIR",
+        "solver_dir": "QDMAPPER_SOLVER_DIR",
+        "ray_address": "QDMAPPER_RAY_ADDRESS",
+        "num_cpus": "QDMAPPER_NUM_CPUS",
+        "solvers_file": "QDMAPPER_SOLVERS_FILE",
+        "cache_dir": "QDMAPPER_CACHE_DIR",
+        "ltf_weights": "QDMAPPER_LTF_WEIGHTS",
+        "reference_maps": "QDMAPPER_REFERENCE_MAPS",
+        "database": "QDMAPPER_DATABASE_URL",
+    }
+
     @property
     def database_url(self) -> str:
         """SQLAlchemy URL of the database (by default the SQLite file in the data directory)."""
@@ -59,18 +73,7 @@ class Settings(BaseModel):
     def from_env(cls, **overrides) -> "Settings":
         """Settings from QDMAPPER_* environment variables, then explicit overrides."""
         values: dict = {}
-        names = {
-            "data_dir": "QDMAPPER_DATA_DIR",
-            "solver_dir": "QDMAPPER_SOLVER_DIR",
-            "ray_address": "QDMAPPER_RAY_ADDRESS",
-            "num_cpus": "QDMAPPER_NUM_CPUS",
-            "solvers_file": "QDMAPPER_SOLVERS_FILE",
-            "cache_dir": "QDMAPPER_CACHE_DIR",
-            "ltf_weights": "QDMAPPER_LTF_WEIGHTS",
-            "reference_maps": "QDMAPPER_REFERENCE_MAPS",
-            "database": "QDMAPPER_DATABASE_URL",
-        }
-        for field, variable in names.items():
+        for field, variable in cls.VARIABLES.items():
             if os.environ.get(variable):
                 values[field] = os.environ[variable]
         values.update({k: v for k, v in overrides.items() if v is not None})

@@ -339,6 +339,14 @@ def _processes_with_home(home: Path) -> list[int]:
     return found
 
 
+def _assert_nothing_left(home: Path, message: str) -> None:
+    """Within 20 s no process with that HOME is left (a Ray's agents take a moment to exit)."""
+    deadline = time.monotonic() + 20
+    while _processes_with_home(home) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not _processes_with_home(home), message
+
+
 def test_a_local_ray_that_listens_beyond_loopback_is_stopped_and_refused(tmp_path):
     if _host_address() is None:
         pytest.skip("this host has no route beyond loopback: Ray could not expose anything")
@@ -346,20 +354,14 @@ def test_a_local_ray_that_listens_beyond_loopback_is_stopped_and_refused(tmp_pat
     assert run.returncode == 0, run.stderr[-2000:]
     error = json.loads(run.stdout.strip().splitlines()[-1])["error"]
     assert "listened beyond loopback" in error and "constraints.txt" in error and "127.0.0.1:" not in error
-    deadline = time.monotonic() + 20
-    while _processes_with_home(home) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert not _processes_with_home(home), "the exposed Ray was left running"
+    _assert_nothing_left(home, "the exposed Ray was left running")
 
 
 def test_jobs_that_start_at_once_start_one_ray_and_leave_nothing_behind(tmp_path):
     home, run = _run_script(tmp_path, RAY_FROM_JOBS_AT_ONCE)
     assert run.returncode == 0, run.stderr[-2000:]
     assert json.loads(run.stdout.strip().splitlines()[-1])["errors"] == []  # were: "called ray.init twice"
-    deadline = time.monotonic() + 20
-    while _processes_with_home(home) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert not _processes_with_home(home), "a Ray was left running"
+    _assert_nothing_left(home, "a Ray was left running")
 
 
 def test_ray_started_from_a_job_thread_that_ends_leaves_the_coordinator_idle(tmp_path):
