@@ -19,6 +19,7 @@ from services._config import ExperimentConfig, read_stored
 from services._search import MapSearch
 from services._settings import Settings
 from services._storage import ArchiveCellRow, EvaluationRow, JobStatus, RunRow, Store, utcnow
+from services._task_window import TaskWindow
 from services.generator import NCAGenerator, seed_map
 from workers import (
     Environment,
@@ -261,7 +262,9 @@ class ExperimentRunner:
         failures = SystemFailureCount(self.store, experiment_id, config.search.maps_per_iteration, self.system_failure_share)
         environments = EnvironmentWatch(experiment_id, self.store.environments_of(experiment_id))
         batches: dict[int, EmitterBatch] = {}
-        pending: dict[ray.ObjectRef, tuple[EmitterBatch, int, int]] = {}
+        # (batch, map index in it, attempt) per map under way or waiting for a CPU.
+        window: TaskWindow[tuple[EmitterBatch, int, int]] = TaskWindow(
+            lambda item: self._submit(item[0], item[1], spec_ref, config.seed))
 
         def open_batch(emitter: int) -> None:
             solutions = search.pending(emitter)
@@ -280,7 +283,7 @@ class ExperimentRunner:
             for j in range(len(solutions)):
                 row = stored.get(batch.first_index + j)
                 if row is None:
-                    pending[self._submit(batch, j, spec_ref, config.seed)] = (batch, j, 0)
+                    window.add((batch, j, 0))
                 elif row.params != batch.params(j):
                     raise ResumeConflict(
                         f"the database's evaluation {row.id} (iteration {batch.round}, map {batch.first_index + j}) was "
@@ -305,22 +308,20 @@ class ExperimentRunner:
                     # evaluations interleaved.
                     search.save(checkpoint)
                     self._log_progress(experiment_id, search, rounds)
-            report_load(len(pending))
+            report_load(len(window.pending))
             if not batches:
                 return JobStatus.DONE
             if self._cancel_requested(experiment_id) or should_stop():
-                for ref in pending:
-                    # Not force: the task is interrupted and kills its solver's process group.
-                    ray.cancel(ref)
+                _abandon(window, f"experiment {experiment_id}")
                 return JobStatus.CANCELLED if self._cancel_requested(experiment_id) else JobStatus.QUEUED
-            for ref, outcome in _finished(list(pending)):
-                batch, j, attempt = pending.pop(ref)
+            for ref, outcome in _finished(list(window.pending)):
+                batch, j, attempt = window.pop(ref)
                 if isinstance(outcome, str):
                     outcome = EvaluationOutcome(batch.maps[j], batch.agents[j], failure_reason=outcome, system_failure=True)
                 if outcome.system_failure and attempt < self.system_retries:
                     _LOG.warning("experiment %d: map %d of iteration %d: %s; evaluating it again",
                                  experiment_id, batch.first_index + j, batch.round, outcome.failure_reason)  # fmt: skip
-                    pending[self._submit(batch, j, spec_ref, config.seed)] = (batch, j, attempt + 1)
+                    window.add((batch, j, attempt + 1))
                     continue
                 evaluation_id = self._store_outcome(experiment_id, batch, j, config.seed, outcome)
                 environments.see(outcome.environment)
@@ -328,8 +329,7 @@ class ExperimentRunner:
                 if outcome.system_failure:
                     problem = failures.add(batch.round, outcome.failure_reason)
                     if problem:
-                        for waiting in pending:
-                            ray.cancel(waiting)
+                        _abandon(window, f"experiment {experiment_id}")
                         raise SystemFailures(problem)
 
     def _load_search(self, experiment_id: int, config: ExperimentConfig, solution_dim: int, checkpoint: Path) -> MapSearch:
@@ -437,10 +437,17 @@ class ExperimentRunner:
         )  # fmt: skip
 
 
+def _abandon(window: TaskWindow, job: str) -> None:
+    """Stop a job's window, saying how many maps still finish in the background."""
+    under_way = window.abandon()
+    if under_way:
+        _LOG.info("%s: %d maps under way finish within their limits; their results are not used", job, under_way)
+
+
 def _finished(refs: list) -> list[tuple[object, EvaluationOutcome | str]]:
     """The tasks among ``refs`` that end within a second, with their outcomes.
 
-    A task that raised (a lost or crashed worker, a cancelled task) gives the reason
+    A task that raised (a lost or crashed worker) gives the reason
     instead: its map was not evaluated, a system failure.
     """
     ready, rest = ray.wait(refs, num_returns=1, timeout=_WAIT_SECONDS)

@@ -32,6 +32,7 @@ from services._config import (
 from services._environments import environment_lines
 from services._settings import Settings
 from services._storage import JobStatus
+from services._task_window import TaskWindow
 from workers import Environment, MapJob, NodeRuns, RunResult, RunStatus, SolverCommand, run_map_job_on_node, runtime_value
 from workers.instances import generate_even_instances, instance_from_pairs, instance_to_scen_entries
 
@@ -321,34 +322,42 @@ class ValidationRunner:
             should_stop: Callable[[], bool] = lambda: False) -> ValidationReport | None:  # fmt: skip
         """Validate named maps (those of ``request.maps``, in order); ``progress(done, total)`` is called as runs finish.
 
-        Returns None, the tasks under way cancelled, once ``should_stop()`` is true.
+        Returns None once ``should_stop()`` is true (the runs under way finish unobserved).
         """
         progress = progress or (lambda done, total: None)
         ensure_ray(self.settings)
         commands = tuple(self.registry.command(spec) for spec in request.algorithms)
-        pending, results = {}, {}
+        # (map index, instance number, agents, job) per task under way or waiting for a CPU.
+        window: TaskWindow[tuple[int, int, int, MapJob]] = TaskWindow(lambda item: _run_remote.remote(item[3]))
+        results, total, done = {}, 0, 0
+        tally = EnvironmentTally()
+
+        def collect(timeout: float) -> None:
+            nonlocal done
+            if not window.pending:
+                return
+            ready, _ = ray.wait(list(window.pending), num_returns=min(len(window.pending), 16), timeout=timeout)
+            for ref in ready:
+                map_index, number, agents, _ = window.pop(ref)
+                results[(map_index, number)] = _task_runs(ref, commands, agents, tally)
+                done += len(commands)
+
         for map_index, ((name, obstacles), source) in enumerate(zip(maps, request.maps)):
             if should_stop():  # generating a thousand maps' instances takes minutes of this process's CPU
-                for ref in pending:
-                    ray.cancel(ref)
+                window.abandon()
                 return None
             map_text = format_map(obstacles)
             agents = request.agents_per_instance(source)
             for number, scen in enumerate(self._scens(source, name, obstacles, request, map_index)):
                 job = MapJob(map_text, (scen,), agents[number], request.seed + number, commands)
-                pending[_run_remote.remote(job)] = (map_index, number, agents[number])
-        total, done = len(pending) * len(commands), 0
-        tally = EnvironmentTally()
-        while pending:
+                window.add((map_index, number, agents[number], job))
+                total += len(commands)
+            collect(timeout=0)  # the workers go on while the next maps' instances are generated
+        while len(window):
             if should_stop():
-                for ref in pending:
-                    ray.cancel(ref)
+                window.abandon()
                 return None
-            ready, _ = ray.wait(list(pending), num_returns=min(len(pending), 16), timeout=1.0)
-            for ref in ready:
-                map_index, number, agents = pending.pop(ref)
-                results[(map_index, number)] = _task_runs(ref, commands, agents, tally)
-                done += len(commands)
+            collect(timeout=1.0)
             progress(done, total)
         rows = []
         for map_index, ((name, _), source) in enumerate(zip(maps, request.maps)):

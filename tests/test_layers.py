@@ -60,3 +60,15 @@ def test_imports_are_absolute():
     relative = [str(path.relative_to(REPO)) for folder in FOLDERS.values() for path in sorted(folder.rglob("*.py"))
                 if any(isinstance(node, ast.ImportFrom) and node.level for node in ast.walk(ast.parse(path.read_text())))]  # fmt: skip
     assert not relative, relative
+
+
+def test_no_task_is_cancelled_in_ray():
+    """ray.cancel of a task finishing at that moment ends the coordinator (Ray 2.61: "Tried to complete task
+    that was not pending", exit code 1; a CI run died of it): jobs stop through services' TaskWindow instead."""
+    calls = []
+    for package in ("services", "workers", "api"):
+        for path in sorted(FOLDERS[package].rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(), str(path))):
+                if isinstance(node, ast.Attribute) and node.attr == "cancel" and getattr(node.value, "id", None) == "ray":
+                    calls.append(f"{path.relative_to(REPO)}:{node.lineno}")
+    assert calls == []

@@ -193,8 +193,8 @@ def test_a_checkpoint_that_disagrees_with_the_database_is_reported_and_the_run_g
 
 @pytest.fixture()
 def slow_app(tmp_path, ray_cluster):
-    """The HTTP app with a solver that waits 3 s before each PIBT run."""
-    program = _script(tmp_path / "slow.sh", f'sleep 3\nexec {solver_binary("pibt")} "$@"')
+    """The HTTP app with a solver that waits 3 s before each PIBT run (each start is a line of starts.log)."""
+    program = _script(tmp_path / "slow.sh", f'echo started >> {tmp_path / "starts.log"}\nsleep 3\nexec {solver_binary("pibt")} "$@"')
     settings = Settings(data_dir=tmp_path / "data", solver_dir=SOLVER_DIR, solvers_file=_solvers_file(tmp_path, program))
     with TestClient(create_app(settings)) as client:
         yield client
@@ -212,18 +212,39 @@ def test_cancel_in_the_first_iteration_is_cancelled_with_an_empty_heatmap(slow_a
     assert slow_app.get(f"/experiments/{experiment_id}/archive").json() == []
 
 
-def test_a_validation_can_be_cancelled(slow_app):
+def _wait_until_idle(ray, seconds=120):
+    """Wait until every CPU of the test's Ray has been free for two seconds (earlier tests' maps finish too)."""
+    deadline, idle_since = time.monotonic() + seconds, None
+    while time.monotonic() < deadline:
+        if ray.available_resources().get("CPU", 0) >= ray.cluster_resources()["CPU"]:
+            idle_since = idle_since or time.monotonic()
+            if time.monotonic() - idle_since >= 2:
+                return
+        else:
+            idle_since = None
+        time.sleep(0.2)
+    raise AssertionError(f"Ray still busy after {seconds} s")
+
+
+def test_a_validation_can_be_cancelled(slow_app, tmp_path, ray_cluster):
     maps = [{"map": "type octile\nheight 8\nwidth 8\nmap\n" + "........\n" * 8}]
-    body = {"maps": maps, "algorithms": [{"name": "wrapped", "time_limit": 5}], "instances": 6, "agents": 4}
+    body = {"maps": maps, "algorithms": [{"name": "wrapped", "time_limit": 5}], "instances": 12, "agents": 4}
     response = slow_app.post("/validations", json=body)
     assert response.status_code == 201, response.text
     job = response.json()["id"]
     _wait(slow_app, f"/validations/{job}", statuses=("running",))
+    starts, deadline = tmp_path / "starts.log", time.monotonic() + 120
+    while not starts.exists():  # a run is under way
+        assert time.monotonic() < deadline, "no run started"
+        time.sleep(0.1)
     cancelled = slow_app.post(f"/validations/{job}/cancel")
     assert cancelled.status_code == 200 and cancelled.json()["status"] == "cancelled"
-    time.sleep(4)  # the runs under way end; the job must stay cancelled, with no report
+    _wait_until_idle(ray_cluster)  # the runs under way end; the job must stay cancelled, with no report
     view = slow_app.get(f"/validations/{job}").json()
     assert view["status"] == "cancelled" and view["report"] == []
+    # Only the runs submitted before the cancel ran (two per CPU of the test's 2-CPU Ray),
+    # not the twelve: none is cancelled in Ray, the rest were never submitted.
+    assert len(starts.read_text().splitlines()) <= 4
     assert slow_app.post("/validations/999/cancel").status_code == 404
 
 

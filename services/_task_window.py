@@ -1,0 +1,90 @@
+"""Ray tasks submitted a few per cluster CPU at a time, so that a job stops without ray.cancel.
+
+Ray 2.61's ``ray.cancel`` of a task that finishes at that moment fails a check in the
+driver's task manager ("Tried to complete task that was not pending"), which ends the
+whole coordinator process (seen here when an experiment was cancelled; the race is
+ray-project/ray#54798's kind). So nothing here cancels a task: a job keeps at most
+``per_cpu`` tasks per cluster CPU submitted, holds the rest back, and on stopping drops
+what it held back; the tasks under way finish within their own limits and their results
+are let go.
+"""
+
+import time
+from collections import deque
+from collections.abc import Callable
+from typing import Generic, TypeVar
+
+import ray
+
+Item = TypeVar("Item")
+
+#: How often (seconds) the cluster's CPU count is read again: nodes join and leave.
+_CPU_REFRESH_SECONDS = 10.0
+
+
+def cluster_cpus() -> float:
+    """The CPUs of the Ray cluster this process is connected to (at least one)."""
+    return max(1.0, ray.cluster_resources().get("CPU", 1.0))
+
+
+class TaskWindow(Generic[Item]):
+    """Items waiting to become Ray tasks, and the tasks submitted for them.
+
+    Parameters
+    ----------
+    submit : callable
+        Makes the Ray task of an item; returns its ObjectRef.
+    per_cpu : int
+        Tasks kept submitted per cluster CPU: one running, the others queued in Ray so
+        that a CPU never waits for this process to notice a task has ended.
+    cpus : callable
+        The cluster's CPU count (read at most every ten seconds).
+    """
+
+    def __init__(self, submit: Callable[[Item], ray.ObjectRef], per_cpu: int = 2,
+                 cpus: Callable[[], float] = cluster_cpus) -> None:  # fmt: skip
+        self._submit = submit
+        self._per_cpu = per_cpu
+        self._cpus = cpus
+        self._limit = 0
+        self._limit_read = float("-inf")
+        self._waiting: deque[Item] = deque()
+        #: The submitted tasks and their items, in submission order.
+        self.pending: dict[ray.ObjectRef, Item] = {}
+
+    def __len__(self) -> int:
+        """Items not finished yet: submitted or waiting."""
+        return len(self.pending) + len(self._waiting)
+
+    def add(self, item: Item) -> None:
+        """Queue an item; it is submitted as soon as the window has room."""
+        self._waiting.append(item)
+        self.fill()
+
+    def fill(self) -> None:
+        """Submit waiting items while fewer tasks than the limit are under way."""
+        limit = self.limit()
+        while self._waiting and len(self.pending) < limit:
+            item = self._waiting.popleft()
+            self.pending[self._submit(item)] = item
+
+    def limit(self) -> int:
+        """How many tasks may be under way at once now."""
+        now = time.monotonic()
+        if now - self._limit_read >= _CPU_REFRESH_SECONDS:
+            self._limit = max(1, int(self._per_cpu * self._cpus()))
+            self._limit_read = now
+        return self._limit
+
+    def pop(self, ref: ray.ObjectRef) -> Item:
+        """Forget a finished task; its item; the window's room is filled again."""
+        item = self.pending.pop(ref)
+        self.fill()
+        return item
+
+    def abandon(self) -> int:
+        """Stop: drop the waiting items and let the tasks under way finish unobserved; how many those are."""
+        under_way = len(self.pending)
+        self._waiting.clear()
+        self.pending.clear()
+        return under_way
