@@ -342,13 +342,18 @@ class ExperimentConfig(_Strict):
                            "every map would land in an edge cell")  # fmt: skip
                 raise field_error(("measures", index, side), message, getattr(measure, side))
 
+    @property
+    def cell_count(self) -> int:
+        """How many cells the archive has (the product of the measures' bins)."""
+        return prod(m.bins for m in self.measures)
+
     def _check_budgets(self) -> None:
         """Refuse configs whose per-map CPU time, archives or covariance matrices would not fit the limits."""
         map_seconds = self.instances.count * sum(a.time_limit for a in self.algorithms)
         if map_seconds > MAX_MAP_CPU_SECONDS:
             message = f"instances.count x the algorithms' time limits = {map_seconds:g} CPU s per map; at most {MAX_MAP_CPU_SECONDS:g}"
             raise field_error(("algorithms",), message, map_seconds)
-        cells = prod(m.bins for m in self.measures)
+        cells = self.cell_count
         if cells > MAX_ARCHIVE_CELLS:
             raise field_error(("measures",), f"the bins make {cells} archive cells; at most {MAX_ARCHIVE_CELLS}", cells)
         dimension = self.generator.solution_dim

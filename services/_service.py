@@ -170,7 +170,7 @@ class Coordinator:
         if not exists:
             raise NotFoundError(f"no experiment {experiment_id}")
         if evaluation_id is None:
-            raise _empty_cell(experiment_id, cell_index)
+            raise self._absent_cell(experiment_id, cell_index)
         return evaluation_id
 
     def archive(self, experiment_id: int, maps: bool = True) -> list[tuple[ArchiveCellRow, EvaluationRow]]:
@@ -188,8 +188,15 @@ class Coordinator:
         self.experiment(experiment_id)
         found = self.store.archive(experiment_id, cell_index)
         if not found:
-            raise _empty_cell(experiment_id, cell_index)
+            raise self._absent_cell(experiment_id, cell_index)
         return found[0]
+
+    def _absent_cell(self, experiment_id: int, cell_index: int) -> NotFoundError:
+        """The error for a cell that holds no elite: past the archive's end, or empty."""
+        cells = self.config(self.experiment(experiment_id)).cell_count
+        if cell_index >= cells:
+            return NotFoundError(f"experiment {experiment_id} has no cell {cell_index}: its archive's cells are 0 to {cells - 1}")
+        return NotFoundError(f"cell {cell_index} of experiment {experiment_id} is empty")
 
     def runs(self, evaluation: EvaluationRow) -> list[RunRow]:
         """The solver runs of an evaluation, in the order they ran."""
@@ -360,7 +367,3 @@ def _check_room(kind: str, unfinished: int, most: int) -> None:
     if unfinished >= most:
         raise QueueFull(f"{most} {kind} are queued or running, the most this server keeps: submit again when one has ended, or cancel one")
 
-
-def _empty_cell(experiment_id: int, cell_index: int) -> NotFoundError:
-    """The error for an archive cell that holds no elite."""
-    return NotFoundError(f"cell {cell_index} of experiment {experiment_id} is empty")

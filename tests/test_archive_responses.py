@@ -79,9 +79,13 @@ def test_a_cell_keeps_its_etag_while_its_elite_stays_and_changes_it_with_the_eli
     after = client.get(url, headers={"If-None-Match": before.headers["etag"]})
     assert after.status_code == 200 and after.headers["etag"] != before.headers["etag"]
     assert after.json()["evaluation_id"] == second.evaluation_id != before.json()["evaluation_id"]
-    empty = client.get(f"/experiments/{experiment_id}/archive/99999999")
-    assert empty.status_code == 404
-    assert empty.json()["detail"] == f"cell 99999999 of experiment {experiment_id} is empty"
+    cells = coordinator.config(coordinator.experiment(experiment_id)).cell_count
+    beyond = client.get(f"/experiments/{experiment_id}/archive/{cells}")
+    assert beyond.status_code == 404
+    assert beyond.json()["detail"] == f"experiment {experiment_id} has no cell {cells}: its archive's cells are 0 to {cells - 1}"
+    unfilled = min(set(range(cells)) - {c.cell_index for c, _ in rows})
+    empty = client.get(f"/experiments/{experiment_id}/archive/{unfilled}")
+    assert empty.status_code == 404 and empty.json()["detail"] == f"cell {unfilled} of experiment {experiment_id} is empty"
     assert client.get("/experiments/99999999/archive/0").status_code == 404
 
 
