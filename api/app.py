@@ -3,13 +3,14 @@
 from collections.abc import Sequence
 from contextlib import asynccontextmanager
 
-from fastapi import FastAPI, HTTPException, Request, status
+from fastapi import Depends, FastAPI, HTTPException, Request, status
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.middleware.trustedhost import TrustedHostMiddleware
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from api._archive_responses import ArchiveResponses
+from api._dependencies import known_query_parameters
 from api.routers import algorithms, dashboard, experiments, figures, validations
 from services import ConfigProblem, Coordinator, NotFoundError, QueueFull, Settings, StoredRecordError
 
@@ -137,6 +138,7 @@ def create_app(settings: Settings | None = None, run_queue: bool = True, allowed
         description="Finds the maps on which MAPF algorithms break (CMA-MAE over NCA map generators).",
         version="0.1.0",
         lifespan=lifespan,
+        dependencies=[Depends(known_query_parameters)],
     )
     app.state.coordinator = coordinator
     app.state.archive_responses = ArchiveResponses()

@@ -195,6 +195,26 @@ def test_query_numbers_beyond_sqlite_are_422(client, path, location):
     assert_refused(client.get(path), location)
 
 
+@pytest.mark.parametrize(
+    ("path", "location", "reason"),
+    [
+        ("/experiments/1/figures/growth.png?cels=3", ("query", "cels"), "unknown query parameter (this endpoint takes: cell)"),
+        ("/experiments/1/figures/growth.png?cell=1&cell=2", ("query", "cell"), "given more than once"),
+        ("/experiments?status=done", ("query", "status"), "unknown query parameter (this endpoint takes: none)"),
+        ("/experiments/1/archive/0/png?instance=0&agents=5", ("query", "agents"), "this endpoint takes: instance"),
+    ],
+)
+def test_unknown_and_repeated_query_parameters_are_422(client, path, location, reason):
+    response = client.get(path)
+    assert_refused(response, location)
+    assert reason in response.json()["detail"][0]["msg"]
+
+
+def test_a_list_query_parameter_may_repeat(client):
+    # maps.png takes several cells: repeating its name is how a list is given (404: no such experiment).
+    assert client.get("/experiments/1/figures/maps.png?cells=1&cells=2").status_code == 404
+
+
 def test_cancel_of_an_unstorable_id_is_404(client):
     assert client.post(f"/experiments/{2**63}/cancel").status_code == 404
 
