@@ -39,11 +39,12 @@ SolverResult solve_guarded(const SolveFunction& solve, const Instance& instance,
   return result;
 }
 
-// Solved paths must be complete; partial paths (makespan limit) must still be
-// conflict-free. An invalid answer is reported as an error, never passed on. Other
-// statuses carry no paths (the contract reads none): checking and writing a timed-out
-// run's partial plan would spend CPU past the time limit (seconds for long plans).
-void self_validate(const Instance& instance, SolverResult& result) {
+// Which paths a result passes on: solved paths must be complete; partial paths
+// (makespan limit) must still be conflict-free. An invalid answer is reported as an
+// error, never passed on. Other statuses carry no paths (the contract reads none):
+// checking and writing a timed-out run's partial plan would spend CPU past the time
+// limit (seconds for long plans).
+void check_and_trim_paths(const Instance& instance, SolverResult& result) {
   const bool solved = result.status == Status::Solved;
   if (!solved && result.status != Status::MakespanLimit) {
     result.paths.clear();
@@ -91,7 +92,7 @@ int run_solver(int argc, char** argv, const std::string& name, const FlagDeclare
     return kExitUsage;
   }
   SolverResult result = solve_guarded(solve, instance, options, parser);
-  self_validate(instance, result);
+  check_and_trim_paths(instance, result);
   try {
     write_result(options.output, name, instance, result, path_format);
   } catch (const std::exception& e) {
