@@ -5,7 +5,7 @@ import logging
 import os
 import pickle
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +19,7 @@ from services._config import ExperimentConfig, read_stored
 from services._search import MapSearch
 from services._settings import Settings
 from services._storage import ArchiveCellRow, EvaluationRow, JobStatus, RunRow, Store, utcnow
-from services._task_window import TaskWindow
+from services._task_window import TaskWindow, new_stop_signal
 from services.generator import NCAGenerator, seed_map
 from workers import (
     Environment,
@@ -257,14 +257,15 @@ class ExperimentRunner:
         search = self._load_search(experiment_id, config, decoder.solution_dim, checkpoint)
         ensure_ray(self.settings)
         self.store.add_coordinator_environment(experiment_id, current_environment())
-        spec_ref = ray.put(build_evaluation_spec(config, self.registry, self.settings))
+        stop = new_stop_signal()
+        spec_ref = ray.put(replace(build_evaluation_spec(config, self.registry, self.settings), stop=stop))
         rounds = config.search.iterations
         failures = SystemFailureCount(self.store, experiment_id, config.search.maps_per_iteration, self.system_failure_share)
         environments = EnvironmentWatch(experiment_id, self.store.environments_of(experiment_id))
         batches: dict[int, EmitterBatch] = {}
         # (batch, map index in it, attempt) per map under way or waiting for a CPU.
         window: TaskWindow[tuple[EmitterBatch, int, int]] = TaskWindow(
-            lambda item: self._submit(item[0], item[1], spec_ref, config.seed))
+            lambda item: self._submit(item[0], item[1], spec_ref, config.seed), stop=stop)
 
         def open_batch(emitter: int) -> None:
             solutions = search.pending(emitter)
@@ -438,10 +439,10 @@ class ExperimentRunner:
 
 
 def _abandon(window: TaskWindow, job: str) -> None:
-    """Stop a job's window, saying how many maps still finish in the background."""
+    """Stop a job's window, saying how many maps were under way."""
     under_way = window.abandon()
     if under_way:
-        _LOG.info("%s: %d maps under way finish within their limits; their results are not used", job, under_way)
+        _LOG.info("%s: %d maps under way told to stop; their results are not used", job, under_way)
 
 
 def _finished(refs: list) -> list[tuple[object, EvaluationOutcome | str]]:

@@ -2,19 +2,22 @@
 
 Ray 2.61's ``ray.cancel`` of a task that finishes at that moment fails a check in the
 driver's task manager ("Tried to complete task that was not pending"), which ends the
-whole coordinator process (seen here when an experiment was cancelled; the race is
-ray-project/ray#54798's kind). So nothing here cancels a task: a job keeps at most
-``per_cpu`` tasks per cluster CPU submitted, holds the rest back, and on stopping drops
-what it held back; the tasks under way finish within their own limits and their results
-are let go.
+whole coordinator process (a CI run died of it when an experiment was cancelled; the
+race is of the kind ray-project/ray#54798 fixed for retries). So nothing here cancels a
+task: a job keeps at most ``per_cpu`` tasks per cluster CPU submitted and holds the
+rest back; on stopping it drops what it held back and raises its stop signal, at which
+the solver runs under way end within a second (``workers.StopSignal``).
 """
 
 import time
+import uuid
 from collections import deque
 from collections.abc import Callable
 from typing import Generic, TypeVar
 
 import ray
+
+from workers import StopSignal
 
 Item = TypeVar("Item")
 
@@ -25,6 +28,11 @@ _CPU_REFRESH_SECONDS = 10.0
 def cluster_cpus() -> float:
     """The CPUs of the Ray cluster this process is connected to (at least one)."""
     return max(1.0, ray.cluster_resources().get("CPU", 1.0))
+
+
+def new_stop_signal() -> StopSignal:
+    """A stop signal for a new job (its own random key)."""
+    return StopSignal(uuid.uuid4().hex)
 
 
 class TaskWindow(Generic[Item]):
@@ -39,11 +47,14 @@ class TaskWindow(Generic[Item]):
         that a CPU never waits for this process to notice a task has ended.
     cpus : callable
         The cluster's CPU count (read at most every ten seconds).
+    stop : StopSignal, optional
+        The signal the submitted tasks carry; raised when the window is abandoned.
     """
 
     def __init__(self, submit: Callable[[Item], ray.ObjectRef], per_cpu: int = 2,
-                 cpus: Callable[[], float] = cluster_cpus) -> None:  # fmt: skip
+                 cpus: Callable[[], float] = cluster_cpus, stop: StopSignal | None = None) -> None:  # fmt: skip
         self._submit = submit
+        self._stop = stop
         self._per_cpu = per_cpu
         self._cpus = cpus
         self._limit = 0
@@ -83,8 +94,13 @@ class TaskWindow(Generic[Item]):
         return item
 
     def abandon(self) -> int:
-        """Stop: drop the waiting items and let the tasks under way finish unobserved; how many those are."""
+        """Stop: drop the waiting items and tell the tasks under way to stop; how many those were.
+
+        Their results, if any come, are not looked at.
+        """
         under_way = len(self.pending)
         self._waiting.clear()
         self.pending.clear()
+        if under_way and self._stop is not None:
+            self._stop.stop()
         return under_way

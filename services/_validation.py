@@ -32,7 +32,7 @@ from services._config import (
 from services._environments import environment_lines
 from services._settings import Settings
 from services._storage import JobStatus
-from services._task_window import TaskWindow
+from services._task_window import TaskWindow, new_stop_signal
 from workers import Environment, MapJob, NodeRuns, RunResult, RunStatus, SolverCommand, run_map_job_on_node, runtime_value
 from workers.instances import generate_even_instances, instance_from_pairs, instance_to_scen_entries
 
@@ -322,13 +322,14 @@ class ValidationRunner:
             should_stop: Callable[[], bool] = lambda: False) -> ValidationReport | None:  # fmt: skip
         """Validate named maps (those of ``request.maps``, in order); ``progress(done, total)`` is called as runs finish.
 
-        Returns None once ``should_stop()`` is true (the runs under way finish unobserved).
+        Returns None once ``should_stop()`` is true (the runs under way are told to stop).
         """
         progress = progress or (lambda done, total: None)
         ensure_ray(self.settings)
         commands = tuple(self.registry.command(spec) for spec in request.algorithms)
         # (map index, instance number, agents, job) per task under way or waiting for a CPU.
-        window: TaskWindow[tuple[int, int, int, MapJob]] = TaskWindow(lambda item: _run_remote.remote(item[3]))
+        stop = new_stop_signal()
+        window: TaskWindow[tuple[int, int, int, MapJob]] = TaskWindow(lambda item: _run_remote.remote(item[3]), stop=stop)
         results, total, done = {}, 0, 0
         tally = EnvironmentTally()
 
@@ -349,7 +350,7 @@ class ValidationRunner:
             map_text = format_map(obstacles)
             agents = request.agents_per_instance(source)
             for number, scen in enumerate(self._scens(source, name, obstacles, request, map_index)):
-                job = MapJob(map_text, (scen,), agents[number], request.seed + number, commands)
+                job = MapJob(map_text, (scen,), agents[number], request.seed + number, commands, stop)
                 window.add((map_index, number, agents[number], job))
                 total += len(commands)
             collect(timeout=0)  # the workers go on while the next maps' instances are generated

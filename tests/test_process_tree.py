@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from mapf import ScenarioEntry, format_map, format_scen
-from workers import SolverCommand, run_instance, run_process
+from workers import JobStopped, SolverCommand, run_instance, run_process
 
 FAKE = Path(__file__).parent / "fakes" / "fake_solver.py"
 
@@ -143,3 +143,32 @@ def test_a_solver_that_waits_for_what_it_starts_is_charged_the_os_figure(tmp_pat
     assert not outcome.killed and outcome.returncode == 0
     assert outcome.cpu_seconds == pytest.approx(expected, abs=1e-5) and outcome.cpu_seconds >= 0.3
 
+
+
+def test_a_stop_kills_the_run_and_everything_it_started(tmp_path):
+    pid_file = tmp_path / "grandchild.pid"
+    sleeper = f"import time\n{_HELPERS}\nwrite_pid({str(pid_file)!r})\ntime.sleep(60)\n"
+    argv = _solver(tmp_path, f"""
+if os.fork() == 0:
+    os.execv(sys.executable, [sys.executable, '-c', {sleeper!r}])
+time.sleep(60)
+""")
+    asked = []
+
+    def stop_once_started() -> bool:
+        asked.append(1)
+        return pid_file.exists()
+
+    try:
+        with pytest.raises(JobStopped):
+            run_process(argv, 30.0, 60.0, should_stop=stop_once_started)
+        assert len(asked) > 1 and not _running(int(pid_file.read_text()))
+    finally:
+        _clean_up(pid_file)
+
+
+def test_a_job_stopped_before_its_run_starts_nothing(tmp_path):
+    marker = tmp_path / "ran"
+    with pytest.raises(JobStopped):
+        run_process(_solver(tmp_path, f"open({str(marker)!r}, 'w').close()\n"), 5.0, should_stop=lambda: True)
+    assert not marker.exists()

@@ -193,8 +193,9 @@ def test_a_checkpoint_that_disagrees_with_the_database_is_reported_and_the_run_g
 
 @pytest.fixture()
 def slow_app(tmp_path, ray_cluster):
-    """The HTTP app with a solver that waits 3 s before each PIBT run (each start is a line of starts.log)."""
-    program = _script(tmp_path / "slow.sh", f'echo started >> {tmp_path / "starts.log"}\nsleep 3\nexec {solver_binary("pibt")} "$@"')
+    """The HTTP app with a solver that waits 3 s before each PIBT run (starts.log: a line as each starts and as it ends the wait)."""
+    log = tmp_path / "starts.log"
+    program = _script(tmp_path / "slow.sh", f'echo started >> {log}\nsleep 3\necho waited >> {log}\nexec {solver_binary("pibt")} "$@"')
     settings = Settings(data_dir=tmp_path / "data", solver_dir=SOLVER_DIR, solvers_file=_solvers_file(tmp_path, program))
     with TestClient(create_app(settings)) as client:
         yield client
@@ -242,9 +243,11 @@ def test_a_validation_can_be_cancelled(slow_app, tmp_path, ray_cluster):
     _wait_until_idle(ray_cluster)  # the runs under way end; the job must stay cancelled, with no report
     view = slow_app.get(f"/validations/{job}").json()
     assert view["status"] == "cancelled" and view["report"] == []
-    # Only the runs submitted before the cancel ran (two per CPU of the test's 2-CPU Ray),
-    # not the twelve: none is cancelled in Ray, the rest were never submitted.
-    assert len(starts.read_text().splitlines()) <= 4
+    # Only the runs submitted before the cancel started (two per CPU of the test's 2-CPU Ray),
+    # not the twelve: none is cancelled in Ray, the rest were never submitted; and those
+    # under way were stopped (their solver killed in its 3 s wait) by the validation's stop signal.
+    lines = starts.read_text().splitlines()
+    assert 1 <= lines.count("started") <= 4 and lines.count("waited") < lines.count("started"), lines
     assert slow_app.post("/validations/999/cancel").status_code == 404
 
 

@@ -1,5 +1,7 @@
 """The task window: at most a few Ray tasks per cluster CPU submitted, the rest held back, dropped on stopping."""
 
+import time
+
 import services._task_window as task_window
 from services._task_window import TaskWindow
 
@@ -47,3 +49,37 @@ def test_the_limit_follows_the_cluster_as_nodes_join(monkeypatch):
     cpus[0] = 2.5  # a node joined: five tasks now
     window.fill()
     assert submitted.items == list("abcde")
+
+
+def test_a_stop_signal_reaches_the_tasks_of_its_job_only(ray_cluster):
+    from services._task_window import new_stop_signal
+
+    stopped, other = new_stop_signal(), new_stop_signal()
+
+    @ray_cluster.remote(num_cpus=0)
+    def watch(signal, seconds: float) -> bool:
+        """What a task's signal says after polling it for a while (as a running solver does)."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not signal():
+            time.sleep(0.02)
+        return signal()
+
+    assert ray_cluster.get(watch.remote(stopped, 1.0)) is False
+    stopped.stop()
+    assert ray_cluster.get([watch.remote(stopped, 30.0), watch.remote(other, 1.5)]) == [True, False]
+
+
+def test_abandoning_a_window_raises_its_stop_signal_only_when_tasks_are_under_way():
+    class Signal:
+        def __init__(self) -> None:
+            self.raised = 0
+
+        def stop(self) -> None:
+            self.raised += 1
+
+    idle, busy = Signal(), Signal()
+    TaskWindow(_Submissions(), stop=idle, cpus=lambda: 1.0).abandon()
+    window = TaskWindow(_Submissions(), stop=busy, cpus=lambda: 1.0)
+    window.add("a")
+    window.abandon()
+    assert (idle.raised, busy.raised) == (0, 1)

@@ -16,7 +16,7 @@ from workers._objectives import (
     runtime_value,
     work_value,
 )
-from workers._process import WORKER_NICENESS, ProcessOutcome, lower_priority, process_cpu_seconds, run_process
+from workers._process import WORKER_NICENESS, JobStopped, ProcessOutcome, lower_priority, process_cpu_seconds, run_process
 from workers._solver_runs import (
     MapJob,
     NodeRuns,
@@ -27,6 +27,7 @@ from workers._solver_runs import (
     run_map_job,
     run_map_job_on_node,
 )
+from workers._stop import StopSignal
 
 __all__ = [
     "METRICS",
@@ -36,6 +37,7 @@ __all__ = [
     "Environment",
     "EvaluationOutcome",
     "EvaluationSpec",
+    "JobStopped",
     "MapJob",
     "NodeRuns",
     "WORKER_NICENESS",
@@ -49,6 +51,7 @@ __all__ = [
     "Score",
     "Shown",
     "SolverCommand",
+    "StopSignal",
     "cpu_model",
     "current_environment",
     "evaluate_map",

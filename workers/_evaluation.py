@@ -1,6 +1,7 @@
 """Evaluating one generated map: repair, instances, solver runs, objective and measures."""
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -8,7 +9,7 @@ import numpy as np
 from mapf import format_map, format_scen
 from workers._environment import Environment, current_environment
 from workers._objectives import MetricSpec, ObjectiveRule
-from workers._process import lower_priority
+from workers._process import JobStopped, lower_priority
 from workers._solver_runs import MapJob, RunResult, RunStatus, SolverCommand, run_map_job
 from workers.instances import generate_even_instances, instance_to_scen_entries
 from workers.measures import MeasureSet
@@ -21,6 +22,7 @@ class EvaluationSpec:
 
     ``measure_names`` is the archive's measure order; ``agents`` among them is the
     number of agents of the map's instances, the rest come from ``map_measures``.
+    ``stop`` is the experiment's stop signal (see :class:`MapJob`).
     """
 
     obstacle_bounds: tuple[int, int]
@@ -30,6 +32,7 @@ class EvaluationSpec:
     rule: ObjectiveRule
     measure_names: tuple[str, ...]
     map_measures: MeasureSet
+    stop: Callable[[], bool] | None = None
 
 
 @dataclass
@@ -110,7 +113,7 @@ def evaluate_map(raw_map: np.ndarray, spec: EvaluationSpec, seed: int, agents: i
     outcome.timings["instances"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    outcome.runs = run_map_job(MapJob(format_map(repair.obstacles), outcome.scen_texts, agents, seed, spec.commands))
+    outcome.runs = run_map_job(MapJob(format_map(repair.obstacles), outcome.scen_texts, agents, seed, spec.commands, spec.stop))
     outcome.timings["solve"] = time.perf_counter() - clock
     broken = next((run for run in outcome.runs if run.system_failure), None)
     if broken is not None:
@@ -139,7 +142,12 @@ def evaluate_map_on_node(raw_map: np.ndarray, spec: EvaluationSpec, seed: int, a
     import ray  # only a Ray worker calls this; evaluate_map itself runs anywhere
 
     lower_priority()
-    outcome = evaluate_map(raw_map, spec, seed, agents)
+    try:
+        outcome = evaluate_map(raw_map, spec, seed, agents)
+    except JobStopped:
+        # Its experiment was stopped: nobody reads this outcome (raised, it would be a task
+        # error Ray logs as unhandled).
+        return EvaluationOutcome(raw_map=raw_map, agents=agents, failure_reason="stopped with its experiment")
     outcome.node = ray.get_runtime_context().get_node_id()
     outcome.environment = current_environment(command.argv for command in spec.commands)
     return outcome

@@ -9,6 +9,7 @@ import shutil
 import signal
 import subprocess
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -41,6 +42,14 @@ _EXIT_WAIT_SECONDS = 2.0
 #: shares (a local cluster), its HTTP answers and search steps come first; the workers
 #: still take every idle cycle, and their CPU-time limits and runtimes do not change.
 WORKER_NICENESS = 10
+
+
+class JobStopped(BaseException):
+    """Raised by :func:`run_process` when its ``should_stop`` answered yes: the child was killed.
+
+    A BaseException, as KeyboardInterrupt is, so that the handlers that turn a
+    misbehaving solver into a failed run let it through: a stopped job records nothing.
+    """
 
 
 @dataclass(frozen=True)
@@ -77,7 +86,11 @@ def lower_priority(niceness: int = WORKER_NICENESS) -> None:
 
 
 def run_process(
-    argv: list[str], cpu_deadline: float, wall_deadline: float | None = None, cwd: str | None = None
+    argv: list[str],
+    cpu_deadline: float,
+    wall_deadline: float | None = None,
+    cwd: str | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> ProcessOutcome:
     """Run ``argv``, killing it and every process it started past either deadline.
 
@@ -88,9 +101,14 @@ def run_process(
     session, and the kernel kills it if this process dies first (a SIGKILLed Ray worker
     leaves no solver behind). When it exits or is killed, so is every process of its
     session and every descendant found on /proc (see `_ProcessTree`). Its CPU time comes
-    from the kernel's rusage, not from what it reports.
+    from the kernel's rusage, not from what it reports. ``should_stop`` (called at every
+    check; it must answer at once) ends the run early: the tree is killed and
+    :class:`JobStopped` raised.
     """
     wall_deadline = cpu_deadline if wall_deadline is None else wall_deadline
+    should_stop = should_stop or _never
+    if should_stop():
+        raise JobStopped()
     program = _executable(argv[0], cwd)
     setpriv = shutil.which("setpriv")
     # setpriv sets the death signal and execs the program in place; without it a preexec
@@ -113,12 +131,12 @@ def run_process(
         tree = _ProcessTree(child.pid, token, cpu_deadline)
         try:
             with _ExitWatch(child.pid, child.stderr.fileno()) as watch:
-                killed = _wait_for_exit(child, watch, tree, cpu_deadline, start + wall_deadline, stderr_chunks)
+                killed = _wait_for_exit(child, watch, tree, cpu_deadline, start + wall_deadline, stderr_chunks, should_stop)
             # The child is not reaped yet, so its pid (and session id) cannot be reused meanwhile.
             tree.kill()
             _, status, usage = os.wait4(child.pid, 0)
         except BaseException:
-            # Interrupted (e.g. a cancelled Ray task): never leave the solver running.
+            # Stopped or interrupted (JobStopped, Ctrl-C): never leave the solver running.
             tree.kill()
             child.wait()
             raise
@@ -149,8 +167,12 @@ def _wait_for_exit(
     cpu_deadline: float,
     wall_end: float,
     stderr_chunks: list[bytes],
+    should_stop: Callable[[], bool],
 ) -> bool:
-    """Wait until the child exits (False) or a deadline passes (True); the child is left unreaped."""
+    """Wait until the child exits (False) or a deadline passes (True); the child is left unreaped.
+
+    Raises JobStopped when ``should_stop`` says so (the caller kills the tree).
+    """
     while True:
         watch.wait(_CHECK_SECONDS)
         _drain(child.stderr, stderr_chunks)
@@ -159,6 +181,12 @@ def _wait_for_exit(
         now = time.monotonic()
         if now > wall_end or tree.charge(process_cpu_seconds(child.pid) or 0.0, now) > cpu_deadline:
             return True
+        if should_stop():
+            raise JobStopped()
+
+
+def _never() -> bool:
+    return False
 
 
 class _Stat(NamedTuple):

@@ -1,6 +1,7 @@
 """Running one solver on the instances of a map and checking every answer."""
 
 import tempfile
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -10,7 +11,7 @@ from pydantic import ValidationError
 
 from mapf import SolverResult, SolverStatus, parse_map, parse_scen, validate_positions
 from workers._environment import Environment, current_environment
-from workers._process import ProcessOutcome, lower_priority, run_process
+from workers._process import JobStopped, ProcessOutcome, lower_priority, run_process
 
 PATH_FORMATS = ("xy", "moves")
 
@@ -73,13 +74,18 @@ class SolverCommand:
 
 @dataclass(frozen=True)
 class MapJob:
-    """Everything a worker needs to evaluate one map with one or more solvers."""
+    """Everything a worker needs to evaluate one map with one or more solvers.
+
+    ``stop``, when given, is asked while each solver runs (it must answer at once, as a
+    :class:`~workers.StopSignal` does); a yes kills the run and raises JobStopped.
+    """
 
     map_text: str
     scen_texts: tuple[str, ...]
     agents: int
     seed: int
     commands: tuple[SolverCommand, ...]
+    stop: Callable[[], bool] | None = None
 
 
 class RunStatus(str, Enum):
@@ -167,6 +173,7 @@ def run_instance(
     agents: int,
     seed: int,
     instance: int,
+    should_stop: Callable[[], bool] | None = None,
 ) -> RunResult:
     """Run a solver on one instance and validate its answer independently.
 
@@ -174,7 +181,7 @@ def run_instance(
     ``failed`` run with the reason; nothing here raises for a misbehaving solver.
     """
     task = _prepare(command, scen_path, agents, seed, instance)
-    outcome = _launch(command, map_path, agents, [task])
+    outcome = _launch(command, map_path, agents, [task], should_stop)
     if isinstance(outcome, str):
         return _failed(command, instance, agents, outcome, 0.0, 0.0, system=True)
     cpu, wall = outcome.cpu_seconds, outcome.wall_seconds
@@ -194,6 +201,7 @@ def run_batch(
     scen_paths: list[Path],
     agents: int,
     seeds: list[int],
+    should_stop: Callable[[], bool] | None = None,
 ) -> list[RunResult]:
     """Run a batch-capable solver once on every instance of a map (solvers/README.md).
 
@@ -204,7 +212,7 @@ def run_batch(
     figure minus their sum is the start-up, recorded in every run of the batch.
     """
     tasks = [_prepare(command, path, agents, seed, index) for index, (path, seed) in enumerate(zip(scen_paths, seeds))]
-    outcome = _launch(command, map_path, agents, tasks)
+    outcome = _launch(command, map_path, agents, tasks, should_stop)
     if isinstance(outcome, str):
         return [_failed(command, task.index, agents, outcome, 0.0, 0.0, system=True) for task in tasks]
     problem = _process_problem(command, outcome, len(tasks))
@@ -245,7 +253,8 @@ def _prepare(command: SolverCommand, scen_path: Path, agents: int, seed: int, in
     return _Instance(index, scen_path, output, seed, starts, goals)
 
 
-def _launch(command: SolverCommand, map_path: Path, agents: int, tasks: list[_Instance]) -> ProcessOutcome | str:
+def _launch(command: SolverCommand, map_path: Path, agents: int, tasks: list[_Instance],
+            should_stop: Callable[[], bool] | None) -> ProcessOutcome | str:  # fmt: skip
     """Run the command on the tasks (one triple each); the outcome, or why it did not start."""
     argv = [
         *command.argv,
@@ -260,7 +269,8 @@ def _launch(command: SolverCommand, map_path: Path, agents: int, tasks: list[_In
         argv += ["--scen", str(task.scen_path), "--output", str(task.output), "--seed", str(task.seed)]
     count = len(tasks)
     try:
-        return run_process(argv, count * command.cpu_deadline, count * command.wall_deadline, cwd=str(map_path.parent))
+        return run_process(argv, count * command.cpu_deadline, count * command.wall_deadline, cwd=str(map_path.parent),
+                           should_stop=should_stop)  # fmt: skip
     except OSError as error:
         return f"could not start solver: {error}"
 
@@ -376,11 +386,11 @@ def run_map_job(job: MapJob) -> list[RunResult]:
         seeds = [job.seed + index for index in range(len(scen_paths))]
         for number, command in enumerate(job.commands):
             if command.batch and scen_paths:
-                for run in run_batch(command, obstacles, map_path, scen_paths, job.agents, seeds):
+                for run in run_batch(command, obstacles, map_path, scen_paths, job.agents, seeds, job.stop):
                     runs[run.instance, number] = run
                 continue
             for index, (scen_path, seed) in enumerate(zip(scen_paths, seeds)):
-                runs[index, number] = run_instance(command, obstacles, map_path, scen_path, job.agents, seed, index)
+                runs[index, number] = run_instance(command, obstacles, map_path, scen_path, job.agents, seed, index, job.stop)
     return [runs[key] for key in sorted(runs)]
 
 
@@ -398,6 +408,9 @@ def run_map_job_on_node(job: MapJob) -> NodeRuns:
     import ray  # only a Ray worker calls this; run_map_job itself runs anywhere
 
     lower_priority()
-    runs = run_map_job(job)
+    try:
+        runs = run_map_job(job)
+    except JobStopped:
+        runs = []  # its validation was stopped: nobody reads these runs (see evaluate_map_on_node)
     node = ray.get_runtime_context().get_node_id()
     return NodeRuns(runs, node, current_environment(command.argv for command in job.commands))
