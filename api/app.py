@@ -4,8 +4,10 @@ from collections.abc import Sequence
 from contextlib import asynccontextmanager
 
 from fastapi import Depends, FastAPI, HTTPException, Request, status
+from fastapi.exception_handlers import http_exception_handler
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
+from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.middleware.trustedhost import TrustedHostMiddleware
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -156,6 +158,16 @@ def create_app(settings: Settings | None = None, run_queue: bool = True, allowed
             return JSONResponse({"detail": f"not found: no resource has that {names}"}, status_code=status.HTTP_404_NOT_FOUND)
         detail = [_error(problem["loc"], problem["msg"], problem["type"]) for problem in problems[:_MAX_ERRORS]]
         return JSONResponse({"detail": detail}, status_code=status.HTTP_422_UNPROCESSABLE_CONTENT)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(request: Request, error: StarletteHTTPException) -> Response:
+        if isinstance(error.__cause__, RecursionError):
+            # FastAPI's body parsing answers a JSON nested past Python's recursion limit with
+            # a bare 400 ("There was an error parsing the body"): say what is wrong, as for
+            # any other body that is no valid JSON.
+            detail = [_error(["body"], "the JSON body is nested too deeply to parse", "json_invalid")]
+            return JSONResponse({"detail": detail}, status_code=status.HTTP_422_UNPROCESSABLE_CONTENT)
+        return await http_exception_handler(request, error)
 
     @app.exception_handler(ConfigProblem)
     async def config_problem(_request: Request, problem: ConfigProblem) -> JSONResponse:

@@ -242,6 +242,15 @@ def test_a_streamed_body_without_length_is_cut_at_the_limit(client):
     assert response.status_code == 413, response.text[:200]
 
 
+@pytest.mark.parametrize("path", ["/experiments", "/validations"])
+def test_a_body_nested_past_the_parser_is_a_422(client, path):
+    before = row_counts(client.app)
+    response = post_raw(client, path, '{"name": "deep", "algorithms": ' + "[" * 100_000 + "]" * 100_000 + "}")
+    assert_refused(response, ("body",))
+    assert "nested too deeply" in response.json()["detail"][0]["msg"]
+    assert row_counts(client.app) == before
+
+
 def test_a_body_under_the_limit_is_parsed(client):
     # A 3 MB name is inside the body limit but beyond the name's: a short 422, not an echo.
     response = client.post("/experiments", json=tiny_config(name="y" * (3 * 2**20)))
