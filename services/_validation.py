@@ -210,7 +210,11 @@ class ValidationRow:
 
     @staticmethod
     def from_runs(map_name: str, command: SolverCommand, runs: list[RunResult]) -> "ValidationRow":
-        """Aggregate the runs of one algorithm on one map (runtime as in experiments: capped at T, unsolved = T)."""
+        """Aggregate the runs of one algorithm on one map.
+
+        The runtime is as in experiments (``runtime_value``): capped at T, unsolved = T,
+        a no_solution answer its own CPU.
+        """
         runtimes = [runtime_value(run, command.time_limit, command.anytime) for run in runs]
 
         def count(status: RunStatus) -> int:

@@ -198,7 +198,7 @@ async function showElite(container, experimentId, cellIndex, measureNames) {
   countChoice.addEventListener("change", redraw);
 
   const algorithms = Object.entries(elite.per_algorithm);
-  const summary = table(["algorithm", "metric", "success rate", "solved", "mean runtime (unsolved = T)"],
+  const summary = table(["algorithm", "metric", "success rate", "solved", "mean runtime (unsolved = T; no_solution: its own CPU)"],
     algorithms.map(([name, v]) => el("tr", {}, el("td", {}, name), el("td", { class: "num" }, formatNumber(v.metric, 4)),
       el("td", { class: "num" }, formatNumber(v.success_rate)), el("td", { class: "num" }, formatNumber(v.solved_fraction)),
       el("td", { class: "num" }, formatNumber(v.runtime)))), new Set([1, 2, 3, 4]));
