@@ -94,7 +94,7 @@ class Coordinator:
     def submit(self, config: ExperimentConfig) -> int:
         """Queue an experiment; return its id (QueueFull past MAX_UNFINISHED_EXPERIMENTS)."""
         self.check(config)
-        _check_room("experiments", self.store.unfinished_experiments(), MAX_UNFINISHED_EXPERIMENTS)
+        _check_room("experiments", self.store.count_unfinished_experiments(), MAX_UNFINISHED_EXPERIMENTS)
         total = config.search.iterations * config.search.maps_per_iteration
         experiment_id = self.store.add_experiment(config.name, config.model_dump(mode="json"), total)
         self.queue.notify()

@@ -480,7 +480,7 @@ class Store:
         with self.session() as session:
             return list(session.scalars(select(ValidationJobRow).order_by(ValidationJobRow.id.desc())))
 
-    def unfinished_experiments(self) -> int:
+    def count_unfinished_experiments(self) -> int:
         """How many experiments are queued or running."""
         with self.session() as session:
             query = select(func.count()).select_from(ExperimentRow).where(ExperimentRow.status.in_((JobStatus.QUEUED, JobStatus.RUNNING)))
