@@ -208,6 +208,7 @@ def main() -> None:
         settings = Settings.from_env(ltf_weights=args.ltf_weights, solvers_file=_solvers_file(study, Path(folder)))
         coordinator = Coordinator(settings)
         load_before = os.getloadavg()[0]
+        commit = source_label(current_environment().record)  # the code that makes the report, read before it runs
         start = time.perf_counter()
         report = coordinator.validate_in_process(request)
         rows = report.rows
@@ -230,7 +231,6 @@ def main() -> None:
             "shared data: only its config.json is)." if args.ltf_weights == FOLLOWER_LITE
             else f" LTF runs with the weights folder {args.ltf_weights.name}."
         )  # fmt: skip
-    commit = source_label(current_environment().record)
     header = (
         f"# Validation on the paper's released maps: {', '.join(study.sets)}\n\n"
         f"Command: `{command}` (project commit {commit}); machine: {cpu_model()}, {os.cpu_count()} cores, "
