@@ -197,7 +197,14 @@ def _coordinator(data_dir: Path | None) -> "Coordinator":
     try:
         return Coordinator(_data_settings(data_dir))
     except SolversFileError as error:
-        raise UsageError(f"$QDMAPPER_SOLVERS_FILE: {error}") from error
+        raise _solvers_file_problem(error) from error
+
+
+def _solvers_file_problem(error: Exception) -> UsageError:
+    """A server-side solvers file that cannot be used, as the UsageError naming its variable."""
+    from services import Settings
+
+    return UsageError(f"${Settings.VARIABLES['solvers_file']}: {error}")
 
 
 def cmd_serve(args) -> int:
@@ -213,7 +220,7 @@ def cmd_serve(args) -> int:
     try:
         app = create_app(settings, allowed_hosts=allowed)
     except SolversFileError as error:
-        raise UsageError(f"$QDMAPPER_SOLVERS_FILE: {error}") from error
+        raise _solvers_file_problem(error) from error
     print(f"QD-MAPPER serving on http://{args.host}:{args.port} (docs at /docs), data in {settings.data_dir.resolve()}", flush=True)
     uvicorn.run(app, host=args.host, port=args.port, log_level="info")
     return 0

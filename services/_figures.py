@@ -324,7 +324,7 @@ def archive_history(config: ExperimentConfig, evaluations: list) -> dict:
     offset = config.search.threshold_min
     best: dict[int, float] = {}
     score, scores, coverage, iterations = 0.0, [], [], []
-    cells = float(np.prod([m.bins for m in specs]))
+    cells = float(config.cell_count)
     for evaluation in evaluations:
         if evaluation.success:
             measures = np.clip(np.asarray(evaluation.measures, dtype=np.float64), index.lower_bounds, index.upper_bounds)
