@@ -23,11 +23,21 @@ Item = TypeVar("Item")
 
 #: How often (seconds) the cluster's CPU count is read again: nodes join and leave.
 _CPU_REFRESH_SECONDS = 10.0
+#: How long (seconds) an abandoned window waits for its stopped tasks to return: a run
+#: reads the signal within a second, and a task that returns has killed and reaped its
+#: solver, which a worker that Ray shuts down first would leave to init (as a zombie
+#: where init does not reap, as here).
+_STOP_WAIT_SECONDS = 5.0
 
 
 def cluster_cpus() -> float:
     """The CPUs of the Ray cluster this process is connected to (at least one)."""
     return max(1.0, ray.cluster_resources().get("CPU", 1.0))
+
+
+def wait_for_tasks(refs: list[ray.ObjectRef], seconds: float) -> None:
+    """Return once every task of ``refs`` has ended, or after ``seconds`` (never cancels one)."""
+    ray.wait(refs, num_returns=len(refs), timeout=seconds, fetch_local=False)
 
 
 def new_stop_signal() -> StopSignal:
@@ -49,12 +59,16 @@ class TaskWindow(Generic[Item]):
         The cluster's CPU count (read at most every ten seconds).
     stop : StopSignal, optional
         The signal the submitted tasks carry; raised when the window is abandoned.
+    wait : callable
+        How an abandoned window waits for its stopped tasks (refs, seconds).
     """
 
     def __init__(self, submit: Callable[[Item], ray.ObjectRef], per_cpu: int = 2,
-                 cpus: Callable[[], float] = cluster_cpus, stop: StopSignal | None = None) -> None:  # fmt: skip
+                 cpus: Callable[[], float] = cluster_cpus, stop: StopSignal | None = None,
+                 wait: Callable[[list, float], None] = wait_for_tasks) -> None:  # fmt: skip
         self._submit = submit
         self._stop = stop
+        self._wait = wait
         self._per_cpu = per_cpu
         self._cpus = cpus
         self._limit = 0
@@ -94,13 +108,14 @@ class TaskWindow(Generic[Item]):
         return item
 
     def abandon(self) -> int:
-        """Stop: drop the waiting items and tell the tasks under way to stop; how many those were.
+        """Stop: drop the waiting items, tell the tasks under way to stop and wait (bounded) until they have; how many those were.
 
-        Their results, if any come, are not looked at.
+        Their results are not looked at.
         """
-        under_way = len(self.pending)
+        under_way = list(self.pending)
         self._waiting.clear()
         self.pending.clear()
         if under_way and self._stop is not None:
             self._stop.stop()
-        return under_way
+            self._wait(under_way, _STOP_WAIT_SECONDS)
+        return len(under_way)

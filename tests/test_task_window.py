@@ -78,8 +78,11 @@ def test_abandoning_a_window_raises_its_stop_signal_only_when_tasks_are_under_wa
             self.raised += 1
 
     idle, busy = Signal(), Signal()
-    TaskWindow(_Submissions(), stop=idle, cpus=lambda: 1.0).abandon()
-    window = TaskWindow(_Submissions(), stop=busy, cpus=lambda: 1.0)
+    waited = []
+    TaskWindow(_Submissions(), stop=idle, cpus=lambda: 1.0, wait=lambda refs, seconds: waited.append(refs)).abandon()
+    window = TaskWindow(_Submissions(), per_cpu=1, stop=busy, cpus=lambda: 1.0, wait=lambda refs, seconds: waited.append(refs))
     window.add("a")
+    window.add("b")
     window.abandon()
-    assert (idle.raised, busy.raised) == (0, 1)
+    # The task under way is waited for (its solver reaped by its worker), the one held back never ran.
+    assert (idle.raised, busy.raised) == (0, 1) and waited == [["ref-a"]]
