@@ -14,7 +14,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from api._archive_responses import ArchiveResponses
 from api._dependencies import known_query_parameters
 from api.routers import algorithms, dashboard, experiments, figures, validations
-from services import ConfigProblem, Coordinator, NotFoundError, QueueFull, Settings, StoredRecordError
+from services import ConfigProblem, Coordinator, ExperimentInUse, NotFoundError, QueueFull, Settings, StoredRecordError
 
 MAX_BODY_BYTES = 4 * 2**20  # the largest request: a validation carrying ~200 maps of 128x128 as text
 _MAX_ERRORS = 50  # a 422 lists at most this many problems
@@ -180,6 +180,10 @@ def create_app(settings: Settings | None = None, run_queue: bool = True, allowed
         # The record is intact (and returned); this version's limits refuse it.
         body = {"detail": str(error), "problems": error.problems, "stored": error.stored}
         return JSONResponse(body, status_code=status.HTTP_409_CONFLICT)
+
+    @app.exception_handler(ExperimentInUse)
+    async def experiment_in_use(_request: Request, error: ExperimentInUse) -> JSONResponse:
+        return JSONResponse({"detail": str(error)}, status_code=status.HTTP_409_CONFLICT)
 
     @app.exception_handler(QueueFull)
     async def queue_full(_request: Request, error: QueueFull) -> JSONResponse:

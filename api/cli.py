@@ -462,6 +462,21 @@ def cmd_export(args) -> int:
     return 0
 
 
+def cmd_delete(args) -> int:
+    """Delete a finished experiment's stored maps, runs, archive and result files."""
+    from services import ExperimentInUse, NotFoundError
+
+    coordinator = _coordinator(args.data_dir)
+    try:
+        deleted = coordinator.delete(args.id)
+    except (NotFoundError, ExperimentInUse) as error:
+        raise UsageError(str(error)) from error
+    print(f"deleted experiment {deleted['id']} ({deleted['name']}): {deleted['evaluations']} maps, {deleted['runs']} solver runs")
+    for problem in deleted["files_left"]:
+        print(f"qdmapper: could not remove {problem}", file=sys.stderr)
+    return 1 if deleted["files_left"] else 0
+
+
 def _bounded_int(low: int, high: int) -> Callable[[str], int]:
     """An argparse type: an integer from ``low`` to ``high`` (ids past SQLite's range name nothing, and overflow it)."""
 
@@ -568,6 +583,11 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--seed", type=int, default=0)
     export.add_argument("--data-dir", type=Path)
     export.set_defaults(handler=cmd_export)
+
+    remove = commands.add_parser("delete", help="delete a done, failed or cancelled experiment and its result files")
+    remove.add_argument("id", type=_experiment_id, help="experiment id")
+    remove.add_argument("--data-dir", type=Path)
+    remove.set_defaults(handler=cmd_delete)
     return parser
 
 

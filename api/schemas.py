@@ -60,6 +60,16 @@ class ExperimentOut(BaseModel):
     results_dir: str | None
 
 
+class DeletedOut(BaseModel):
+    """What deleting an experiment removed."""
+
+    id: int
+    name: str
+    evaluations: int = Field(description="stored maps deleted")
+    runs: int = Field(description="solver runs deleted")
+    files_left: list[str] = Field(description="result files that could not be removed, with the reason (normally none)")
+
+
 class _EnvironmentFields(BaseModel):
     fingerprint: str = Field(description="first 16 hex digits of the record's SHA-256")
     role: str = Field(description="coordinator (the search and the NCA) or worker (repair, instances, solvers)")

@@ -176,6 +176,11 @@ class SystemFailures(RuntimeError):
     """Too many maps of one round failed for the system's reasons: the experiment is not a result."""
 
 
+def _set_aside(checkpoint: Path) -> Path:
+    """Where a checkpoint the database contradicts is kept (for a person to look at), out of the resume's way."""
+    return checkpoint.with_suffix(".stale")
+
+
 class ExperimentRunner:
     """Runs experiments stored in a :class:`Store`, resumable, one call per experiment.
 
@@ -213,6 +218,11 @@ class ExperimentRunner:
     def checkpoint_path(self, experiment_id: int) -> Path:
         """Where the search of an experiment is saved after each round."""
         return self.settings.checkpoint_dir / f"experiment-{experiment_id}.pkl"
+
+    def checkpoint_files(self, experiment_id: int) -> tuple[Path, Path]:
+        """The files kept for an experiment's search: its checkpoint, and the one a resume set aside as stale."""
+        checkpoint = self.checkpoint_path(experiment_id)
+        return checkpoint, _set_aside(checkpoint)
 
     def run(
         self,
@@ -346,7 +356,7 @@ class ExperimentRunner:
             if search.iteration:
                 _LOG.info("experiment %d: resuming at iteration %d", experiment_id, search.iteration)
             return search
-        stale = checkpoint.with_suffix(".stale")
+        stale = _set_aside(checkpoint)
         os.replace(checkpoint, stale)
         message = (f"resume: the checkpoint and the database disagree: {problem}; going on from the database "
                    f"(the search is replayed from its stored evaluations; the checkpoint is kept as {stale.name})")  # fmt: skip

@@ -2,7 +2,8 @@
 
 import csv
 import json
-from dataclasses import replace
+import shutil
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -148,6 +149,28 @@ class Coordinator:
         self.experiment(experiment_id)
         self.queue.cancel(experiment_id)
         return self.experiment(experiment_id)
+
+    def delete(self, experiment_id: int) -> dict:
+        """Delete a finished (done, failed or cancelled) experiment: its rows, result folder and checkpoint.
+
+        NotFoundError when absent; ``ExperimentInUse`` (nothing deleted) while it is
+        queued or running or an unfinished validation uses its maps. Returns what went:
+        ``id``, ``name``, ``evaluations``, ``runs``, and ``files_left``, the files that
+        could not be removed (normally none). Its id is never given out again.
+        """
+        deleted = self.store.delete_experiment(experiment_id)
+        if deleted is None:
+            raise NotFoundError(f"no experiment {experiment_id}")
+        left = []
+        for path in (self.export_dir(experiment_id), *self.runner.checkpoint_files(experiment_id)):
+            try:
+                if path.is_dir():
+                    shutil.rmtree(path)
+                else:
+                    path.unlink(missing_ok=True)
+            except OSError as error:
+                left.append(f"{path}: {error.strerror}")
+        return {**asdict(deleted), "files_left": left}
 
     def config(self, row: ExperimentRow) -> ExperimentConfig:
         """The stored config of an experiment; StoredRecordError when it no longer validates."""

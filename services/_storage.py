@@ -8,7 +8,7 @@ its database to the current schema.
 
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
 from enum import Enum
 from pathlib import Path
@@ -27,6 +27,7 @@ from sqlalchemy import (
     Text,
     UniqueConstraint,
     create_engine,
+    delete,
     event,
     func,
     inspect,
@@ -41,6 +42,20 @@ from workers import Environment, RunResult, RunStatus
 
 _MIGRATIONS = Path(__file__).resolve().parent / "_migrations"
 _BASELINE_REVISION = "0001"
+
+
+class ExperimentInUse(RuntimeError):
+    """An experiment that cannot be deleted now: queued, running, or holding the maps of an unfinished validation."""
+
+
+@dataclass(frozen=True)
+class DeletedExperiment:
+    """What deleting an experiment removed from the database."""
+
+    id: int
+    name: str
+    evaluations: int
+    runs: int
 
 
 def utcnow() -> datetime:
@@ -76,6 +91,7 @@ class ExperimentRow(Base):
     """One submitted experiment, its status and progress."""
 
     __tablename__ = "experiments"
+    __table_args__ = {"sqlite_autoincrement": True}  # a deleted experiment's id is never given out again
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     name: Mapped[str] = mapped_column(String(200))
     config: Mapped[dict] = mapped_column("config_json", JSON)
@@ -112,7 +128,7 @@ class EvaluationRow(Base):
     """One generated map: raw and repaired, its instances, objective and measures."""
 
     __tablename__ = "evaluations"
-    __table_args__ = (UniqueConstraint("experiment_id", "iteration", "batch_index"),)
+    __table_args__ = (UniqueConstraint("experiment_id", "iteration", "batch_index"), {"sqlite_autoincrement": True})
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     experiment_id: Mapped[int] = mapped_column(ForeignKey("experiments.id", ondelete="CASCADE"), index=True)
     iteration: Mapped[int] = mapped_column(Integer)
@@ -143,6 +159,7 @@ class RunRow(Base):
     """One solver run on one instance of an evaluated map."""
 
     __tablename__ = "runs"
+    __table_args__ = {"sqlite_autoincrement": True}
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     evaluation_id: Mapped[int] = mapped_column(ForeignKey("evaluations.id", ondelete="CASCADE"), index=True)
     algorithm: Mapped[str] = mapped_column(String(100))
@@ -183,6 +200,7 @@ class ValidationJobRow(Base):
     """A validation run: algorithms on K fresh instances of chosen maps."""
 
     __tablename__ = "validations"
+    __table_args__ = {"sqlite_autoincrement": True}
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     request: Mapped[dict] = mapped_column("request_json", JSON)
     status: Mapped[JobStatus] = _status_column()
@@ -248,6 +266,34 @@ class Store:
         """Set columns of one experiment."""
         with self.writing() as session:
             session.execute(update(ExperimentRow).where(ExperimentRow.id == experiment_id).values(**values))
+
+    def delete_experiment(self, experiment_id: int) -> DeletedExperiment | None:
+        """Delete a finished experiment with its evaluations, runs and archive; None when there is none.
+
+        Raises :class:`ExperimentInUse` (and deletes nothing) while it is queued or
+        running, or while an unfinished validation names one of its cells: the check and
+        the delete are one transaction, so no job can claim it in between.
+        """
+        with self.writing() as session:
+            row = session.get(ExperimentRow, experiment_id)
+            if row is None:
+                return None
+            if row.status in (JobStatus.QUEUED, JobStatus.RUNNING):
+                raise ExperimentInUse(f"experiment {experiment_id} is {row.status.value}: cancel it first, then delete it")
+            unfinished = select(ValidationJobRow).where(ValidationJobRow.status.in_((JobStatus.QUEUED, JobStatus.RUNNING)))
+            for job in session.scalars(unfinished):
+                if any(source.get("experiment_id") == experiment_id for source in job.request.get("maps", ())):
+                    raise ExperimentInUse(f"validation {job.id} ({job.status.value}) runs maps of experiment {experiment_id}: "
+                                          "delete the experiment once it has ended, or cancel it")  # fmt: skip
+            of_experiment = EvaluationRow.experiment_id == experiment_id
+            evaluations = select(EvaluationRow.id).where(of_experiment)
+            deleted = DeletedExperiment(experiment_id, row.name, evaluations=session.scalar(select(func.count()).where(of_experiment)),
+                                        runs=session.scalar(select(func.count()).where(RunRow.evaluation_id.in_(evaluations))))  # fmt: skip
+            session.execute(delete(ArchiveCellRow).where(ArchiveCellRow.experiment_id == experiment_id))
+            session.execute(delete(RunRow).where(RunRow.evaluation_id.in_(evaluations)))
+            session.execute(delete(EvaluationRow).where(of_experiment))
+            session.execute(delete(ExperimentRow).where(ExperimentRow.id == experiment_id))
+            return deleted
 
     def claim_next_queued(self, experiment_id: int | None = None) -> ExperimentRow | None:
         """Mark the oldest queued experiment (or the given one, if queued) running; return it."""

@@ -150,3 +150,46 @@ def test_cancelling_a_running_experiment_keeps_what_it_stored(client):
     # The queue is free again: a new experiment runs to the end.
     after = client.post("/experiments", json=tiny_config(name="after-cancel", evaluations=8)).json()["id"]
     assert _wait(client, after)["status"] == "done"
+
+
+def test_a_finished_experiment_is_deleted_whole_and_a_running_one_is_refused(client):
+    from conftest import row_counts
+
+    data_dir = client.app.state.coordinator.settings.data_dir
+    experiment_id = client.post("/experiments", json=tiny_config(name="delete-me", evaluations=64)).json()["id"]
+    deadline = time.monotonic() + 300
+    while client.get(f"/experiments/{experiment_id}").json()["iterations_done"] < 1:  # a checkpoint is saved
+        assert time.monotonic() < deadline, "the experiment never finished an iteration"
+        time.sleep(0.3)
+    before = row_counts(client.app)
+    refused = client.delete(f"/experiments/{experiment_id}")
+    assert refused.status_code == 409 and "cancel it first" in refused.json()["detail"]
+    assert client.get(f"/experiments/{experiment_id}").json()["status"] == "running"
+    assert row_counts(client.app)["evaluations"] >= before["evaluations"]  # nothing went; the run goes on
+
+    client.post(f"/experiments/{experiment_id}/cancel")
+    assert _wait(client, experiment_id, seconds=120)["status"] == "cancelled"
+    assert (data_dir / "experiments" / str(experiment_id) / "archive.csv").is_file()
+    assert (data_dir / "checkpoints" / f"experiment-{experiment_id}.pkl").is_file()
+    with sqlite3.connect(data_dir / "qdmapper.db") as db:
+        evaluations = db.execute("select count(*) from evaluations where experiment_id = ?", (experiment_id,)).fetchone()[0]
+        runs = db.execute("select count(*) from runs join evaluations on runs.evaluation_id = evaluations.id"
+                          " where experiment_id = ?", (experiment_id,)).fetchone()[0]  # fmt: skip
+    before = row_counts(client.app)
+
+    deleted = client.delete(f"/experiments/{experiment_id}")
+    assert deleted.status_code == 200, deleted.text
+    assert deleted.json() == {"id": experiment_id, "name": "delete-me", "evaluations": evaluations, "runs": runs, "files_left": []}
+    after = row_counts(client.app)
+    assert after["evaluations"] == before["evaluations"] - evaluations and after["runs"] == before["runs"] - runs
+    assert after["experiments"] == before["experiments"] - 1 and evaluations > 0 and runs > 0
+    with sqlite3.connect(data_dir / "qdmapper.db") as db:
+        assert db.execute("select count(*) from archive_cells where experiment_id = ?", (experiment_id,)).fetchone()[0] == 0
+    assert not (data_dir / "experiments" / str(experiment_id)).exists()
+    assert not (data_dir / "checkpoints" / f"experiment-{experiment_id}.pkl").exists()
+    for path in ("", "/archive", "/heatmap.png"):
+        assert client.get(f"/experiments/{experiment_id}{path}").status_code == 404
+    assert client.delete(f"/experiments/{experiment_id}").status_code == 404
+    assert experiment_id not in [view["id"] for view in client.get("/experiments").json()]
+    # The newest experiment was deleted; SQLite would give its id to the next one unless told not to.
+    assert client.post("/experiments", json=tiny_config(name="next", evaluations=8)).json()["id"] == experiment_id + 1

@@ -64,3 +64,24 @@ def test_shipped_configs_survive_their_stored_round_trip():
     for path in sorted((REPO / "configs").rglob("*.yaml")):
         config = load_config(path)
         assert ExperimentConfig.model_validate(config.model_dump(mode="json")) == config, path
+
+
+def test_delete_removes_a_finished_experiment_and_refuses_a_queued_one(tmp_path):
+    from services import JobStatus, Store
+
+    store = Store(f"sqlite:///{tmp_path / 'qdmapper.db'}")
+    finished, queued = store.add_experiment("old", {"name": "old"}, 4), store.add_experiment("waiting", {"name": "waiting"}, 4)
+    store.update_experiment(finished, status=JobStatus.DONE)
+    results = tmp_path / "experiments" / str(finished)
+    results.mkdir(parents=True)
+    (results / "archive.csv").write_text("cell\n")
+    store.engine.dispose()
+
+    deleted = _qdmapper("delete", str(finished), "--data-dir", str(tmp_path))
+    assert deleted.returncode == 0, deleted.stderr
+    assert f"deleted experiment {finished} (old): 0 maps, 0 solver runs" in deleted.stdout and not results.exists()
+    again = _qdmapper("delete", str(finished), "--data-dir", str(tmp_path))
+    assert again.returncode == 2 and f"no experiment {finished}" in again.stderr and "Traceback" not in again.stderr
+    refused = _qdmapper("delete", str(queued), "--data-dir", str(tmp_path))
+    assert refused.returncode == 2 and "is queued: cancel it first" in refused.stderr
+    assert Store(f"sqlite:///{tmp_path / 'qdmapper.db'}").experiment(queued).name == "waiting"

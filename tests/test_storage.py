@@ -4,6 +4,7 @@ import sqlite3
 import threading
 from pathlib import Path
 
+import pytest
 from alembic import command
 from alembic.config import Config
 from alembic.script import ScriptDirectory
@@ -139,6 +140,10 @@ def test_a_database_with_results_is_upgraded_with_every_row_and_key(tmp_path):
     with upgraded.engine.connect() as connection:
         assert connection.exec_driver_sql("PRAGMA foreign_keys").scalar() == 1
         assert connection.exec_driver_sql("PRAGMA foreign_key_check").fetchall() == []
+    # 0007: the rebuilt tables never give a deleted row's id again.
+    upgraded.update_experiment(experiment_id, status=JobStatus.DONE)
+    upgraded.delete_experiment(experiment_id)
+    assert upgraded.add_experiment("next", {"name": "next"}, 1) == experiment_id + 1
 
 
 def test_the_database_url_comes_from_the_environment(tmp_path, monkeypatch):
@@ -167,3 +172,29 @@ def test_no_solution_runs_of_one_elite(tmp_path):
     by_cell = {cell.cell_index: evaluation.id for cell, evaluation in store.archive(experiment_id)}
     assert store.no_solution_runs(experiment_id, by_cell[11]) == {by_cell[11]: {"pbs": 2}}
     assert store.no_solution_runs(experiment_id, by_cell[10]) == {}
+
+
+def test_a_deleted_experiment_takes_its_rows_and_its_id_is_not_given_again(tmp_path):
+    from services import ExperimentInUse
+
+    store, experiment_id = _filled_store(tmp_path)
+    kept = store.add_experiment("kept", {"name": "kept"}, 1)
+    store.add_evaluation(_evaluation(kept, 0), [])
+    with pytest.raises(ExperimentInUse, match="is queued: cancel it first"):
+        store.delete_experiment(experiment_id)
+    store.update_experiment(experiment_id, status=JobStatus.DONE)
+    job = store.add_validation({"maps": [{"experiment_id": experiment_id, "cell": 10}]}, runs_total=1)
+    with pytest.raises(ExperimentInUse, match=f"validation {job} \\(queued\\) runs maps of experiment {experiment_id}"):
+        store.delete_experiment(experiment_id)
+    assert len(store.archive(experiment_id)) == 3  # refused: nothing went
+    store.update_validation(job, status=JobStatus.DONE)
+
+    store.update_experiment(kept, status=JobStatus.FAILED)
+    deleted = store.delete_experiment(kept)  # the newest: its id is the one SQLite would reuse
+    assert (deleted.evaluations, deleted.runs) == (1, 0) and store.experiment(kept) is None
+    deleted = store.delete_experiment(experiment_id)
+    assert (deleted.name, deleted.evaluations, deleted.runs) == ("x", 3, 5)
+    assert store.archive(experiment_id) == [] and store.evaluations(experiment_id) == [] and store.delete_experiment(experiment_id) is None
+    with sqlite3.connect(store.engine.url.database) as db:
+        assert db.execute("select count(*) from runs").fetchone()[0] == 0
+    assert store.add_experiment("next", {"name": "next"}, 1) == kept + 1

@@ -1,4 +1,4 @@
-"""Experiments: submit, list, inspect, cancel, archive cells, map files and figures."""
+"""Experiments: submit, list, inspect, cancel, delete, archive cells, map files and figures."""
 
 from fastapi import APIRouter, Request, Response, status
 from pydantic import TypeAdapter
@@ -7,6 +7,7 @@ from api._dependencies import ArchiveResponsesDep, CoordinatorDep
 from api.schemas import (
     CellIndex,
     CellOut,
+    DeletedOut,
     EliteOut,
     EnvironmentOut,
     ExperimentId,
@@ -61,6 +62,13 @@ def get_environments(experiment_id: ExperimentId, coordinator: CoordinatorDep) -
 def cancel(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> ExperimentOut:
     """Cancel a queued experiment, or stop a running one after its current maps."""
     return ExperimentOut(**coordinator.progress(coordinator.cancel(experiment_id)))
+
+
+@router.delete("/{experiment_id}", response_model=DeletedOut,
+               responses={409: {"description": "the experiment is queued or running, or an unfinished validation uses its maps"}})
+def delete(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> DeletedOut:
+    """Delete a done, failed or cancelled experiment: its maps, runs, archive and result files. Its id is not reused."""
+    return DeletedOut(**coordinator.delete(experiment_id))
 
 
 def _cell_out(experiment_id: int, cell, evaluation, no_solution: dict[int, dict[str, int]]) -> dict:
