@@ -35,9 +35,10 @@ def cluster_cpus() -> float:
     return max(1.0, ray.cluster_resources().get("CPU", 1.0))
 
 
-def wait_for_tasks(refs: list[ray.ObjectRef], seconds: float) -> None:
-    """Return once every task of ``refs`` has ended, or after ``seconds`` (never cancels one)."""
-    ray.wait(refs, num_returns=len(refs), timeout=seconds, fetch_local=False)
+def wait_for_tasks(refs: list[ray.ObjectRef], seconds: float) -> bool:
+    """Whether every task of ``refs`` ended within ``seconds`` (returns as soon as they have; never cancels one)."""
+    _, not_ready = ray.wait(refs, num_returns=len(refs), timeout=seconds, fetch_local=False)
+    return not not_ready
 
 
 def new_stop_signal() -> StopSignal:
@@ -60,12 +61,13 @@ class TaskWindow(Generic[Item]):
     stop : StopSignal, optional
         The signal the submitted tasks carry; raised when the window is abandoned.
     wait : callable
-        How an abandoned window waits for its stopped tasks (refs, seconds).
+        How an abandoned window waits for its stopped tasks (refs, seconds); True
+        when all of them have ended, and the stop signal's key can go.
     """
 
     def __init__(self, submit: Callable[[Item], ray.ObjectRef], per_cpu: int = 2,
                  cpus: Callable[[], float] = cluster_cpus, stop: StopSignal | None = None,
-                 wait: Callable[[list, float], None] = wait_for_tasks) -> None:  # fmt: skip
+                 wait: Callable[[list, float], bool] = wait_for_tasks) -> None:  # fmt: skip
         self._submit = submit
         self._stop = stop
         self._wait = wait
@@ -117,5 +119,6 @@ class TaskWindow(Generic[Item]):
         self.pending.clear()
         if under_way and self._stop is not None:
             self._stop.stop()
-            self._wait(under_way, _STOP_WAIT_SECONDS)
+            if self._wait(under_way, _STOP_WAIT_SECONDS):
+                self._stop.clear()  # no task is left to read it
         return len(under_way)

@@ -72,17 +72,42 @@ def test_a_stop_signal_reaches_the_tasks_of_its_job_only(ray_cluster):
 def test_abandoning_a_window_raises_its_stop_signal_only_when_tasks_are_under_way():
     class Signal:
         def __init__(self) -> None:
-            self.raised = 0
+            self.raised = self.cleared = 0
 
         def stop(self) -> None:
             self.raised += 1
 
-    idle, busy = Signal(), Signal()
+        def clear(self) -> None:
+            self.cleared += 1
+
+    idle, busy, slow = Signal(), Signal(), Signal()
     waited = []
-    TaskWindow(_Submissions(), stop=idle, cpus=lambda: 1.0, wait=lambda refs, seconds: waited.append(refs)).abandon()
-    window = TaskWindow(_Submissions(), per_cpu=1, stop=busy, cpus=lambda: 1.0, wait=lambda refs, seconds: waited.append(refs))
+
+    def ended(refs, seconds) -> bool:
+        waited.append(refs)
+        return True
+
+    TaskWindow(_Submissions(), stop=idle, cpus=lambda: 1.0, wait=ended).abandon()
+    window = TaskWindow(_Submissions(), per_cpu=1, stop=busy, cpus=lambda: 1.0, wait=ended)
     window.add("a")
     window.add("b")
     window.abandon()
-    # The task under way is waited for (its solver reaped by its worker), the one held back never ran.
-    assert (idle.raised, busy.raised) == (0, 1) and waited == [["ref-a"]]
+    # The task under way is waited for (its solver reaped by its worker), the one held back never ran;
+    # once it has returned nothing reads the key, which goes.
+    assert (idle.raised, busy.raised, busy.cleared) == (0, 1, 1) and waited == [["ref-a"]]
+    window = TaskWindow(_Submissions(), stop=slow, cpus=lambda: 1.0, wait=lambda refs, seconds: False)
+    window.add("c")
+    window.abandon()
+    assert (slow.raised, slow.cleared) == (1, 0)  # a task still under way may yet read it
+
+
+def test_a_cleared_stop_signal_is_gone_from_the_store(ray_cluster):
+    from ray.experimental.internal_kv import _internal_kv_list
+
+    from services._task_window import new_stop_signal
+
+    signal = new_stop_signal()
+    signal.stop()
+    assert signal.job.encode() in _internal_kv_list(signal.job, namespace="qdmapper-stops")
+    signal.clear()
+    assert _internal_kv_list(signal.job, namespace="qdmapper-stops") == []

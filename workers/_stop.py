@@ -4,8 +4,9 @@ The coordinator never cancels a Ray task (see services' task window), so a stopp
 tasks learn it here: a solver run under way reads the job's key every half second (one
 GCS lookup, about 0.5 ms) and ends when it is set. The store is Ray's internal key-value
 store (``ray.experimental.internal_kv``, what Ray's own libraries keep their state in):
-no actor to start or keep alive, and a key stays as long as the cluster, a few bytes
-per stopped job.
+no actor to start or keep alive. A key is removed once the job's tasks have all
+returned; one whose tasks outlived the coordinator's wait stays with the cluster (a few
+bytes), since a task of the job may still read it.
 """
 
 import time
@@ -46,6 +47,12 @@ class StopSignal:
         from ray.experimental.internal_kv import _internal_kv_put
 
         _internal_kv_put(self.job, b"stopped", namespace=_NAMESPACE)
+
+    def clear(self) -> None:
+        """Remove the job's key once no task of the job is left to read it (the coordinator's side)."""
+        from ray.experimental.internal_kv import _internal_kv_del
+
+        _internal_kv_del(self.job, namespace=_NAMESPACE)
 
     def __call__(self) -> bool:
         """Whether the job was stopped (as last read)."""
