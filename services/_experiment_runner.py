@@ -275,7 +275,7 @@ class ExperimentRunner:
         batches: dict[int, EmitterBatch] = {}
         # (batch, map index in it, attempt) per map under way or waiting for a CPU.
         window: TaskWindow[tuple[EmitterBatch, int, int]] = TaskWindow(
-            lambda item: self._submit(item[0], item[1], spec_ref, config.seed), stop=stop)
+            lambda item: self._submit(item[0], item[1], spec_ref, config.seed), stop=stop, job=f"experiment {experiment_id}")
 
         def open_batch(emitter: int) -> None:
             solutions = search.pending(emitter)
@@ -323,7 +323,7 @@ class ExperimentRunner:
             if not batches:
                 return JobStatus.DONE
             if self._cancel_requested(experiment_id) or should_stop():
-                _abandon(window, f"experiment {experiment_id}")
+                window.abandon()
                 return JobStatus.CANCELLED if self._cancel_requested(experiment_id) else JobStatus.QUEUED
             for ref, outcome in _finished(list(window.pending)):
                 batch, j, attempt = window.pop(ref)
@@ -340,7 +340,7 @@ class ExperimentRunner:
                 if outcome.system_failure:
                     problem = failures.add(batch.round, outcome.failure_reason)
                     if problem:
-                        _abandon(window, f"experiment {experiment_id}")
+                        window.abandon()
                         raise SystemFailures(problem)
 
     def _load_search(self, experiment_id: int, config: ExperimentConfig, solution_dim: int, checkpoint: Path) -> MapSearch:
@@ -446,13 +446,6 @@ class ExperimentRunner:
             experiment_id, search.iteration, total_iterations, row.evaluations_done, row.evaluations_total,
             rate or 0.0, eta, 100 * stats.coverage, stats.qd_score, stats.best_objective,
         )  # fmt: skip
-
-
-def _abandon(window: TaskWindow, job: str) -> None:
-    """Stop a job's window, saying how many maps were under way."""
-    under_way = window.abandon()
-    if under_way:
-        _LOG.info("%s: %d maps under way told to stop; their results are not used", job, under_way)
 
 
 def _finished(refs: list) -> list[tuple[object, EvaluationOutcome | str]]:

@@ -9,6 +9,7 @@ rest back; on stopping it drops what it held back and raises its stop signal, at
 the solver runs under way end within a second (``workers.StopSignal``).
 """
 
+import logging
 import time
 import uuid
 from collections import deque
@@ -20,6 +21,7 @@ import ray
 from workers import StopSignal
 
 Item = TypeVar("Item")
+_LOG = logging.getLogger("qdmapper.tasks")
 
 #: How often (seconds) the cluster's CPU count is read again: nodes join and leave.
 _CPU_REFRESH_SECONDS = 10.0
@@ -63,12 +65,15 @@ class TaskWindow(Generic[Item]):
     wait : callable
         How an abandoned window waits for its stopped tasks (refs, seconds); True
         when all of them have ended, and the stop signal's key can go.
+    job : str
+        What the tasks are for, as the log names it (e.g. "experiment 3").
     """
 
     def __init__(self, submit: Callable[[Item], ray.ObjectRef], per_cpu: int = 2,
                  cpus: Callable[[], float] = cluster_cpus, stop: StopSignal | None = None,
-                 wait: Callable[[list, float], bool] = wait_for_tasks) -> None:  # fmt: skip
+                 wait: Callable[[list, float], bool] = wait_for_tasks, job: str = "a job") -> None:  # fmt: skip
         self._submit = submit
+        self._job = job
         self._stop = stop
         self._wait = wait
         self._per_cpu = per_cpu
@@ -112,11 +117,13 @@ class TaskWindow(Generic[Item]):
     def abandon(self) -> int:
         """Stop: drop the waiting items, tell the tasks under way to stop and wait (bounded) until they have; how many those were.
 
-        Their results are not looked at.
+        Their results are not looked at; the log says how many there were.
         """
         under_way = list(self.pending)
         self._waiting.clear()
         self.pending.clear()
+        if under_way:
+            _LOG.info("%s: %d tasks under way told to stop; their results are not used", self._job, len(under_way))
         if under_way and self._stop is not None:
             self._stop.stop()
             if self._wait(under_way, _STOP_WAIT_SECONDS):

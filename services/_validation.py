@@ -333,7 +333,7 @@ class ValidationRunner:
         commands = tuple(self.registry.command(spec) for spec in request.algorithms)
         # (map index, instance number, agents, job) per task under way or waiting for a CPU.
         stop = new_stop_signal()
-        window: TaskWindow[tuple[int, int, int, MapJob]] = TaskWindow(lambda item: _run_remote.remote(item[3]), stop=stop)
+        window: TaskWindow[tuple[int, int, int, MapJob]] = TaskWindow(lambda item: _run_remote.remote(item[3]), stop=stop, job="validation")
         results, total, done = {}, 0, 0
         tally = EnvironmentTally()
 

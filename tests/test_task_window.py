@@ -27,12 +27,14 @@ def test_at_most_per_cpu_tasks_per_cpu_are_submitted_in_order():
     assert submitted.items == list("abcde") and list(window.pending.values()) == list("acde")
 
 
-def test_abandoning_drops_what_waits_and_submits_nothing_more():
+def test_abandoning_drops_what_waits_and_submits_nothing_more(caplog):
     submitted = _Submissions()
-    window = TaskWindow(submitted, per_cpu=1, cpus=lambda: 3.0)
+    window = TaskWindow(submitted, per_cpu=1, cpus=lambda: 3.0, job="validation")
     for item in "abcdef":
         window.add(item)
-    assert window.abandon() == 3
+    with caplog.at_level("INFO", logger="qdmapper.tasks"):
+        assert window.abandon() == 3
+    assert caplog.messages == ["validation: 3 tasks under way told to stop; their results are not used"]
     assert len(window) == 0 and window.pending == {}
     window.fill()
     assert submitted.items == list("abc")
