@@ -1,5 +1,15 @@
-"""HTTP API and command line of the QD-MAPPER coordinator."""
+"""HTTP API and command line of the QD-MAPPER coordinator.
 
-from api.app import create_app
+``create_app`` is loaded on first use, so that the command line's HTTP commands
+(``qdmapper status``, ``submit``, ``cancel``) start without importing the service.
+"""
 
 __all__ = ["create_app"]
+
+
+def __getattr__(name: str):
+    if name == "create_app":
+        from api.app import create_app
+
+        return create_app
+    raise AttributeError(f"module 'api' has no attribute {name!r}")

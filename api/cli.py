@@ -15,7 +15,6 @@ import yaml
 from pydantic import ValidationError
 
 from mapf import format_map
-from services import SQLITE_INTEGER_MAX
 
 if TYPE_CHECKING:  # the commands import the services they use when they run
     from services import Coordinator, Settings
@@ -244,6 +243,18 @@ def cmd_submit(args) -> int:
         view = _follow(client, experiment_id)
         environments = client.get(f"/experiments/{experiment_id}/environments").json()
     return _report(view, args.url, environments)
+
+
+def cmd_cancel(args) -> int:
+    """Cancel a queued or running experiment over HTTP; print its progress line."""
+    with _client(args.url) as client:
+        _wait_for_server(client, args.wait_for_server)
+        response = client.post(f"/experiments/{args.id}/cancel")
+        if response.status_code == 404:
+            raise UsageError(response.json()["detail"])
+        response.raise_for_status()
+        print(_progress_line(response.json()), flush=True)
+    return 0
 
 
 def _report(view: dict, url: str | None, environments: list[dict]) -> int:
@@ -477,23 +488,34 @@ def cmd_delete(args) -> int:
     return 1 if deleted["files_left"] else 0
 
 
-def _bounded_int(low: int, high: int) -> Callable[[str], int]:
-    """An argparse type: an integer from ``low`` to ``high`` (ids past SQLite's range name nothing, and overflow it)."""
+def _bounded_int(low: int, high: int | Callable[[], int] | None) -> Callable[[str], int]:
+    """An argparse type: an integer from ``low`` to ``high`` (None: no bound; a callable: read when parsing)."""
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError as error:
             raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from error
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"{text} is out of range: give an integer from {low} to {high}")
+        most = high() if callable(high) else high
+        if value < low or (most is not None and value > most):
+            wanted = f"from {low} to {most}" if most is not None else f"of at least {low}"
+            raise argparse.ArgumentTypeError(f"{text} is out of range: give an integer {wanted}")
         return value
 
     return parse
 
 
-_experiment_id = _bounded_int(1, SQLITE_INTEGER_MAX)  # as the HTTP API's ExperimentId
-_cell_index = _bounded_int(0, SQLITE_INTEGER_MAX)  # as the HTTP API's CellIndex
+def _stored_integer_max() -> int:
+    """The largest id the database stores: ids past it name nothing, and overflow SQLite (commands that open the database)."""
+    from services import SQLITE_INTEGER_MAX
+
+    return SQLITE_INTEGER_MAX
+
+
+_experiment_id = _bounded_int(1, _stored_integer_max)  # as the HTTP API's ExperimentId
+_cell_index = _bounded_int(0, _stored_integer_max)  # as the HTTP API's CellIndex
+# The commands over HTTP start without the service's imports: the server answers an id past its range with a 404.
+_requested_experiment_id = _bounded_int(1, None)
 _port = _bounded_int(1, _MAX_PORT)
 
 
@@ -528,7 +550,9 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--data-dir", type=Path, help="SQLite file and results (default qdmapper-data or $QDMAPPER_DATA_DIR)")
     serve.set_defaults(handler=cmd_serve)
 
-    for name, handler, text in (("submit", cmd_submit, "submit a YAML config over HTTP"), ("status", cmd_status, "show progress")):
+    over_http = (("submit", cmd_submit, "submit a YAML config over HTTP"), ("status", cmd_status, "show progress"),
+                 ("cancel", cmd_cancel, "cancel a queued or running experiment (running: its runs under way stop)"))  # fmt: skip
+    for name, handler, text in over_http:
         sub = commands.add_parser(name, help=text)
         sub.add_argument("--url", type=_url, default=DEFAULT_URL)
         sub.add_argument("--wait-for-server", type=float, default=0.0, metavar="SECONDS",
@@ -537,9 +561,11 @@ def build_parser() -> argparse.ArgumentParser:
         if name == "submit":
             sub.add_argument("config", help="experiment config (YAML)")
             sub.add_argument("--no-wait", action="store_true", help="return after submitting")
-        else:
-            sub.add_argument("id", nargs="?", type=_experiment_id)
+        elif name == "status":
+            sub.add_argument("id", nargs="?", type=_requested_experiment_id)
             sub.add_argument("--json", action="store_true")
+        else:
+            sub.add_argument("id", type=_requested_experiment_id, help="experiment id")
 
     run = commands.add_parser("run", help="run a YAML config in this process, without HTTP")
     run.add_argument("config")
@@ -596,6 +622,7 @@ def _configure_logging() -> None:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s", datefmt="%H:%M:%S")
     logging.getLogger("httpx").setLevel(logging.WARNING)  # one line per poll is noise
     logging.getLogger("alembic").setLevel(logging.WARNING)  # two lines per database opened, before any error we print
+    logging.getLogger("matplotlib").setLevel(logging.WARNING)  # "generated new fontManager" on a first run
 
 
 def main(argv: list[str] | None = None) -> int:

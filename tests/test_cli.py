@@ -66,22 +66,43 @@ def test_shipped_configs_survive_their_stored_round_trip():
         assert ExperimentConfig.model_validate(config.model_dump(mode="json")) == config, path
 
 
-def test_delete_removes_a_finished_experiment_and_refuses_a_queued_one(tmp_path):
-    from services import JobStatus, Store
+def test_cancel_over_http_then_delete_in_the_data_folder(tmp_path):
+    import socket
+    import threading
 
-    store = Store(f"sqlite:///{tmp_path / 'qdmapper.db'}")
-    finished, queued = store.add_experiment("old", {"name": "old"}, 4), store.add_experiment("waiting", {"name": "waiting"}, 4)
-    store.update_experiment(finished, status=JobStatus.DONE)
-    results = tmp_path / "experiments" / str(finished)
-    results.mkdir(parents=True)
-    (results / "archive.csv").write_text("cell\n")
-    store.engine.dispose()
+    import uvicorn
 
-    deleted = _qdmapper("delete", str(finished), "--data-dir", str(tmp_path))
-    assert deleted.returncode == 0, deleted.stderr
-    assert f"deleted experiment {finished} (old): 0 maps, 0 solver runs" in deleted.stdout and not results.exists()
-    again = _qdmapper("delete", str(finished), "--data-dir", str(tmp_path))
-    assert again.returncode == 2 and f"no experiment {finished}" in again.stderr and "Traceback" not in again.stderr
-    refused = _qdmapper("delete", str(queued), "--data-dir", str(tmp_path))
-    assert refused.returncode == 2 and "is queued: cancel it first" in refused.stderr
-    assert Store(f"sqlite:///{tmp_path / 'qdmapper.db'}").experiment(queued).name == "waiting"
+    from api import create_app
+    from conftest import SOLVER_DIR
+    from services import ExperimentConfig, Settings
+
+    app = create_app(Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=1), run_queue=False)  # nothing runs: it stays queued
+    experiment_id = app.state.coordinator.submit(ExperimentConfig.model_validate(tiny_config(name="unwanted")))
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    try:
+        url = f"http://127.0.0.1:{port}"
+        refused = _qdmapper("delete", str(experiment_id), "--data-dir", str(tmp_path))
+        assert refused.returncode == 2 and "is queued: cancel it first" in refused.stderr
+        cancelled = _qdmapper("cancel", str(experiment_id), "--url", url, "--wait-for-server", "30")
+        assert cancelled.returncode == 0, cancelled.stderr
+        assert cancelled.stdout.startswith(f"[{experiment_id}] cancelled, 0/")
+        absent = _qdmapper("cancel", "99", "--url", url)
+        assert absent.returncode == 2 and "no experiment 99" in absent.stderr and "Traceback" not in absent.stderr
+        huge = _qdmapper("status", str(2**70), "--url", url)  # past SQLite's integers: the server judges the id
+        assert huge.returncode == 2 and "not found" in huge.stderr and "Traceback" not in huge.stderr
+        results = tmp_path / "experiments" / str(experiment_id)
+        results.mkdir(parents=True)
+        (results / "archive.csv").write_text("cell\n")
+        deleted = _qdmapper("delete", str(experiment_id), "--data-dir", str(tmp_path))
+        assert deleted.returncode == 0, deleted.stderr
+        assert f"deleted experiment {experiment_id} (unwanted): 0 maps, 0 solver runs" in deleted.stdout and not results.exists()
+        again = _qdmapper("delete", str(experiment_id), "--data-dir", str(tmp_path))
+        assert again.returncode == 2 and f"no experiment {experiment_id}" in again.stderr and "Traceback" not in again.stderr
+    finally:
+        server.should_exit = True
+        thread.join(30)

@@ -131,10 +131,6 @@ def test_a_bad_solvers_file_is_a_usage_error(tmp_path, capsys, monkeypatch, comm
     assert "solvers file" in line and "command: Extra inputs are not permitted" in line
 
 
-def test_status_id_out_of_range(capsys):
-    assert "argument id" in refused(capsys, "status", HUGE, "--url", "http://127.0.0.1:9")
-
-
 # e. a URL httpx cannot parse
 @pytest.mark.parametrize("url", ["http://[::1", "ftp://example.org", "localhost:8000", "http://host:99999"])
 def test_bad_url(tmp_path, capsys, url):
@@ -201,13 +197,16 @@ def test_an_error_is_the_only_line_on_stderr(tmp_path):
     assert done.stderr.splitlines() == ["qdmapper: no experiment 1"], done.stderr
 
 
-def test_logging_keeps_our_progress_and_quiets_alembic():
+def test_logging_keeps_our_progress_and_quiets_alembic_and_matplotlib():
+    # matplotlib is imported after the logging is set up (the command that draws imports it), so its
+    # "generated new fontManager" of a first run would reach stderr.
     probe = ("import logging; from api.cli import _configure_logging; _configure_logging(); "
              "logging.getLogger('qdmapper.runner').info('our progress'); "
-             "logging.getLogger('alembic.runtime.migration').info('migration noise')")  # fmt: skip
+             "logging.getLogger('alembic.runtime.migration').info('migration noise'); "
+             "logging.getLogger('matplotlib.font_manager').info('font noise')")  # fmt: skip
     done = subprocess.run([sys.executable, "-c", probe], cwd=REPO, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    assert "our progress" in done.stderr and "migration noise" not in done.stderr
+    assert "our progress" in done.stderr and "migration noise" not in done.stderr and "font noise" not in done.stderr
 
 
 # k. the progress line says `done`, not `JobStatus.DONE`

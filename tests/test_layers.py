@@ -56,6 +56,16 @@ def test_a_worker_loads_neither_the_database_nor_the_api():
     assert done.stdout.strip() == "[]", done.stdout
 
 
+def test_the_command_lines_http_commands_start_without_the_service():
+    # `qdmapper status` took 11 s when the package's face imported the app (torch, pyribs, numba): now about 1 s.
+    probe = ("import sys; from api.cli import build_parser; "
+             "[build_parser().parse_args(argv) for argv in (['status'], ['status', '7'], ['cancel', '7'])]; "
+             "print(sorted(m for m in ('services', 'torch', 'ribs', 'sqlalchemy', 'fastapi') if m in sys.modules))")  # fmt: skip
+    done = subprocess.run([sys.executable, "-c", probe], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]", done.stdout
+
+
 def test_imports_are_absolute():
     relative = [str(path.relative_to(REPO)) for folder in FOLDERS.values() for path in sorted(folder.rglob("*.py"))
                 if any(isinstance(node, ast.ImportFrom) and node.level for node in ast.walk(ast.parse(path.read_text())))]  # fmt: skip
