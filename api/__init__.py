@@ -1,7 +1,7 @@
 """HTTP API and command line of the QD-MAPPER coordinator.
 
 ``create_app`` is loaded on first use, so that the command line's HTTP commands
-(``qdmapper status``, ``submit``, ``cancel``) start without importing the service.
+(``qdmapper status``, ``cancel``) start without importing the service.
 """
 
 __all__ = ["create_app"]

@@ -8,7 +8,7 @@ from collections.abc import Callable
 import ray
 
 from services._experiment_runner import ExperimentRunner
-from services._storage import JobStatus, Store
+from services._storage import Store
 
 _LOG = logging.getLogger("qdmapper.queue")
 _POLL_SECONDS = 0.5
@@ -116,11 +116,7 @@ class ExperimentQueue:
 
     def cancel(self, experiment_id: int) -> None:
         """Cancel a queued experiment now, or ask a running one to stop."""
-        row = self.store.experiment(experiment_id)
-        if row.status == JobStatus.QUEUED:
-            self.store.update_experiment(experiment_id, status=JobStatus.CANCELLED, cancel_requested=True)
-        elif row.status == JobStatus.RUNNING:
-            self.store.update_experiment(experiment_id, cancel_requested=True)
+        self.store.cancel_experiment(experiment_id)
 
     def stop(self, timeout: float = 30.0) -> None:
         """Stop after the maps under way return (running experiments are requeued)."""

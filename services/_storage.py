@@ -267,6 +267,19 @@ class Store:
         with self.writing() as session:
             session.execute(update(ExperimentRow).where(ExperimentRow.id == experiment_id).values(**values))
 
+    def cancel_experiment(self, experiment_id: int) -> None:
+        """Cancel a queued experiment, or ask a running one to stop; a finished one stays as it is.
+
+        One transaction: read apart from the write, a queue claiming the experiment in
+        between would run it marked cancelled.
+        """
+        with self.writing() as session:
+            row = session.get(ExperimentRow, experiment_id)
+            if row is not None and row.status in (JobStatus.QUEUED, JobStatus.RUNNING):
+                row.cancel_requested = True
+                if row.status is JobStatus.QUEUED:
+                    row.status = JobStatus.CANCELLED
+
     def delete_experiment(self, experiment_id: int) -> DeletedExperiment | None:
         """Delete a finished experiment with its evaluations, runs and archive; None when there is none.
 

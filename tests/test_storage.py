@@ -198,3 +198,16 @@ def test_a_deleted_experiment_takes_its_rows_and_its_id_is_not_given_again(tmp_p
     with sqlite3.connect(store.engine.url.database) as db:
         assert db.execute("select count(*) from runs").fetchone()[0] == 0
     assert store.add_experiment("next", {"name": "next"}, 1) == kept + 1
+
+
+def test_cancelling_marks_a_queued_experiment_cancelled_and_asks_a_running_one_to_stop(tmp_path):
+    store = _store(tmp_path)
+    queued, running, done = (store.add_experiment(name, {"name": name}, 1) for name in ("q", "r", "d"))
+    store.claim_next_queued(running)
+    store.update_experiment(done, status=JobStatus.DONE)
+    for experiment_id in (queued, running, done, 99):
+        store.cancel_experiment(experiment_id)
+    rows = [store.experiment(experiment_id) for experiment_id in (queued, running, done)]
+    assert [(row.status, row.cancel_requested) for row in rows] == [
+        (JobStatus.CANCELLED, True), (JobStatus.RUNNING, True), (JobStatus.DONE, False)]  # fmt: skip
+    assert store.claim_next_queued() is None  # the cancelled one is never claimed
