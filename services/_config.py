@@ -347,6 +347,23 @@ class ExperimentConfig(_Strict):
         """How many cells the archive has (the product of the measures' bins)."""
         return prod(m.bins for m in self.measures)
 
+    @property
+    def stored_bytes(self) -> int:
+        """About the most the experiment stores on disk: its maps' rows (maps, instances, runs) and its search checkpoint.
+
+        Measured on configs/quick.yaml (2026-12-24): 37 KB per map in the SQLite file,
+        48 bytes per agent of a stored instance; the estimate is above that by design.
+        SQLite's journal (a few MB, whatever the experiments) is left to the reserve the
+        settings keep free (``Settings.disk_reserve``).
+        """
+        cells = self.map.height * (self.map.width + 1)
+        agents = self.instances.agents_range[1] if self.instances.agents_range else self.instances.agents
+        dimension = self.generator.solution_dim
+        per_map = (2 * cells + 4 * dimension + self.instances.count * (50 * agents + 64)
+                   + self.instances.count * len(self.algorithms) * 400 + 2048)  # fmt: skip
+        archives = 2 * self.cell_count * dimension * 8
+        return int(1.3 * self.search.evaluations * per_map) + archives
+
     def _check_budgets(self) -> None:
         """Refuse configs whose per-map CPU time, archives or covariance matrices would not fit the limits."""
         map_seconds = self.instances.count * sum(a.time_limit for a in self.algorithms)

@@ -96,10 +96,26 @@ class Coordinator:
         """Queue an experiment; return its id (QueueFull past MAX_UNFINISHED_EXPERIMENTS)."""
         self.check(config)
         _check_room("experiments", self.store.count_unfinished_experiments(), MAX_UNFINISHED_EXPERIMENTS)
+        self._check_disk(config)
         total = config.search.iterations * config.search.maps_per_iteration
         experiment_id = self.store.add_experiment(config.name, config.model_dump(mode="json"), total)
         self.queue.notify()
         return experiment_id
+
+    def _check_disk(self, config: ExperimentConfig) -> None:
+        """ConfigProblem at ``search.evaluations`` when the experiment may store more than the data folder's disk has free.
+
+        "Free" is beyond the reserve the settings keep. Checked at submission, where
+        refusing loses nothing: an experiment that fills the disk fails hours into its run.
+        """
+        free = shutil.disk_usage(self.settings.data_dir).free - self.settings.disk_reserve
+        need = config.stored_bytes
+        if need > free:
+            reason = (f"{config.search.evaluations} maps may store up to {need / 1e9:.2f} GB (maps, instances, runs and the "
+                      f"search checkpoint); the data folder's disk has {max(free, 0) / 1e9:.2f} GB free beyond the "
+                      f"{self.settings.disk_reserve / 1e9:.2f} GB it keeps (${Settings.VARIABLES['disk_reserve']}): "
+                      "evaluate fewer maps, delete finished experiments or free space")  # fmt: skip
+            raise ConfigProblem(("search", "evaluations"), reason)
 
     def experiments(self) -> list[ExperimentRow]:
         """All experiments, newest first."""

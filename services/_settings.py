@@ -34,6 +34,10 @@ class Settings(BaseModel):
     database : str | None
         SQLAlchemy URL of the database; None is the SQLite file ``qdmapper.db`` in
         ``data_dir``.
+    disk_reserve : int
+        Bytes the disk of ``data_dir`` keeps free beyond what a submitted experiment
+        may store (``ExperimentConfig.stored_bytes``); a submission that would leave
+        less is refused.
     """
 
     data_dir: Path = Field(default_factory=lambda: Path("qdmapper-data"))
@@ -44,6 +48,7 @@ class Settings(BaseModel):
     ltf_weights: Path | None = None
     reference_maps: Path | None = None
     database: str | None = None
+    disk_reserve: int = Field(2**30, ge=0)
     cache_dir: Path = Field(default_factory=lambda: Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "qdmapper")
 
     #: The environment variable each field is read from by :meth:`from_env`.
@@ -57,6 +62,7 @@ class Settings(BaseModel):
         "ltf_weights": "QDMAPPER_LTF_WEIGHTS",
         "reference_maps": "QDMAPPER_REFERENCE_MAPS",
         "database": "QDMAPPER_DATABASE_URL",
+        "disk_reserve": "QDMAPPER_DISK_RESERVE",
     }
 
     @property

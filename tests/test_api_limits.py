@@ -1,6 +1,7 @@
 """Server-side limits over the real HTTP app: 422 naming the field, 404 for unstorable ids, 413 for big bodies."""
 
 import json
+import sqlite3
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ from api import create_app
 from api.app import MAX_BODY_BYTES
 from conftest import REPO, SOLVER_DIR, row_counts
 from mapf import format_map
-from services import Settings
+from services import ExperimentConfig, Settings
 from tiny_config import tiny_config
 
 PIBT = [{"name": "pibt", "time_limit": 5}]
@@ -317,3 +318,34 @@ def test_past_the_unfinished_job_caps_submissions_get_429_and_nothing_is_stored(
         assert row_counts(client.app)["validations"] == before["validations"] + 1
         client.post("/experiments/1/cancel")  # a cancelled one has ended: room for another
         assert client.post("/experiments", json=tiny_config()).status_code == 201
+
+
+def test_an_experiment_that_may_not_fit_the_disk_is_422_and_stores_nothing(tmp_path):
+    import shutil
+
+    free = shutil.disk_usage(tmp_path).free
+    config = tiny_config()
+    need = ExperimentConfig.model_validate(config).stored_bytes
+    # The reserve leaves just less than the experiment may need: a real disk, no mock.
+    settings = Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=1, disk_reserve=free - need // 2)
+    with TestClient(create_app(settings, run_queue=False)) as client:
+        before = row_counts(client.app)
+        refused = client.post("/experiments", json=config)
+        assert_refused(refused, ("body", "search", "evaluations"))
+        assert "GB free beyond the" in refused.json()["detail"][0]["msg"] and "QDMAPPER_DISK_RESERVE" in refused.json()["detail"][0]["msg"]
+        assert row_counts(client.app) == before
+    settings = Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=1, disk_reserve=free - 4 * need)
+    with TestClient(create_app(settings, run_queue=False)) as client:
+        assert client.post("/experiments", json=config).status_code == 201
+
+
+def test_the_storage_estimate_is_above_what_an_experiment_stores(finished_tiny_experiment):
+    settings, experiment_id = finished_tiny_experiment
+    from services import Coordinator
+
+    coordinator = Coordinator(settings)
+    config = coordinator.config(coordinator.experiment(experiment_id))
+    with sqlite3.connect(settings.data_dir / "qdmapper.db") as db:
+        db.execute("PRAGMA wal_checkpoint(TRUNCATE)")  # the journal's few MB are the reserve's, not the experiment's
+    stored = sum(path.stat().st_size for path in settings.data_dir.rglob("*") if path.is_file())  # its own folder: only it
+    assert 0.5 * config.stored_bytes < stored < config.stored_bytes, (stored, config.stored_bytes)
