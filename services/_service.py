@@ -10,7 +10,7 @@ import numpy as np
 
 from mapf import format_scen, parse_map, parse_scen
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmRegistry, load_solvers_file
-from services._config import MAX_UNFINISHED_EXPERIMENTS, MAX_UNFINISHED_VALIDATIONS, ExperimentConfig, read_stored
+from services._config import MAX_UNFINISHED_EXPERIMENTS, MAX_UNFINISHED_VALIDATIONS, ExperimentConfig, StoredRecordError, read_stored
 from services._experiment_runner import ExperimentRunner, build_objective_rule, evaluation_rate
 from services._figures import archive_heatmap_png, render_map_png
 from services._memory import freeze_long_lived_objects
@@ -95,27 +95,42 @@ class Coordinator:
     def submit(self, config: ExperimentConfig) -> int:
         """Queue an experiment; return its id (QueueFull past MAX_UNFINISHED_EXPERIMENTS)."""
         self.check(config)
-        _check_room("experiments", self.store.count_unfinished_experiments(), MAX_UNFINISHED_EXPERIMENTS)
-        self._check_disk(config)
+        unfinished = self.store.unfinished_experiments()
+        _check_room("experiments", len(unfinished), MAX_UNFINISHED_EXPERIMENTS)
+        self._check_disk(config, unfinished)
         total = config.search.iterations * config.search.maps_per_iteration
         experiment_id = self.store.add_experiment(config.name, config.model_dump(mode="json"), total)
         self.queue.notify()
         return experiment_id
 
-    def _check_disk(self, config: ExperimentConfig) -> None:
+    def _check_disk(self, config: ExperimentConfig, unfinished: list[ExperimentRow]) -> None:
         """ConfigProblem at ``search.evaluations`` when the experiment may store more than the data folder's disk has free.
 
-        "Free" is beyond the reserve the settings keep. Checked at submission, where
-        refusing loses nothing: an experiment that fills the disk fails hours into its run.
+        "Free" is beyond the reserve the settings keep and what the ``unfinished``
+        experiments may still store (the part of each not run yet). Checked at
+        submission, where refusing loses nothing: an experiment that fills the disk
+        fails hours into its run.
         """
-        free = shutil.disk_usage(self.settings.data_dir).free - self.settings.disk_reserve
+        queued = sum(self._bytes_to_come(row) for row in unfinished)
+        free = shutil.disk_usage(self.settings.data_dir).free - self.settings.disk_reserve - queued
         need = config.stored_bytes
         if need > free:
+            jobs = f"{len(unfinished)} queued or running experiment{'s' if len(unfinished) > 1 else ''}"
+            others = f", and {queued / 1e9:.2f} GB the {jobs} may still store" if queued else ""
             reason = (f"{config.search.evaluations} maps may store up to {need / 1e9:.2f} GB (maps, instances, runs and the "
                       f"search checkpoint); the data folder's disk has {max(free, 0) / 1e9:.2f} GB free beyond the "
-                      f"{self.settings.disk_reserve / 1e9:.2f} GB it keeps (${Settings.VARIABLES['disk_reserve']}): "
+                      f"{self.settings.disk_reserve / 1e9:.2f} GB it keeps (${Settings.VARIABLES['disk_reserve']}){others}: "
                       "evaluate fewer maps, delete finished experiments or free space")  # fmt: skip
             raise ConfigProblem(("search", "evaluations"), reason)
+
+    def _bytes_to_come(self, row: ExperimentRow) -> int:
+        """What a queued or running experiment may still store: the share of its estimate not run yet (0 if unreadable)."""
+        try:
+            config = self.config(row)
+        except StoredRecordError:  # it will not run: it ends failed
+            return 0
+        left = max(row.evaluations_total - row.evaluations_done, 0) / max(row.evaluations_total, 1)
+        return int(config.stored_bytes * left)
 
     def experiments(self) -> list[ExperimentRow]:
         """All experiments, newest first."""

@@ -539,11 +539,11 @@ class Store:
         with self.session() as session:
             return list(session.scalars(select(ValidationJobRow).order_by(ValidationJobRow.id.desc())))
 
-    def count_unfinished_experiments(self) -> int:
-        """How many experiments are queued or running."""
+    def unfinished_experiments(self) -> list[ExperimentRow]:
+        """The experiments queued or running, oldest first."""
         with self.session() as session:
-            query = select(func.count()).select_from(ExperimentRow).where(ExperimentRow.status.in_((JobStatus.QUEUED, JobStatus.RUNNING)))
-            return int(session.scalar(query))
+            query = select(ExperimentRow).where(ExperimentRow.status.in_((JobStatus.QUEUED, JobStatus.RUNNING)))
+            return list(session.scalars(query.order_by(ExperimentRow.id)))
 
     def unfinished_validations(self) -> list[int]:
         """Validation jobs that are queued or were running when a coordinator stopped."""

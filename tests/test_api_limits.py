@@ -323,19 +323,28 @@ def test_past_the_unfinished_job_caps_submissions_get_429_and_nothing_is_stored(
 def test_an_experiment_that_may_not_fit_the_disk_is_422_and_stores_nothing(tmp_path):
     import shutil
 
-    free = shutil.disk_usage(tmp_path).free
-    config = tiny_config()
+    config = tiny_config(evaluations=10_000)  # never run (no queue): only its estimate matters
     need = ExperimentConfig.model_validate(config).stored_bytes
-    # The reserve leaves just less than the experiment may need: a real disk, no mock.
+    assert need > 100e6  # margins of tens of MB: what else writes to the disk meanwhile does not decide
+    free = shutil.disk_usage(tmp_path).free
+    # The reserve leaves half of what the experiment may store: a real disk, no mock.
     settings = Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=1, disk_reserve=free - need // 2)
     with TestClient(create_app(settings, run_queue=False)) as client:
         before = row_counts(client.app)
         refused = client.post("/experiments", json=config)
         assert_refused(refused, ("body", "search", "evaluations"))
-        assert "GB free beyond the" in refused.json()["detail"][0]["msg"] and "QDMAPPER_DISK_RESERVE" in refused.json()["detail"][0]["msg"]
+        message = refused.json()["detail"][0]["msg"]
+        assert "GB free beyond the" in message and "QDMAPPER_DISK_RESERVE" in message
         assert row_counts(client.app) == before
-    settings = Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=1, disk_reserve=free - 4 * need)
+    # Room for one and a half: the first fits; the second does not beside what the first, queued, may still store.
+    settings = Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=1, disk_reserve=free - 3 * need // 2)
     with TestClient(create_app(settings, run_queue=False)) as client:
+        first = client.post("/experiments", json=config)
+        assert first.status_code == 201, first.text
+        second = client.post("/experiments", json=config)
+        assert_refused(second, ("body", "search", "evaluations"))
+        assert "the 1 queued or running experiment may still store" in second.json()["detail"][0]["msg"]
+        client.post(f"/experiments/{first.json()['id']}/cancel")  # it will store nothing more
         assert client.post("/experiments", json=config).status_code == 201
 
 
