@@ -267,6 +267,8 @@ def test_every_paper_config_is_accepted_over_the_api(client):
         if response.status_code != 201:
             locations = [tuple(error["loc"][:2]) for error in response.json()["detail"]]
             assert response.status_code == 422 and locations == [("body", "algorithms")], (path.name, response.text)
+        else:  # cancelled, it may store nothing more: the next one needs only its own 0.5-0.9 GB of disk
+            client.post(f"/experiments/{response.json()['id']}/cancel")
 
 
 def test_the_tiny_config_itself_is_accepted(client):
