@@ -36,8 +36,8 @@ class Settings(BaseModel):
         ``data_dir``.
     disk_reserve : int
         Bytes the disk of ``data_dir`` keeps free beyond what a submitted experiment
-        may store (``ExperimentConfig.stored_bytes``); a submission that would leave
-        less is refused.
+        and the queued and running ones may store (``ExperimentConfig.stored_bytes``);
+        a submission that would leave less is refused.
     """
 
     data_dir: Path = Field(default_factory=lambda: Path("qdmapper-data"))
