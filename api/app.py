@@ -109,6 +109,15 @@ def _error(location: list, message: str, kind: str) -> dict:
     return {"loc": where, "msg": _short(message), "type": kind}
 
 
+def _detail_response(code: int):
+    """An exception handler that answers ``code`` with the error's message as ``detail``."""
+
+    async def handle(_request: Request, error: Exception) -> JSONResponse:
+        return JSONResponse({"detail": str(error)}, status_code=code)
+
+    return handle
+
+
 def create_app(settings: Settings | None = None, run_queue: bool = True, allowed_hosts: Sequence[str] | None = None) -> FastAPI:
     """Build the app; the queue thread starts and stops with the app's lifespan.
 
@@ -181,17 +190,10 @@ def create_app(settings: Settings | None = None, run_queue: bool = True, allowed
         body = {"detail": str(error), "problems": error.problems, "stored": error.stored}
         return JSONResponse(body, status_code=status.HTTP_409_CONFLICT)
 
-    @app.exception_handler(ExperimentInUse)
-    async def experiment_in_use(_request: Request, error: ExperimentInUse) -> JSONResponse:
-        return JSONResponse({"detail": str(error)}, status_code=status.HTTP_409_CONFLICT)
-
-    @app.exception_handler(QueueFull)
-    async def queue_full(_request: Request, error: QueueFull) -> JSONResponse:
-        return JSONResponse({"detail": str(error)}, status_code=status.HTTP_429_TOO_MANY_REQUESTS)
-
-    @app.exception_handler(NotFoundError)
-    async def not_found(_request: Request, error: NotFoundError) -> JSONResponse:
-        return JSONResponse({"detail": str(error)}, status_code=status.HTTP_404_NOT_FOUND)
+    # The services' errors whose message is the whole answer.
+    for error_type, code in ((ExperimentInUse, status.HTTP_409_CONFLICT), (QueueFull, status.HTTP_429_TOO_MANY_REQUESTS),
+                             (NotFoundError, status.HTTP_404_NOT_FOUND)):  # fmt: skip
+        app.add_exception_handler(error_type, _detail_response(code))
 
     app.include_router(experiments.router)
     app.include_router(validations.router)

@@ -124,8 +124,8 @@ class TaskWindow(Generic[Item]):
         self.pending.clear()
         if under_way:
             _LOG.info("%s: %d tasks under way told to stop; their results are not used", self._job, len(under_way))
-        if under_way and self._stop is not None:
-            self._stop.stop()
-            if self._wait(under_way, _STOP_WAIT_SECONDS):
-                self._stop.clear()  # no task is left to read it
+            if self._stop is not None:
+                self._stop.stop()
+                if self._wait(under_way, _STOP_WAIT_SECONDS):
+                    self._stop.clear()  # no task is left to read it
         return len(under_way)
