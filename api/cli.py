@@ -78,6 +78,15 @@ def _read_config(path: str):
     """Read and validate a YAML experiment config (UsageError with field: reason)."""
     from services import ExperimentConfig
 
+    data = _read_config_data(path)
+    try:
+        return ExperimentConfig.model_validate(data)
+    except ValidationError as error:
+        raise UsageError(f"{path}: invalid config\n{_format_errors(error.errors())}") from error
+
+
+def _read_config_data(path: str) -> object:
+    """A YAML experiment config as data, not validated (UsageError if it cannot be read or parsed)."""
     try:
         text = Path(path).read_bytes().decode("utf-8")  # UTF-8 whatever the locale, as the configs are written
     except OSError as error:
@@ -89,10 +98,7 @@ def _read_config(path: str):
         data = yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader: no arbitrary objects
     except yaml.YAMLError as error:
         raise UsageError(f"{path} is not valid YAML: {_yaml_problem(error)}") from error
-    try:
-        return ExperimentConfig.model_validate(data)
-    except ValidationError as error:
-        raise UsageError(f"{path}: invalid config\n{_format_errors(error.errors())}") from error
+    return data
 
 
 def _format_errors(errors: list[dict]) -> str:
@@ -226,18 +232,26 @@ def cmd_serve(args) -> int:
 
 
 def cmd_submit(args) -> int:
-    """POST a config, then print progress until it ends (unless --no-wait)."""
-    config = _read_config(args.config)
+    """POST a config, then print progress until it ends (unless --no-wait).
+
+    The server validates it (422 names each field), so this command starts without the service's imports.
+    """
+    data = _read_config_data(args.config)
+    try:
+        body = json.dumps(data)
+    except (TypeError, ValueError) as error:  # e.g. an unquoted YAML date, which JSON cannot carry
+        raise UsageError(f"{args.config}: invalid config: {error} (quote the value)") from error
     with _client(args.url) as client:
         _wait_for_server(client, args.wait_for_server)
-        response = client.post("/experiments", json=config.model_dump(mode="json"))
+        response = client.post("/experiments", content=body, headers={"Content-Type": "application/json"})
         if response.status_code == 422:
-            raise UsageError(f"the server rejected {args.config}:\n{_format_errors(response.json()['detail'])}")
+            raise UsageError(f"{args.config}: invalid config\n{_format_errors(response.json()['detail'])}")
         if response.status_code == 429:
             raise UsageError(f"the server refused {args.config}: {response.json()['detail']}")
         response.raise_for_status()
         experiment_id = response.json()["id"]
-        print(f"submitted experiment {experiment_id} ({config.name}) to {args.url}", flush=True)
+        name = client.get(f"/experiments/{experiment_id}").json()["name"]
+        print(f"submitted experiment {experiment_id} ({name}) to {args.url}", flush=True)
         if args.no_wait:
             return 0
         view = _follow(client, experiment_id)

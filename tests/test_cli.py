@@ -1,7 +1,10 @@
 """The command line: clear messages and exit code 2 on bad input, never a traceback."""
 
+import contextlib
+import socket
 import subprocess
 import sys
+import threading
 
 import yaml
 
@@ -66,18 +69,11 @@ def test_shipped_configs_survive_their_stored_round_trip():
         assert ExperimentConfig.model_validate(config.model_dump(mode="json")) == config, path
 
 
-def test_cancel_over_http_then_delete_in_the_data_folder(tmp_path):
-    import socket
-    import threading
-
+@contextlib.contextmanager
+def _served(app):
+    """The real app behind uvicorn on a free loopback port, in a thread; yields its URL."""
     import uvicorn
 
-    from api import create_app
-    from conftest import SOLVER_DIR
-    from services import ExperimentConfig, Settings
-
-    app = create_app(Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=1), run_queue=False)  # nothing runs: it stays queued
-    experiment_id = app.state.coordinator.submit(ExperimentConfig.model_validate(tiny_config(name="unwanted")))
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
@@ -85,7 +81,49 @@ def test_cancel_over_http_then_delete_in_the_data_folder(tmp_path):
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     try:
-        url = f"http://127.0.0.1:{port}"
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        server.should_exit = True
+        thread.join(30)
+
+
+def _queue_only_app(data_dir):
+    """The app with its queue stopped: what is submitted stays queued."""
+    from api import create_app
+    from conftest import SOLVER_DIR
+    from services import Settings
+
+    return create_app(Settings(data_dir=data_dir, solver_dir=SOLVER_DIR, num_cpus=1), run_queue=False)
+
+
+def test_submit_is_validated_by_the_server(tmp_path):
+    app = _queue_only_app(tmp_path)
+    bad = tiny_config()
+    bad["search"]["sigma0"] = -1
+    (tmp_path / "bad.yaml").write_text(yaml.safe_dump(bad))
+    (tmp_path / "dated.yaml").write_text(yaml.safe_dump(tiny_config()) + "created: 2026-12-24\n")  # a YAML date
+    (tmp_path / "ok.yaml").write_text(yaml.safe_dump(tiny_config(name="over-http")))
+    with _served(app) as url:
+        refused = _qdmapper("submit", str(tmp_path / "bad.yaml"), "--url", url, "--wait-for-server", "30")
+        assert refused.returncode == 2 and "Traceback" not in refused.stderr
+        assert "bad.yaml: invalid config" in refused.stderr and "search.sigma0" in refused.stderr
+        assert "greater than 0" in refused.stderr
+        dated = _qdmapper("submit", str(tmp_path / "dated.yaml"), "--url", url)
+        assert dated.returncode == 2 and "not JSON serializable (quote the value)" in dated.stderr
+        assert app.state.coordinator.experiments() == []  # nothing was stored
+        done = _qdmapper("submit", str(tmp_path / "ok.yaml"), "--url", url, "--no-wait")
+        assert done.returncode == 0, done.stderr
+        assert done.stdout == f"submitted experiment 1 (over-http) to {url}\n"
+    stored = app.state.coordinator.experiments()
+    assert [(row.id, row.name, row.status) for row in stored] == [(1, "over-http", "queued")]
+
+
+def test_cancel_over_http_then_delete_in_the_data_folder(tmp_path):
+    from services import ExperimentConfig
+
+    app = _queue_only_app(tmp_path)
+    experiment_id = app.state.coordinator.submit(ExperimentConfig.model_validate(tiny_config(name="unwanted")))
+    with _served(app) as url:
         refused = _qdmapper("delete", str(experiment_id), "--data-dir", str(tmp_path))
         assert refused.returncode == 2 and "is queued: cancel it first" in refused.stderr
         cancelled = _qdmapper("cancel", str(experiment_id), "--url", url, "--wait-for-server", "30")
@@ -103,6 +141,3 @@ def test_cancel_over_http_then_delete_in_the_data_folder(tmp_path):
         assert f"deleted experiment {experiment_id} (unwanted): 0 maps, 0 solver runs" in deleted.stdout and not results.exists()
         again = _qdmapper("delete", str(experiment_id), "--data-dir", str(tmp_path))
         assert again.returncode == 2 and f"no experiment {experiment_id}" in again.stderr and "Traceback" not in again.stderr
-    finally:
-        server.should_exit = True
-        thread.join(30)

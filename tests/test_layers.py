@@ -58,8 +58,10 @@ def test_a_worker_loads_neither_the_database_nor_the_api():
 
 def test_the_command_lines_http_commands_start_without_the_service():
     # `qdmapper status` took 11 s when the package's face imported the app (torch, pyribs, numba): now about 1 s.
-    probe = ("import sys; from api.cli import build_parser; "
+    # `qdmapper submit` took 11 s too: it validated the config here; the server does it now.
+    probe = ("import sys; from api.cli import build_parser, main; "
              "[build_parser().parse_args(argv) for argv in (['status'], ['status', '7'], ['cancel', '7'])]; "
+             "assert main(['submit', 'configs/quick.yaml', '--url', 'http://127.0.0.1:9', '--wait-for-server', '0']) == 2; "
              "print(sorted(m for m in ('services', 'torch', 'ribs', 'sqlalchemy', 'fastapi') if m in sys.modules))")  # fmt: skip
     done = subprocess.run([sys.executable, "-c", probe], cwd=REPO, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
