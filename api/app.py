@@ -14,7 +14,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from api._archive_responses import ArchiveResponses
 from api._dependencies import known_query_parameters
 from api.routers import algorithms, dashboard, experiments, figures, validations
-from services import ConfigProblem, Coordinator, ExperimentInUse, NotFoundError, QueueFull, Settings, StoredRecordError
+from services import ConfigProblem, Coordinator, JobInUse, NotFoundError, QueueFull, Settings, StoredRecordError
 
 MAX_BODY_BYTES = 4 * 2**20  # the largest request: a validation carrying ~200 maps of 128x128 as text
 _MAX_ERRORS = 50  # a 422 lists at most this many problems
@@ -191,7 +191,7 @@ def create_app(settings: Settings | None = None, run_queue: bool = True, allowed
         return JSONResponse(body, status_code=status.HTTP_409_CONFLICT)
 
     # The services' errors whose message is the whole answer.
-    for error_type, code in ((ExperimentInUse, status.HTTP_409_CONFLICT), (QueueFull, status.HTTP_429_TOO_MANY_REQUESTS),
+    for error_type, code in ((JobInUse, status.HTTP_409_CONFLICT), (QueueFull, status.HTTP_429_TOO_MANY_REQUESTS),
                              (NotFoundError, status.HTTP_404_NOT_FOUND)):  # fmt: skip
         app.add_exception_handler(error_type, _detail_response(code))
 

@@ -489,12 +489,12 @@ def cmd_export(args) -> int:
 
 def cmd_delete(args) -> int:
     """Delete a finished experiment's stored maps, runs, archive and result files."""
-    from services import ExperimentInUse, NotFoundError
+    from services import JobInUse, NotFoundError
 
     coordinator = _coordinator(args.data_dir)
     try:
         deleted = coordinator.delete(args.id)
-    except (NotFoundError, ExperimentInUse) as error:
+    except (NotFoundError, JobInUse) as error:
         raise UsageError(str(error)) from error
     print(f"deleted experiment {deleted['id']} ({deleted['name']}): {deleted['evaluations']} maps, {deleted['runs']} solver runs")
     for problem in deleted["files_left"]:

@@ -60,7 +60,7 @@ class ExperimentOut(BaseModel):
     results_dir: str | None
 
 
-class DeletedOut(BaseModel):
+class DeletedExperimentOut(BaseModel):
     """What deleting an experiment removed."""
 
     id: int
@@ -68,6 +68,15 @@ class DeletedOut(BaseModel):
     evaluations: int = Field(description="stored maps deleted")
     runs: int = Field(description="solver runs deleted")
     files_left: list[str] = Field(description="result files that could not be removed, with the reason (normally none)")
+
+
+class DeletedValidationOut(BaseModel):
+    """The validation job a delete removed, as it ended."""
+
+    id: int
+    status: str = Field(description="done, failed or cancelled")
+    runs_done: int
+    runs_total: int
 
 
 class _EnvironmentFields(BaseModel):

@@ -12,7 +12,7 @@ from services._queue import ClusterLoad, ExperimentQueue
 from services._search import ArchiveStats, ClippingSummary, MapSearch, archive_cells, clipping_summary
 from services._service import ConfigProblem, Coordinator, NotFoundError, QueueFull
 from services._settings import Settings
-from services._storage import ExperimentInUse, JobStatus, Store
+from services._storage import JobInUse, JobStatus, Store
 from services._validation import (
     MapSource,
     ValidationReport,
@@ -38,7 +38,7 @@ __all__ = [
     "Coordinator",
     "ExperimentConfig",
     "ExperimentFigures",
-    "ExperimentInUse",
+    "JobInUse",
     "ClusterLoad",
     "ExperimentQueue",
     "ExperimentRunner",

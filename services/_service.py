@@ -184,7 +184,7 @@ class Coordinator:
     def delete(self, experiment_id: int) -> dict:
         """Delete a finished (done, failed or cancelled) experiment: its rows, result folder and checkpoint.
 
-        NotFoundError when absent; ``ExperimentInUse`` (nothing deleted) while it is
+        NotFoundError when absent; ``JobInUse`` (nothing deleted) while it is
         queued or running or an unfinished validation uses its maps. Returns what went:
         ``id``, ``name``, ``evaluations``, ``runs``, and ``files_left``, the files that
         could not be removed (normally none). Its id is never given out again.
@@ -346,6 +346,17 @@ class Coordinator:
         self.validation(job_id)
         self.validations.cancel(job_id)
         return self.validation(job_id)
+
+    def delete_validation(self, job_id: int) -> ValidationJobRow:
+        """Delete a done, failed or cancelled validation job; the deleted row.
+
+        NotFoundError when absent; ``JobInUse`` (nothing deleted) while it is queued or
+        running. Its id is never given out again.
+        """
+        row = self.store.delete_validation(job_id)
+        if row is None:
+            raise NotFoundError(f"no validation {job_id}")
+        return row
 
     @staticmethod
     def validation_rows(row: ValidationJobRow) -> list[ValidationRow]:

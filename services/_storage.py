@@ -44,8 +44,8 @@ _MIGRATIONS = Path(__file__).resolve().parent / "_migrations"
 _BASELINE_REVISION = "0001"
 
 
-class ExperimentInUse(RuntimeError):
-    """An experiment that cannot be deleted now: queued, running, or holding the maps of an unfinished validation."""
+class JobInUse(RuntimeError):
+    """A job that cannot be deleted now: queued or running, or an experiment holding the maps of an unfinished validation."""
 
 
 @dataclass(frozen=True)
@@ -283,7 +283,7 @@ class Store:
     def delete_experiment(self, experiment_id: int) -> DeletedExperiment | None:
         """Delete a finished experiment with its evaluations, runs and archive; None when there is none.
 
-        Raises :class:`ExperimentInUse` (and deletes nothing) while it is queued or
+        Raises :class:`JobInUse` (and deletes nothing) while it is queued or
         running, or while an unfinished validation names one of its cells: the check and
         the delete are one transaction, so no job can claim it in between.
         """
@@ -292,11 +292,11 @@ class Store:
             if row is None:
                 return None
             if row.status in (JobStatus.QUEUED, JobStatus.RUNNING):
-                raise ExperimentInUse(f"experiment {experiment_id} is {row.status.value}: cancel it first, then delete it")
+                raise JobInUse(f"experiment {experiment_id} is {row.status.value}: cancel it first, then delete it")
             unfinished = select(ValidationJobRow).where(ValidationJobRow.status.in_((JobStatus.QUEUED, JobStatus.RUNNING)))
             for job in session.scalars(unfinished):
                 if any(source.get("experiment_id") == experiment_id for source in job.request.get("maps", ())):
-                    raise ExperimentInUse(f"validation {job.id} ({job.status.value}) runs maps of experiment {experiment_id}: "
+                    raise JobInUse(f"validation {job.id} ({job.status.value}) runs maps of experiment {experiment_id}: "
                                           "delete the experiment once it has ended, or cancel it")  # fmt: skip
             of_experiment = EvaluationRow.experiment_id == experiment_id
             evaluations = select(EvaluationRow.id).where(of_experiment)
@@ -538,6 +538,21 @@ class Store:
         """All validation jobs, newest first."""
         with self.session() as session:
             return list(session.scalars(select(ValidationJobRow).order_by(ValidationJobRow.id.desc())))
+
+    def delete_validation(self, job_id: int) -> ValidationJobRow | None:
+        """Delete a finished validation job (its report is in its row); the deleted row, or None when there is none.
+
+        Raises :class:`JobInUse` (and deletes nothing) while it is queued or running; the
+        check and the delete are one transaction.
+        """
+        with self.writing() as session:
+            row = session.get(ValidationJobRow, job_id)
+            if row is None:
+                return None
+            if row.status in (JobStatus.QUEUED, JobStatus.RUNNING):
+                raise JobInUse(f"validation {job_id} is {row.status.value}: cancel it first, then delete it")
+            session.delete(row)
+            return row
 
     def unfinished_experiments(self) -> list[ExperimentRow]:
         """The experiments queued or running, oldest first."""

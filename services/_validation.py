@@ -537,6 +537,8 @@ class ValidationJobs:
 
     def _run_now(self, job_id: int) -> None:
         row = self.store.validation(job_id)
+        if row is None:  # cancelled and deleted before it started
+            return
         try:
             request = read_stored(ValidationRequest, row.request, f"request of validation {job_id}")
         except StoredRecordError as error:

@@ -175,16 +175,16 @@ def test_no_solution_runs_of_one_elite(tmp_path):
 
 
 def test_a_deleted_experiment_takes_its_rows_and_its_id_is_not_given_again(tmp_path):
-    from services import ExperimentInUse
+    from services import JobInUse
 
     store, experiment_id = _filled_store(tmp_path)
     kept = store.add_experiment("kept", {"name": "kept"}, 1)
     store.add_evaluation(_evaluation(kept, 0), [])
-    with pytest.raises(ExperimentInUse, match="is queued: cancel it first"):
+    with pytest.raises(JobInUse, match="is queued: cancel it first"):
         store.delete_experiment(experiment_id)
     store.update_experiment(experiment_id, status=JobStatus.DONE)
     job = store.add_validation({"maps": [{"experiment_id": experiment_id, "cell": 10}]}, runs_total=1)
-    with pytest.raises(ExperimentInUse, match=f"validation {job} \\(queued\\) runs maps of experiment {experiment_id}"):
+    with pytest.raises(JobInUse, match=f"validation {job} \\(queued\\) runs maps of experiment {experiment_id}"):
         store.delete_experiment(experiment_id)
     assert len(store.archive(experiment_id)) == 3  # refused: nothing went
     store.update_validation(job, status=JobStatus.DONE)

@@ -104,6 +104,26 @@ def test_a_validation_submitted_to_an_app_that_runs_no_jobs_waits_for_one_that_d
     assert view["status"] == "done" and view["runs_done"] == 2, view
 
 
+def test_a_validation_is_deleted_once_it_has_ended_and_its_id_is_not_given_again(client, tmp_path):
+    done = _finished(client, _request(instances=1))
+    deleted = client.delete(f"/validations/{done['id']}")
+    assert deleted.status_code == 200, deleted.text
+    assert deleted.json() == {"id": done["id"], "status": "done", "runs_done": 2, "runs_total": 2}
+    for path in ("", "/report.csv", "/report.txt", "/environments"):
+        assert client.get(f"/validations/{done['id']}{path}").status_code == 404
+    assert client.delete(f"/validations/{done['id']}").status_code == 404
+
+    settings = Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=1)
+    with TestClient(create_app(settings, run_queue=False)) as replica:  # runs no job: it stays queued
+        job = replica.post("/validations", json=_request(instances=1)).json()["id"]
+        refused = replica.delete(f"/validations/{job}")
+        assert refused.status_code == 409 and refused.json()["detail"] == f"validation {job} is queued: cancel it first, then delete it"
+        assert replica.get(f"/validations/{job}").json()["status"] == "queued"  # nothing went
+        assert replica.post(f"/validations/{job}/cancel").json()["status"] == "cancelled"
+        assert replica.delete(f"/validations/{job}").json()["status"] == "cancelled"
+        assert replica.post("/validations", json=_request(instances=1)).json()["id"] == job + 1
+
+
 def test_a_validation_names_the_worker_set_up_of_its_runs(client):
     view = _finished(client, _request())
     (entry,) = client.get(f"/validations/{view['id']}/environments").json()

@@ -7,7 +7,7 @@ from api._dependencies import ArchiveResponsesDep, CoordinatorDep
 from api.schemas import (
     CellIndex,
     CellOut,
-    DeletedOut,
+    DeletedExperimentOut,
     EliteOut,
     EnvironmentOut,
     ExperimentId,
@@ -64,11 +64,11 @@ def cancel(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> Experime
     return ExperimentOut(**coordinator.progress(coordinator.cancel(experiment_id)))
 
 
-@router.delete("/{experiment_id}", response_model=DeletedOut,
+@router.delete("/{experiment_id}", response_model=DeletedExperimentOut,
                responses={409: {"description": "the experiment is queued or running, or an unfinished validation uses its maps"}})
-def delete(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> DeletedOut:
+def delete(experiment_id: ExperimentId, coordinator: CoordinatorDep) -> DeletedExperimentOut:
     """Delete a done, failed or cancelled experiment: its maps, runs, archive and result files. Its id is not reused."""
-    return DeletedOut(**coordinator.delete(experiment_id))
+    return DeletedExperimentOut(**coordinator.delete(experiment_id))
 
 
 def _cell_out(experiment_id: int, cell, evaluation, no_solution: dict[int, dict[str, int]]) -> dict:

@@ -3,7 +3,7 @@
 from fastapi import APIRouter, Response, status
 
 from api._dependencies import CoordinatorDep
-from api.schemas import SubmitResponse, ValidationEnvironmentOut, ValidationId, ValidationOut
+from api.schemas import DeletedValidationOut, SubmitResponse, ValidationEnvironmentOut, ValidationId, ValidationOut
 from services import Coordinator, ValidationRequest, report_csv, report_text
 
 router = APIRouter(prefix="/validations", tags=["validations"])
@@ -57,3 +57,11 @@ def cancel(job_id: ValidationId, coordinator: CoordinatorDep) -> ValidationOut:
     """Cancel a queued or running validation (its runs under way are stopped); a finished one is unchanged."""
     coordinator.cancel_validation(job_id)
     return _view(coordinator, job_id)
+
+
+@router.delete("/{job_id}", response_model=DeletedValidationOut,
+               responses={409: {"description": "the validation is queued or running"}})
+def delete(job_id: ValidationId, coordinator: CoordinatorDep) -> DeletedValidationOut:
+    """Delete a done, failed or cancelled validation with its report. Its id is not reused."""
+    row = coordinator.delete_validation(job_id)
+    return DeletedValidationOut(id=row.id, status=row.status, runs_done=row.runs_done, runs_total=row.runs_total)
