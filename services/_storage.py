@@ -300,12 +300,15 @@ class Store:
                                           "delete the experiment once it has ended, or cancel it")  # fmt: skip
             of_experiment = EvaluationRow.experiment_id == experiment_id
             evaluations = select(EvaluationRow.id).where(of_experiment)
+            used = {*row.coordinator_environments,
+                    *session.scalars(select(EvaluationRow.environment).where(of_experiment).distinct())}  # fmt: skip
             deleted = DeletedExperiment(experiment_id, row.name, evaluations=session.scalar(select(func.count()).where(of_experiment)),
                                         runs=session.scalar(select(func.count()).where(RunRow.evaluation_id.in_(evaluations))))  # fmt: skip
             session.execute(delete(ArchiveCellRow).where(ArchiveCellRow.experiment_id == experiment_id))
             session.execute(delete(RunRow).where(RunRow.evaluation_id.in_(evaluations)))
             session.execute(delete(EvaluationRow).where(of_experiment))
             session.execute(delete(ExperimentRow).where(ExperimentRow.id == experiment_id))
+            _drop_unused_environments(session, used)
             return deleted
 
     def claim_next_queued(self, experiment_id: int | None = None) -> ExperimentRow | None:
@@ -552,6 +555,8 @@ class Store:
             if row.status in (JobStatus.QUEUED, JobStatus.RUNNING):
                 raise JobInUse(f"validation {job_id} is {row.status.value}: cancel it first, then delete it")
             session.delete(row)
+            session.flush()
+            _drop_unused_environments(session, {entry["fingerprint"] for entry in row.environments})
             return row
 
     def unfinished_experiments(self) -> list[ExperimentRow]:
@@ -565,6 +570,18 @@ class Store:
         with self.session() as session:
             query = select(ValidationJobRow.id).where(ValidationJobRow.status.in_((JobStatus.QUEUED, JobStatus.RUNNING)))
             return list(session.scalars(query))
+
+
+def _drop_unused_environments(session: Session, fingerprints: set[str | None]) -> None:
+    """Delete the records of these environments that no evaluation, experiment or validation names any more."""
+    fingerprints.discard(None)  # evaluations stored before environments were recorded
+    fingerprints -= set(session.scalars(select(EvaluationRow.environment).where(EvaluationRow.environment.in_(fingerprints)).distinct()))
+    for names in session.scalars(select(ExperimentRow.coordinator_environments)):
+        fingerprints.difference_update(names)
+    for entries in session.scalars(select(ValidationJobRow.environments)):
+        fingerprints.difference_update(entry["fingerprint"] for entry in entries)
+    if fingerprints:
+        session.execute(delete(EnvironmentRow).where(EnvironmentRow.fingerprint.in_(fingerprints)))
 
 
 def _keep_environment(session: Session, environment: Environment) -> None:

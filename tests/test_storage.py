@@ -167,6 +167,34 @@ def test_a_worker_run_is_stored_whole_with_its_enum_status_and_startup(tmp_path)
     assert failed.status is RunStatus.FAILED and failed.system_failure and failed.reason == "lost task: worker died"
 
 
+def test_deleting_a_job_drops_the_environment_records_no_one_else_names(tmp_path):
+    from workers import Environment
+
+    store = _store(tmp_path)
+    coordinator, shared, alone, checked = (Environment.of({"role": role}) for role in ("coordinator", "shared", "alone", "checked"))
+    first = store.add_experiment("first", {"name": "first"}, 2)
+    store.add_coordinator_environment(first, coordinator)
+    store.add_evaluation(_evaluation(first, 0), [], shared)
+    store.add_evaluation(_evaluation(first, 1), [], alone)
+    second = store.add_experiment("second", {"name": "second"}, 1)
+    store.add_coordinator_environment(second, coordinator)
+    store.add_evaluation(_evaluation(second, 0), [], None)  # stored before environments were recorded
+    job = store.add_validation({"maps": []}, runs_total=1)
+    store.keep_environments([shared, checked])
+    store.update_validation(job, status=JobStatus.DONE, environments=[{"fingerprint": fp, "instances": 1, "nodes": ["n"]}
+                                                                        for fp in (shared.fingerprint, checked.fingerprint)])  # fmt: skip
+    every = {env.fingerprint for env in (coordinator, shared, alone, checked)}
+    assert set(store.environment_records(every)) == every
+    for experiment_id in (first, second):
+        store.update_experiment(experiment_id, status=JobStatus.DONE)
+    store.delete_experiment(first)
+    assert set(store.environment_records(every)) == every - {alone.fingerprint}  # the others are still named
+    store.delete_experiment(second)
+    assert set(store.environment_records(every)) == {shared.fingerprint, checked.fingerprint}
+    store.delete_validation(job)
+    assert store.environment_records(every) == {}
+
+
 def test_no_solution_runs_of_one_elite(tmp_path):
     store, experiment_id = _filled_store(tmp_path)
     by_cell = {cell.cell_index: evaluation.id for cell, evaluation in store.archive(experiment_id)}
