@@ -343,12 +343,6 @@ class Store:
             if row is not None and environment.fingerprint not in row.coordinator_environments:
                 row.coordinator_environments = [*row.coordinator_environments, environment.fingerprint]
 
-    def keep_environments(self, environments: Iterable[Environment]) -> None:
-        """Store the records of environments not stored yet."""
-        with self.writing() as session:
-            for environment in environments:
-                _keep_environment(session, environment)
-
     def environment_records(self, fingerprints: Iterable[str]) -> dict[str, dict]:
         """The stored records of the given fingerprints (absent ones are left out)."""
         with self.session() as session:
@@ -532,9 +526,11 @@ class Store:
         with self.session() as session:
             return session.get(ValidationJobRow, job_id)
 
-    def update_validation(self, job_id: int, **values) -> None:
-        """Set columns of one validation job."""
+    def update_validation(self, job_id: int, records: Iterable[Environment] = (), **values) -> None:
+        """Set columns of one validation job; store the ``records`` of the environments it names, in the same transaction."""
         with self.writing() as session:
+            for environment in records:
+                _keep_environment(session, environment)
             session.execute(update(ValidationJobRow).where(ValidationJobRow.id == job_id).values(**values))
 
     def validations(self) -> list[ValidationJobRow]:

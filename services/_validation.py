@@ -550,12 +550,12 @@ class ValidationJobs:
             maps = [self._resolve_map(source, index) for index, source in enumerate(request.maps)]
             report = self.validator.run(maps, request, lambda done, total: self.store.update_validation(job_id, runs_done=done),
                                         should_stop=lambda: job_id in self._cancelled)  # fmt: skip
-            if report is not None:
-                self.store.keep_environments(Environment.of(entry["record"]) for entry in report.environments)
         except Exception as error:  # noqa: BLE001 - recorded on the job, the service lives on
             _LOG.exception("validation %d failed", job_id)
             self._set_status(job_id, JobStatus.FAILED, error=f"{type(error).__name__}: {error}")
             return
         if report is not None:
             used = [{key: entry[key] for key in ("fingerprint", "instances", "nodes")} for entry in report.environments]
-            self._set_status(job_id, JobStatus.DONE, report=[asdict(r) for r in report.rows], environments=used)
+            # The records and the row naming them in one transaction: a delete in between would drop unnamed records.
+            self._set_status(job_id, JobStatus.DONE, report=[asdict(r) for r in report.rows], environments=used,
+                             records=[Environment.of(entry["record"]) for entry in report.environments])

@@ -180,9 +180,8 @@ def test_deleting_a_job_drops_the_environment_records_no_one_else_names(tmp_path
     store.add_coordinator_environment(second, coordinator)
     store.add_evaluation(_evaluation(second, 0), [], None)  # stored before environments were recorded
     job = store.add_validation({"maps": []}, runs_total=1)
-    store.keep_environments([shared, checked])
-    store.update_validation(job, status=JobStatus.DONE, environments=[{"fingerprint": fp, "instances": 1, "nodes": ["n"]}
-                                                                        for fp in (shared.fingerprint, checked.fingerprint)])  # fmt: skip
+    named = [{"fingerprint": env.fingerprint, "instances": 1, "nodes": ["n"]} for env in (shared, checked)]
+    store.update_validation(job, status=JobStatus.DONE, records=[shared, checked], environments=named)
     every = {env.fingerprint for env in (coordinator, shared, alone, checked)}
     assert set(store.environment_records(every)) == every
     for experiment_id in (first, second):
