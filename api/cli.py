@@ -279,6 +279,8 @@ def _report(view: dict, url: str | None, environments: list[dict]) -> int:
         return 1
     for line in environment_lines(environments, "maps"):
         print(line, flush=True)
+    if view.get("clipping"):
+        print(_clipping_line(view["clipping"]), flush=True)
     if view.get("results_dir"):
         folder = view["results_dir"]
         print(f"results: {folder} (heatmap.png, archive.csv, environments.json, elites/ with .map, .scen and .png)", flush=True)
@@ -286,6 +288,14 @@ def _report(view: dict, url: str | None, environments: list[dict]) -> int:
         print(f"archive: {url}/experiments/{view['id']}/archive", flush=True)
         print(f"heatmap: {url}/experiments/{view['id']}/heatmap.png", flush=True)
     return 0
+
+
+def _clipping_line(clipping: dict) -> str:
+    """How many elites and maps lay beyond the measure ranges (the paper's archives store them in the edge cells)."""
+    elites, evaluated = clipping["elites"], clipping["evaluated"]
+    measures = ", ".join(f"{name} {100 * share:.1f}%" for name, share in evaluated["per_measure"].items())
+    return (f"beyond the measure ranges, in edge cells: {elites['clipped']} of {elites['maps']} elites, "
+            f"{evaluated['clipped']} of {evaluated['maps']} maps ({measures})")  # fmt: skip
 
 
 def cmd_run(args) -> int:

@@ -40,6 +40,22 @@ class SubmitResponse(BaseModel):
     url: str
 
 
+class ClippedMapsOut(BaseModel):
+    """Maps whose measures lay beyond an edge of the archive's ranges: stored in the edge cell with their true values."""
+
+    maps: int = Field(description="maps counted")
+    clipped: int = Field(description="maps with at least one measure outside its [low, high]")
+    share: float = Field(description="clipped / maps")
+    per_measure: dict[str, float] = Field(description="per measure, the share of maps outside its range")
+
+
+class ClippingOut(BaseModel):
+    """How much of an archive lies beyond its measure ranges, as of its last rewrite."""
+
+    elites: ClippedMapsOut = Field(description="the archive's elites")
+    evaluated: ClippedMapsOut = Field(description="every map evaluated successfully so far")
+
+
 class ExperimentOut(BaseModel):
     """Status and progress of one experiment."""
 
@@ -55,6 +71,8 @@ class ExperimentOut(BaseModel):
     qd_score: float
     coverage: float
     best_objective: float | None
+    clipping: ClippingOut | None = Field(description="maps beyond the measure ranges, in edge cells (null before the "
+                                                     "first archive, and for experiments stored before it was counted)")
     evaluations_per_second: float | None
     eta_seconds: float | None
     results_dir: str | None

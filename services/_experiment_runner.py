@@ -5,7 +5,7 @@ import logging
 import os
 import pickle
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -430,6 +430,7 @@ class ExperimentRunner:
             qd_score=stats.qd_score,
             coverage=stats.coverage,
             best_objective=stats.best_objective,
+            clipping={"elites": asdict(stats.clipped), "evaluated": asdict(stats.evaluated_clipped)},
         )
 
     def _cancel_requested(self, experiment_id: int) -> bool:

@@ -170,6 +170,7 @@ class Coordinator:
             "qd_score": row.qd_score,
             "coverage": row.coverage,
             "best_objective": row.best_objective,
+            "clipping": row.clipping,
             "evaluations_per_second": rate,
             "eta_seconds": remaining / rate if rate else None,
             "results_dir": str(self.export_dir(row.id).resolve()) if self.export_dir(row.id).is_dir() else None,

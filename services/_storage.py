@@ -111,6 +111,9 @@ class ExperimentRow(Base):
     qd_score: Mapped[float] = mapped_column(Float, default=0.0)
     coverage: Mapped[float] = mapped_column(Float, default=0.0)
     best_objective: Mapped[float | None] = mapped_column(Float, nullable=True)
+    #: Maps beyond an edge of the measure ranges, as of the last archive rewrite: {"elites": ..., "evaluated": ...},
+    #: each a ``services.ClippingSummary`` as a dict; None for experiments stored before they were counted.
+    clipping: Mapped[dict | None] = mapped_column("clipping_json", JSON, nullable=True)
     #: Fingerprints of the coordinator's environment, one per session that ran it (a resume may differ).
     coordinator_environments: Mapped[list] = mapped_column("coordinator_environments_json", JSON, default=list,
                                                            server_default="[]")  # fmt: skip

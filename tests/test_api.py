@@ -125,6 +125,9 @@ def test_a_pibt_experiment_end_to_end(client):
             (experiment_id,),
         ).fetchone()[0]
     assert maps[0] == 16 and runs == 2 * maps[1]
+    clipping = view["clipping"]  # the ranges hold every map here (tests/test_runner.py counts maps beyond them)
+    assert clipping["elites"] == {"maps": len(cells), "clipped": 0, "share": 0.0, "per_measure": {"obstacles": 0.0, "tile_kl": 0.0}}
+    assert clipping["evaluated"]["maps"] == maps[1] and clipping["evaluated"]["clipped"] == 0
 
     files = view_after = client.get(f"/experiments/{experiment_id}").json()
     assert view_after["results_dir"]

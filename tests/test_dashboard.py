@@ -172,6 +172,9 @@ def test_clicking_a_cell_shows_its_map(server, browser, screenshots):
     worker = next(e for e in client.get(f"/experiments/{experiment_id}/environments").json() if e["role"] == "worker")
     assert "1 worker set-up" in setup.text and f"pibt {worker['record']['programs']['pibt'][:10]}" in setup.text
     assert "error" not in setup.get_attribute("class")
+    stats = {stat.find_element(By.CLASS_NAME, "label").text.lower(): stat.find_element(By.CLASS_NAME, "value").text
+             for stat in browser.find_elements(By.CSS_SELECTOR, ".stats .stat")}  # fmt: skip
+    assert stats["in edge cells from beyond the ranges"] == f"0 of {len(cells)} elites; 0.0% of all maps"
     browser.save_screenshot(str(screenshots / "dashboard-experiment.png"))
 
 

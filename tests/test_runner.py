@@ -1,5 +1,6 @@
 """The experiment runner: reproducible asynchronous tells, system failures, cancel, resume, shared clusters."""
 
+import json
 import os
 import sqlite3
 import stat
@@ -68,15 +69,27 @@ def _run_cli(config_path, data_dir, cpus):
                           cwd=REPO, env=env, capture_output=True, text=True, timeout=600)  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
     (setup,) = [line for line in done.stdout.splitlines() if line.startswith("set-up ")]  # one worker set-up
-    return data_dir / "qdmapper.db", setup
+    (clipping,) = [line for line in done.stdout.splitlines() if line.startswith("beyond the measure ranges")]
+    return data_dir / "qdmapper.db", setup + "\n" + clipping
 
 
 def test_one_worker_and_two_workers_give_the_same_archive(tmp_path):
     solver_binary("pibt")
     config = tmp_path / "config.yaml"
-    config.write_text(yaml.safe_dump(tiny_config(name="reproducible", evaluations=40)))
+    # Ranges narrower than the maps' spread: some maps lie beyond an edge, stored in the edge cell and counted.
+    measures = [{"name": "obstacles", "low": 90.0, "high": 179.2, "bins": 6}, {"name": "tile_kl", "low": 0.0, "high": 3.0, "bins": 6}]
+    config.write_text(yaml.safe_dump(tiny_config(name="reproducible", evaluations=40, measures=measures)))
     (one, one_setup), (two, two_setup) = _run_cli(config, tmp_path / "one", cpus=1), _run_cli(config, tmp_path / "two", cpus=2)
-    assert one_setup == two_setup and " (40 maps on 1 node(s)): QD-MAPPER " in one_setup  # the same set-up printed
+    assert one_setup == two_setup and " (40 maps on 1 node(s)): QD-MAPPER " in one_setup  # the same set-up and clipping printed
+    with sqlite3.connect(one) as connection:
+        maps = np.array([json.loads(m) for (m,) in connection.execute("select measures_json from evaluations where success")])
+        elites = np.array([json.loads(m) for (m,) in connection.execute("select measures_json from archive_cells")])
+    low, high = np.array([[90.0, 0.0]]), np.array([[179.2, 3.0]])
+    beyond, elites_beyond = (maps < low) | (maps > high), (elites < low) | (elites > high)
+    assert 0 < beyond.any(axis=1).sum() < len(maps)
+    obstacles, tile_kl = 100 * beyond.mean(axis=0)
+    assert one_setup.endswith(f"\nbeyond the measure ranges, in edge cells: {elites_beyond.any(axis=1).sum()} of {len(elites)} elites, "
+                              f"{beyond.any(axis=1).sum()} of {len(maps)} maps (obstacles {obstacles:.1f}%, tile_kl {tile_kl:.1f}%)")
     assert len(_evaluations(one)) == 40
     assert _evaluations(one) == _evaluations(two)
     assert _archive(one) and _archive(one) == _archive(two)

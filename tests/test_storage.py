@@ -115,6 +115,7 @@ def test_yesterdays_database_is_upgraded_and_its_data_kept(tmp_path):
     assert row.status is JobStatus.DONE and row.config == {"name": "old"} and row.coverage == 0.25
     assert row.archive_version == 0  # added by 0005 to rows stored before it
     assert row.coordinator_environments == [] and store.environments_of(1) == []  # 0006: none recorded then
+    assert row.clipping is None  # 0008: not counted then
     with sqlite3.connect(path) as db:
         head = ScriptDirectory.from_config(config).get_current_head()
         assert db.execute("select version_num from alembic_version").fetchall() == [(head,)]

@@ -99,6 +99,9 @@ function progressStats(view) {
     stat("QD score", formatNumber(view.qd_score, 4)),
     stat("coverage", `${(100 * view.coverage).toFixed(1)}%`),
     stat("best objective", formatNumber(view.best_objective, 4)),
+    view.clipping ? stat("in edge cells from beyond the ranges",
+      `${view.clipping.elites.clipped} of ${view.clipping.elites.maps} elites; ` +
+      `${(100 * view.clipping.evaluated.share).toFixed(1)}% of all maps`) : null,
     view.error ? stat("error", el("span", { class: "error" }, view.error)) : null);
 }
 
