@@ -73,6 +73,8 @@ class JobStatus(str, Enum):
     CANCELLED = "cancelled"
 
 
+#: The statuses of a job not ended yet.
+_UNFINISHED = (JobStatus.QUEUED, JobStatus.RUNNING)
 
 
 def _status_column(enum_type: type[Enum] = JobStatus, **options):
@@ -278,7 +280,7 @@ class Store:
         """
         with self.writing() as session:
             row = session.get(ExperimentRow, experiment_id)
-            if row is not None and row.status in (JobStatus.QUEUED, JobStatus.RUNNING):
+            if row is not None and row.status in _UNFINISHED:
                 row.cancel_requested = True
                 if row.status is JobStatus.QUEUED:
                     row.status = JobStatus.CANCELLED
@@ -291,12 +293,10 @@ class Store:
         the delete are one transaction, so no job can claim it in between.
         """
         with self.writing() as session:
-            row = session.get(ExperimentRow, experiment_id)
+            row = _ended_job(session, ExperimentRow, experiment_id, "experiment")
             if row is None:
                 return None
-            if row.status in (JobStatus.QUEUED, JobStatus.RUNNING):
-                raise JobInUse(f"experiment {experiment_id} is {row.status.value}: cancel it first, then delete it")
-            unfinished = select(ValidationJobRow).where(ValidationJobRow.status.in_((JobStatus.QUEUED, JobStatus.RUNNING)))
+            unfinished = select(ValidationJobRow).where(ValidationJobRow.status.in_(_UNFINISHED))
             for job in session.scalars(unfinished):
                 if any(source.get("experiment_id") == experiment_id for source in job.request.get("maps", ())):
                     raise JobInUse(f"validation {job.id} ({job.status.value}) runs maps of experiment {experiment_id}: "
@@ -548,11 +548,9 @@ class Store:
         check and the delete are one transaction.
         """
         with self.writing() as session:
-            row = session.get(ValidationJobRow, job_id)
+            row = _ended_job(session, ValidationJobRow, job_id, "validation")
             if row is None:
                 return None
-            if row.status in (JobStatus.QUEUED, JobStatus.RUNNING):
-                raise JobInUse(f"validation {job_id} is {row.status.value}: cancel it first, then delete it")
             session.delete(row)
             session.flush()
             _drop_unused_environments(session, {entry["fingerprint"] for entry in row.environments})
@@ -561,14 +559,22 @@ class Store:
     def unfinished_experiments(self) -> list[ExperimentRow]:
         """The experiments queued or running, oldest first."""
         with self.session() as session:
-            query = select(ExperimentRow).where(ExperimentRow.status.in_((JobStatus.QUEUED, JobStatus.RUNNING)))
+            query = select(ExperimentRow).where(ExperimentRow.status.in_(_UNFINISHED))
             return list(session.scalars(query.order_by(ExperimentRow.id)))
 
     def unfinished_validations(self) -> list[int]:
         """Validation jobs that are queued or were running when a coordinator stopped."""
         with self.session() as session:
-            query = select(ValidationJobRow.id).where(ValidationJobRow.status.in_((JobStatus.QUEUED, JobStatus.RUNNING)))
+            query = select(ValidationJobRow.id).where(ValidationJobRow.status.in_(_UNFINISHED))
             return list(session.scalars(query))
+
+
+def _ended_job(session: Session, model: type[ExperimentRow | ValidationJobRow], job_id: int, kind: str):
+    """A job's row for deleting it: None when absent; :class:`JobInUse` while it is queued or running."""
+    row = session.get(model, job_id)
+    if row is not None and row.status in _UNFINISHED:
+        raise JobInUse(f"{kind} {job_id} is {row.status.value}: cancel it first, then delete it")
+    return row
 
 
 def _drop_unused_environments(session: Session, fingerprints: set[str | None]) -> None:
