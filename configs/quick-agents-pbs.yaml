@@ -20,7 +20,7 @@ objective:
   realization: single
   metric: runtime
 measures:
-  - {name: obstacles, low: 307.2, high: 716.8, bins: 20}
+  - {name: obstacles, low: 307, high: 717, bins: 20}
   - {name: agents, low: 10, high: 100, bins: 18}
 repair:
   time_limit: 1

@@ -21,7 +21,7 @@ objective:
   realization: difference
   metric: rsr
 measures:
-  - {name: obstacles, low: 307.2, high: 716.8, bins: 20}
+  - {name: obstacles, low: 307, high: 717, bins: 20}
   - {name: tile_kl, low: 0.0, high: 1.0, bins: 20, reference: all-mapf}
 repair:
   time_limit: 1
