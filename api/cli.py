@@ -283,7 +283,8 @@ def _report(view: dict, url: str | None, environments: list[dict]) -> int:
         print(_clipping_line(view["clipping"]), flush=True)
     if view.get("results_dir"):
         folder = view["results_dir"]
-        print(f"results: {folder} (heatmap.png, archive.csv, environments.json, elites/ with .map, .scen and .png)", flush=True)
+        print(f"results: {folder} (heatmap.png, archive.csv, config.yaml, summary.json, environments.json, elites/ with "
+              ".map, .scen and .png)", flush=True)  # fmt: skip
     if url:
         print(f"archive: {url}/experiments/{view['id']}/archive", flush=True)
         print(f"heatmap: {url}/experiments/{view['id']}/heatmap.png", flush=True)

@@ -228,20 +228,21 @@ class ExperimentRunner:
         self,
         experiment_id: int,
         should_stop: Callable[[], bool] = lambda: False,
-        finalize: Callable[[int], None] | None = None,
+        finalize: Callable[[int, JobStatus], None] | None = None,
         report_load: Callable[[int], None] = lambda in_flight: None,
     ) -> JobStatus:
         """Run (or resume) an experiment until done, cancelled, failed or asked to stop.
 
         On ``should_stop`` the experiment goes back to the queue, to be resumed later.
-        ``finalize`` (e.g. exporting result files) runs before a done or cancelled
-        experiment is marked so, so whoever sees the final status also sees its files.
+        ``finalize(experiment_id, status)`` (e.g. exporting result files) runs before a
+        done or cancelled experiment is marked so, so whoever sees the final status also
+        sees its files.
         ``report_load`` is told how many maps are under way whenever that changes.
         """
         try:
             status = self._run(experiment_id, should_stop, report_load)
             if finalize is not None and status in (JobStatus.DONE, JobStatus.CANCELLED):
-                finalize(experiment_id)
+                finalize(experiment_id, status)
         except Exception as error:  # noqa: BLE001 - any failure is recorded, the service lives on
             _LOG.exception("experiment %d failed", experiment_id)
             self.store.update_experiment(

@@ -8,7 +8,7 @@ from collections.abc import Callable
 import ray
 
 from services._experiment_runner import ExperimentRunner
-from services._storage import Store
+from services._storage import JobStatus, Store
 
 _LOG = logging.getLogger("qdmapper.queue")
 _POLL_SECONDS = 0.5
@@ -83,14 +83,14 @@ class ExperimentQueue:
     runner : ExperimentRunner
         Runs one experiment.
     on_finished : callable, optional
-        Called with the id of an experiment that ended done or cancelled.
+        Called with the id and the status of an experiment that ended done or cancelled, before it is marked so.
     max_running : int
         Experiments that may run at once.
     load : ClusterLoad, optional
         The bookkeeping of maps under way (its idle time can be set for tests).
     """
 
-    def __init__(self, store: Store, runner: ExperimentRunner, on_finished: Callable[[int], None] | None = None,
+    def __init__(self, store: Store, runner: ExperimentRunner, on_finished: Callable[[int, JobStatus], None] | None = None,
                  max_running: int = 4, load: ClusterLoad | None = None) -> None:
         self.store = store
         self.runner = runner

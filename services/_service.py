@@ -7,6 +7,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from mapf import format_scen, parse_map, parse_scen
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmRegistry, load_solvers_file
@@ -385,12 +386,24 @@ class Coordinator:
         self.experiment(experiment_id)
         return self.store.environments_of(experiment_id)
 
-    def export(self, experiment_id: int, hardest: int = 5) -> Path:
-        """Write heatmap.png, archive.csv, environments.json and the hardest elites' .map/.scen/.png files."""
+    def export(self, experiment_id: int, status: JobStatus | None = None, hardest: int = 5) -> Path:
+        """Write heatmap.png, archive.csv, environments.json, config.yaml, summary.json and the hardest elites' files.
+
+        ``config.yaml`` is the config with every default filled in (``qdmapper run`` takes
+        it as it is); ``summary.json`` the experiment's final figures as its HTTP view
+        gives them (status, maps, QD score, coverage, best objective, clipping), with
+        ``status`` as the status (the runner exports before it marks an experiment ended).
+        The elites are ``.map``, one ``.scen`` per instance and a ``.png`` render each.
+        """
         row = self.experiment(experiment_id)
         config = self.config(row)
         folder = self.export_dir(experiment_id)
         (folder / "elites").mkdir(parents=True, exist_ok=True)
+        (folder / "config.yaml").write_text(yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False))
+        summary = {key: value for key, value in self.progress(row).items()
+                   if key not in ("evaluations_per_second", "eta_seconds", "results_dir")}  # fmt: skip
+        summary["status"] = status or row.status
+        (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         (folder / "heatmap.png").write_bytes(self.heatmap_png(experiment_id))
         (folder / "environments.json").write_text(json.dumps(self.environments(experiment_id), indent=2) + "\n")
         pairs = sorted(self.archive(experiment_id), key=lambda pair: -pair[0].objective)

@@ -136,6 +136,13 @@ def test_a_pibt_experiment_end_to_end(client):
     folder = Path(files["results_dir"])
     assert (folder / "heatmap.png").read_bytes().startswith(PNG)
     assert len((folder / "archive.csv").read_text().splitlines()) == len(cells) + 1
+    # The folder says what made it and what came of it: the stored config, runnable again, and the final figures.
+    from services import ExperimentConfig, load_config
+
+    assert load_config(folder / "config.yaml") == ExperimentConfig.model_validate(config)
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary == {key: view_after[key] for key in summary} and summary["status"] == "done"
+    assert {"qd_score", "coverage", "best_objective", "clipping", "evaluations_done"} <= set(summary)
     assert list((folder / "elites").glob("*.map"))
 
 
