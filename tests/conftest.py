@@ -1,6 +1,8 @@
 """Shared test fixtures: paths, benchmark files, real solver binaries, stored row counts, one local Ray."""
 
 import sqlite3
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -19,6 +21,11 @@ def shared_data() -> Path:
     if not data.is_dir():
         pytest.skip(f"reference data {data} is absent (it ships beside the project only for CI and developers)")
     return data
+
+
+def run_python(code: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    """Run ``python -c code`` in a fresh interpreter at the repository's root; its output as text."""
+    return subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=timeout)
 
 
 def solver_binary(name: str) -> Path:

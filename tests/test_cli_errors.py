@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from api.cli import _progress_line, main
-from conftest import REPO
+from conftest import REPO, run_python
 from services import JobStatus
 from tiny_config import tiny_config
 
@@ -204,7 +204,7 @@ def test_logging_keeps_our_progress_and_quiets_alembic_and_matplotlib():
              "logging.getLogger('qdmapper.runner').info('our progress'); "
              "logging.getLogger('alembic.runtime.migration').info('migration noise'); "
              "logging.getLogger('matplotlib.font_manager').info('font noise')")  # fmt: skip
-    done = subprocess.run([sys.executable, "-c", probe], cwd=REPO, capture_output=True, text=True, timeout=120)
+    done = run_python(probe)
     assert done.returncode == 0, done.stderr
     assert "our progress" in done.stderr and "migration noise" not in done.stderr and "font noise" not in done.stderr
 

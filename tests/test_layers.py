@@ -1,13 +1,11 @@
 """The import picture: api -> services -> workers -> mapf, one way, and a worker never loads the coordinator's stack."""
 
 import ast
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from conftest import REPO
+from conftest import REPO, run_python
 
 # Each package and the project packages it may import (besides itself).
 ALLOWED = {
@@ -51,7 +49,7 @@ def test_every_module_opens_with_a_line_saying_what_it_is():
 def test_a_worker_loads_neither_the_database_nor_the_api():
     probe = ("import sys, workers, workers.adapters, workers.repair, workers.instances, workers.measures; "
              "print(sorted(m for m in ('sqlalchemy', 'alembic', 'fastapi', 'ribs', 'services', 'api') if m in sys.modules))")  # fmt: skip
-    done = subprocess.run([sys.executable, "-c", probe], cwd=REPO, capture_output=True, text=True, timeout=120)
+    done = run_python(probe)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[]", done.stdout
 
@@ -63,7 +61,7 @@ def test_the_command_lines_http_commands_start_without_the_service():
              "[build_parser().parse_args(argv) for argv in (['status'], ['status', '7'], ['cancel', '7'])]; "
              "assert main(['submit', 'configs/quick.yaml', '--url', 'http://127.0.0.1:9', '--wait-for-server', '0']) == 2; "
              "print(sorted(m for m in ('services', 'torch', 'ribs', 'sqlalchemy', 'fastapi') if m in sys.modules))")  # fmt: skip
-    done = subprocess.run([sys.executable, "-c", probe], cwd=REPO, capture_output=True, text=True, timeout=120)
+    done = run_python(probe)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[]", done.stdout
 

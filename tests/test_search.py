@@ -1,13 +1,11 @@
 """Tests of services._search: CMA-MAE and CMA-ME ask/tell, checkpoints, edge cells, clipping, kernel cache."""
 
-import subprocess
-import sys
 import textwrap
 
 import numpy as np
 import pytest
 
-from conftest import REPO
+from conftest import run_python
 from services import ExperimentConfig, MapSearch, archive_cells, clipping_summary
 
 DIM = 12
@@ -148,7 +146,7 @@ def test_a_new_process_loads_the_evolution_strategies_kernels_from_numbas_cache(
         print(len(stats), uncached, hits, misses)
     """)
     for _ in range(2):
-        done = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=300)
+        done = run_python(script, timeout=300)
         assert done.returncode == 0, done.stderr[-2000:]
     kernels, uncached, hits, misses = map(int, done.stdout.split()[-4:])
     assert kernels >= 6  # CMA-ES, sep-CMA-ES and LM-MA-ES each have some
