@@ -281,6 +281,8 @@ def _report(view: dict, url: str | None, environments: list[dict]) -> int:
         print(line, flush=True)
     if view.get("clipping"):
         print(_clipping_line(view["clipping"]), flush=True)
+    if view.get("repairs") and view["repairs"]["elites"] and view["repairs"]["evaluated"]:
+        print(_repairs_line(view["repairs"]), flush=True)
     if view.get("results_dir"):
         folder = view["results_dir"]
         print(f"results: {folder} (heatmap.png, archive.csv, config.yaml, summary.json, environments.json, elites/ with "
@@ -297,6 +299,17 @@ def _clipping_line(clipping: dict) -> str:
     measures = ", ".join(f"{name} {100 * share:.1f}%" for name, share in evaluated["per_measure"].items())
     return (f"beyond the measure ranges, in edge cells: {elites['clipped']} of {elites['maps']} elites, "
             f"{evaluated['clipped']} of {evaluated['maps']} maps ({measures})")  # fmt: skip
+
+
+def _repairs_line(repairs: dict) -> str:
+    """How close the elites' and all maps' repairs came to the fewest changes (unproved: the best found in the budget)."""
+    elites, evaluated = repairs["elites"], repairs["evaluated"]
+    line = (f"repairs proved to change the fewest cells: {elites['proved']} of {elites['maps']} elites, "
+            f"{evaluated['proved']} of {evaluated['maps']} maps ({evaluated['within_5_percent']} within 5 % of their "
+            f"lower bound, at most {evaluated['max_gap']} cells above it)")  # fmt: skip
+    if evaluated["wall_capped"]:
+        line += f"; {evaluated['wall_capped']} stopped by the wall-clock safety cap"
+    return line
 
 
 def cmd_run(args) -> int:

@@ -56,6 +56,28 @@ class ClippingOut(BaseModel):
     evaluated: ClippedMapsOut = Field(description="every map evaluated successfully so far")
 
 
+class RepairTallyOut(BaseModel):
+    """How close a set of repairs came to the fewest cell changes (each repair's own record is in its cell's view)."""
+
+    maps: int = Field(description="maps repaired")
+    proved: int = Field(description="repairs proved to change the fewest cells")
+    within_5_percent: int = Field(description="repairs at most 5 % above their proven lower bound on the fewest changes")
+    proved_share: float = Field(description="proved / maps")
+    mean_gap: float = Field(description="mean of the cells changed above the proven lower bound")
+    max_gap: int = Field(description="the most cells changed above the proven lower bound")
+    mean_hamming: float = Field(description="mean cells changed")
+    wall_capped: int = Field(description="repairs the wall-clock safety cap stopped (a rerun may give another map)")
+
+
+class RepairsOut(BaseModel):
+    """How close an experiment's repairs came to the fewest changes: a repair not proved within its budget is the best
+    found."""
+
+    elites: RepairTallyOut | None = Field(default=None, description="the archive's elites, as of its last rewrite "
+                                                                    "(null before the first)")
+    evaluated: RepairTallyOut | None = Field(default=None, description="every map repaired so far")
+
+
 class ExperimentOut(BaseModel):
     """Status and progress of one experiment."""
 
@@ -73,6 +95,9 @@ class ExperimentOut(BaseModel):
     best_objective: float | None
     clipping: ClippingOut | None = Field(description="maps beyond the measure ranges, in edge cells (null before the "
                                                      "first archive, and for experiments stored before it was counted)")
+    repairs: RepairsOut | None = Field(default=None, description="how close the repairs came to the fewest changes (null "
+                                                                 "before the first map, and for experiments stored before "
+                                                                 "it was counted)")
     evaluations_per_second: float | None
     eta_seconds: float | None
     results_dir: str | None

@@ -172,6 +172,7 @@ class Coordinator:
             "coverage": row.coverage,
             "best_objective": row.best_objective,
             "clipping": row.clipping,
+            "repairs": {part: _repairs_view(tally) for part, tally in row.repair_quality.items()} if row.repair_quality else None,
             "evaluations_per_second": rate,
             "eta_seconds": remaining / rate if rate else None,
             "results_dir": str(self.export_dir(row.id).resolve()) if self.export_dir(row.id).is_dir() else None,
@@ -412,14 +413,15 @@ class Coordinator:
             names = [a.name for a in config.algorithms]
             writer.writerow(
                 ["cell", *[m.name for m in config.measures], "objective", "shown_value", *[f"{n}_metric" for n in names],
-                 *[f"{n}_success_rate" for n in names], "evaluation_id"]
+                 *[f"{n}_success_rate" for n in names], "repair_changed_cells", "repair_lower_bound", "evaluation_id"]
             )  # fmt: skip
             for cell, evaluation in pairs:
                 shown = self.display_value(config, evaluation).value
                 per = evaluation.per_algorithm
                 writer.writerow(
                     [cell.cell_index, *cell.measures, cell.objective, shown,
-                     *[per[n]["metric"] for n in names], *[per[n]["success_rate"] for n in names], evaluation.id]
+                     *[per[n]["metric"] for n in names], *[per[n]["success_rate"] for n in names],
+                     evaluation.repair.get("hamming"), evaluation.repair.get("lower_bound"), evaluation.id]
                 )  # fmt: skip
         for rank, (cell, evaluation) in enumerate(pairs[:hardest]):
             stem = folder / "elites" / f"{rank + 1}-cell-{cell.cell_index}"
@@ -446,3 +448,17 @@ def _check_room(kind: str, unfinished: int, most: int) -> None:
     if unfinished >= most:
         raise QueueFull(f"{most} {kind} are queued or running, the most this server keeps: submit again when one has ended, or cancel one")
 
+
+def _repairs_view(tally: dict) -> dict:
+    """A repair tally as the experiment view gives it: the counts, with shares and means instead of sums."""
+    maps = tally["maps"]
+    return {
+        "maps": maps,
+        "proved": tally["proved"],
+        "within_5_percent": tally["within_5_percent"],
+        "proved_share": tally["proved"] / maps if maps else 0.0,
+        "mean_gap": tally["gap_total"] / maps if maps else 0.0,
+        "max_gap": tally["max_gap"],
+        "mean_hamming": tally["hamming_total"] / maps if maps else 0.0,
+        "wall_capped": tally["wall_capped"],
+    }

@@ -26,6 +26,7 @@ from sqlalchemy import (
     String,
     Text,
     UniqueConstraint,
+    case,
     create_engine,
     delete,
     event,
@@ -116,6 +117,10 @@ class ExperimentRow(Base):
     #: Maps beyond an edge of the measure ranges, as of the last archive rewrite: {"elites": ..., "evaluated": ...},
     #: each a ``services.ClippingSummary`` as a dict; None for experiments stored before they were counted.
     clipping: Mapped[dict | None] = mapped_column("clipping_json", JSON, nullable=True)
+    #: How close the repairs came to the fewest changes: {"elites": ..., "evaluated": ...}, each a tally of
+    #: ``_REPAIR_TALLY_KEYS``, the elites' as of the last archive rewrite, every map's as it is stored; None for
+    #: experiments stored before it was counted.
+    repair_quality: Mapped[dict | None] = mapped_column("repair_quality_json", JSON, nullable=True)
     #: Fingerprints of the coordinator's environment, one per session that ran it (a resume may differ).
     coordinator_environments: Mapped[list] = mapped_column("coordinator_environments_json", JSON, default=list,
                                                            server_default="[]")  # fmt: skip
@@ -393,11 +398,15 @@ class Store:
             for run in runs:
                 run.evaluation_id = evaluation.id
             session.add_all(runs)
-            session.execute(
-                update(ExperimentRow)
-                .where(ExperimentRow.id == evaluation.experiment_id)
-                .values(evaluations_done=ExperimentRow.evaluations_done + 1)
-            )
+            values = {"evaluations_done": ExperimentRow.evaluations_done + 1}
+            if evaluation.repair:
+                # Tallied map by map, not recounted at each archive rewrite (that read grows with the maps); counted
+                # once in full where no tally is kept yet (an experiment stored before they were).
+                quality = session.get(ExperimentRow, evaluation.experiment_id).repair_quality or {}
+                tally = _tallied(quality["evaluated"], evaluation.repair) if "evaluated" in quality \
+                    else _repair_tally(session, evaluation.experiment_id, elites=False)
+                values["repair_quality"] = {**quality, "evaluated": tally}
+            session.execute(update(ExperimentRow).where(ExperimentRow.id == evaluation.experiment_id).values(**values))
             return evaluation.id
 
     def evaluations_of_iteration(self, experiment_id: int, iteration: int) -> dict[int, EvaluationRow]:
@@ -452,11 +461,15 @@ class Store:
             return list(session.scalars(select(RunRow).where(RunRow.evaluation_id == evaluation_id).order_by(RunRow.id)))
 
     def replace_archive(self, experiment_id: int, cells: list[ArchiveCellRow], **experiment_values) -> None:
-        """Replace an experiment's archive cells and progress fields in one transaction."""
+        """Replace an experiment's archive cells and progress fields in one transaction, and tally its elites'
+        repairs (``repair_quality["elites"]``)."""
         with self.writing() as session:
             session.query(ArchiveCellRow).filter(ArchiveCellRow.experiment_id == experiment_id).delete()
             session.add_all(cells)
-            values = {**experiment_values, "archive_version": ExperimentRow.archive_version + 1}
+            session.flush()
+            experiment = session.get(ExperimentRow, experiment_id)
+            quality = {**(experiment.repair_quality or {}), "elites": _repair_tally(session, experiment_id, elites=True)}
+            values = {**experiment_values, "repair_quality": quality, "archive_version": ExperimentRow.archive_version + 1}
             session.execute(update(ExperimentRow).where(ExperimentRow.id == experiment_id).values(**values))
 
     def archive_version(self, experiment_id: int) -> int | None:
@@ -567,6 +580,47 @@ class Store:
         with self.session() as session:
             query = select(ValidationJobRow.id).where(ValidationJobRow.status.in_(_UNFINISHED))
             return list(session.scalars(query))
+
+
+#: The counts a repair tally keeps (stored as the experiments' ``repair_quality``): maps repaired, repairs proved to
+#: change the fewest cells, repairs at most 5 % above their proven lower bound, the sum and the largest of the cells
+#: above that bound, the sum of the cells changed, and repairs the wall-clock safety cap stopped (a rerun may differ).
+_REPAIR_TALLY_KEYS = ("maps", "proved", "within_5_percent", "gap_total", "max_gap", "hamming_total", "wall_capped")
+
+
+def _tallied(tally: dict, repair: dict) -> dict:
+    """``tally`` with one more repair record (as ``workers.evaluate_map`` stores it) counted."""
+    counts = dict(tally)
+    hamming, bound = int(repair["hamming"]), int(repair["lower_bound"])
+    counts["maps"] += 1
+    counts["proved"] += int(bool(repair["optimal"]))
+    counts["within_5_percent"] += int(hamming - bound <= 0.05 * bound)
+    counts["gap_total"] += hamming - bound
+    counts["max_gap"] = max(counts["max_gap"], hamming - bound)
+    counts["hamming_total"] += hamming
+    counts["wall_capped"] += int(bool(repair.get("wall_capped")))
+    return counts
+
+
+def _repair_tally(session: Session, experiment_id: int, elites: bool) -> dict:
+    """The repair tally (``_REPAIR_TALLY_KEYS``) of an experiment's stored maps (``elites``: of its archive's elites), in
+    one query; records without a repair (a failed one) are left out."""
+    record = EvaluationRow.repair
+    hamming, bound = record["hamming"].as_integer(), record["lower_bound"].as_integer()
+    query = select(
+        func.count(),
+        func.sum(case((record["optimal"].as_boolean(), 1), else_=0)),
+        func.sum(case((hamming - bound <= 0.05 * bound, 1), else_=0)),
+        func.sum(hamming - bound),
+        func.max(hamming - bound),
+        func.sum(hamming),
+        func.sum(case((record["wall_capped"].as_boolean(), 1), else_=0)),
+    ).where(EvaluationRow.experiment_id == experiment_id, hamming.is_not(None))
+    if elites:
+        query = query.join(ArchiveCellRow, ArchiveCellRow.evaluation_id == EvaluationRow.id).where(
+            ArchiveCellRow.experiment_id == experiment_id
+        )
+    return {key: value or 0 for key, value in zip(_REPAIR_TALLY_KEYS, session.execute(query).one())}
 
 
 def _ended_job(session: Session, model: type[ExperimentRow | ValidationJobRow], job_id: int, kind: str):

@@ -1,10 +1,12 @@
 """The HTTP API end to end: real app, real Ray (local), real SQLite file, real PIBT."""
 
+import csv
 import json
 import sqlite3
 import subprocess
 import time
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
@@ -128,6 +130,21 @@ def test_a_pibt_experiment_end_to_end(client):
     clipping = view["clipping"]  # the ranges hold every map here (tests/test_runner.py counts maps beyond them)
     assert clipping["elites"] == {"maps": len(cells), "clipped": 0, "share": 0.0, "per_measure": {"obstacles": 0.0, "tile_kl": 0.0}}
     assert clipping["evaluated"]["maps"] == maps[1] and clipping["evaluated"]["clipped"] == 0
+    # How close the repairs came to the fewest changes, as the stored records say.
+    with sqlite3.connect(database) as connection:
+        records = [json.loads(r) for (r,) in connection.execute("select repair_json from evaluations where experiment_id=?",
+                                                                 (experiment_id,))]  # fmt: skip
+        elite_records = [json.loads(r) for (r,) in connection.execute(
+            "select e.repair_json from archive_cells c join evaluations e on e.id = c.evaluation_id where c.experiment_id=?",
+            (experiment_id,))]  # fmt: skip
+    for part, stored in (("evaluated", records), ("elites", elite_records)):
+        gaps = [r["hamming"] - r["lower_bound"] for r in stored]
+        assert view["repairs"][part] == {
+            "maps": len(stored), "proved": sum(r["optimal"] for r in stored),
+            "within_5_percent": sum(r["hamming"] - r["lower_bound"] <= 0.05 * r["lower_bound"] for r in stored),
+            "proved_share": sum(r["optimal"] for r in stored) / len(stored), "mean_gap": pytest.approx(np.mean(gaps)),
+            "max_gap": max(gaps), "mean_hamming": pytest.approx(np.mean([r["hamming"] for r in stored])),
+            "wall_capped": sum(r["wall_capped"] for r in stored)}  # fmt: skip
 
     files = view_after = client.get(f"/experiments/{experiment_id}").json()
     assert view_after["results_dir"]
@@ -135,7 +152,11 @@ def test_a_pibt_experiment_end_to_end(client):
 
     folder = Path(files["results_dir"])
     assert (folder / "heatmap.png").read_bytes().startswith(PNG)
-    assert len((folder / "archive.csv").read_text().splitlines()) == len(cells) + 1
+    rows = list(csv.DictReader((folder / "archive.csv").read_text().splitlines()))
+    assert len(rows) == len(cells)
+    for row in rows:  # each elite's repair, as its stored record gives it
+        repair = client.get(f"/experiments/{experiment_id}/archive/{row['cell']}").json()["repair"]
+        assert (int(row["repair_changed_cells"]), int(row["repair_lower_bound"])) == (repair["hamming"], repair["lower_bound"])
     # The folder says what made it and what came of it: the stored config, runnable again, and the final figures.
     from services import ExperimentConfig, load_config
 

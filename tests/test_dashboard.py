@@ -175,6 +175,10 @@ def test_clicking_a_cell_shows_its_map(server, browser, screenshots):
     stats = {stat.find_element(By.CLASS_NAME, "label").text.lower(): stat.find_element(By.CLASS_NAME, "value").text
              for stat in browser.find_elements(By.CSS_SELECTOR, ".stats .stat")}  # fmt: skip
     assert stats["in edge cells from beyond the ranges"] == f"0 of {len(cells)} elites; 0.0% of all maps"
+    repairs = client.get(f"/experiments/{experiment_id}").json()["repairs"]
+    assert stats["repairs proved fewest changes"] == (
+        f"{repairs['elites']['proved']} of {len(cells)} elites; {100 * repairs['evaluated']['proved_share']:.1f}% of all "
+        f"maps, at most {repairs['evaluated']['max_gap']} cells above the bound")  # fmt: skip
     browser.save_screenshot(str(screenshots / "dashboard-experiment.png"))
 
 

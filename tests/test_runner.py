@@ -70,7 +70,8 @@ def _run_cli(config_path, data_dir, cpus):
     assert done.returncode == 0, done.stderr[-2000:]
     (setup,) = [line for line in done.stdout.splitlines() if line.startswith("set-up ")]  # one worker set-up
     (clipping,) = [line for line in done.stdout.splitlines() if line.startswith("beyond the measure ranges")]
-    return data_dir / "qdmapper.db", setup + "\n" + clipping
+    (repairs,) = [line for line in done.stdout.splitlines() if line.startswith("repairs proved")]
+    return data_dir / "qdmapper.db", setup + "\n" + clipping + "\n" + repairs
 
 
 def test_one_worker_and_two_workers_give_the_same_archive(tmp_path):
@@ -80,10 +81,21 @@ def test_one_worker_and_two_workers_give_the_same_archive(tmp_path):
     measures = [{"name": "obstacles", "low": 90.0, "high": 179.2, "bins": 6}, {"name": "tile_kl", "low": 0.0, "high": 3.0, "bins": 6}]
     config.write_text(yaml.safe_dump(tiny_config(name="reproducible", evaluations=40, measures=measures)))
     (one, one_setup), (two, two_setup) = _run_cli(config, tmp_path / "one", cpus=1), _run_cli(config, tmp_path / "two", cpus=2)
-    assert one_setup == two_setup and " (40 maps on 1 node(s)): QD-MAPPER " in one_setup  # the same set-up and clipping printed
+    assert one_setup == two_setup and " (40 maps on 1 node(s)): QD-MAPPER " in one_setup  # the same set-up, clipping, repairs
+    one_setup, repairs = one_setup.rsplit("\n", 1)
     with sqlite3.connect(one) as connection:
         maps = np.array([json.loads(m) for (m,) in connection.execute("select measures_json from evaluations where success")])
         elites = np.array([json.loads(m) for (m,) in connection.execute("select measures_json from archive_cells")])
+        records = [json.loads(r) for (r,) in connection.execute("select repair_json from evaluations")]
+        elite_records = [json.loads(r) for (r,) in connection.execute(
+            "select e.repair_json from archive_cells c join evaluations e on e.id = c.evaluation_id")]  # fmt: skip
+    # The repairs line counts what the stored repair records say.
+    gaps = [r["hamming"] - r["lower_bound"] for r in records]
+    assert len(records) == 40 and all(gap == r["gap"] >= 0 for gap, r in zip(gaps, records))
+    within = sum(r["hamming"] - r["lower_bound"] <= 0.05 * r["lower_bound"] for r in records)
+    assert repairs == (f"repairs proved to change the fewest cells: {sum(r['optimal'] for r in elite_records)} of "
+                       f"{len(elite_records)} elites, {sum(r['optimal'] for r in records)} of 40 maps ({within} within 5 % "
+                       f"of their lower bound, at most {max(gaps)} cells above it)")  # fmt: skip
     low, high = np.array([[90.0, 0.0]]), np.array([[179.2, 3.0]])
     beyond, elites_beyond = (maps < low) | (maps > high), (elites < low) | (elites > high)
     assert 0 < beyond.any(axis=1).sum() < len(maps)

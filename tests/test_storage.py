@@ -18,10 +18,16 @@ def _store(tmp_path: Path) -> Store:
     return Store(f"sqlite:///{tmp_path / 'q.db'}")
 
 
-def _evaluation(experiment_id: int, index: int) -> EvaluationRow:
+def _repair(hamming: int, lower_bound: int, wall_capped: bool = False) -> dict:
+    return {"method": "greedy", "hamming": hamming, "lower_bound": lower_bound, "optimal": hamming == lower_bound,
+            "gap": hamming - lower_bound, "seconds": 0.01, "wall_capped": wall_capped}  # fmt: skip
+
+
+def _evaluation(experiment_id: int, index: int, repair: dict | None = None) -> EvaluationRow:
     return EvaluationRow(
         experiment_id=experiment_id, iteration=0, batch_index=index, params=b"\0" * 4, success=True, raw_map="m",
-        repaired_map="m", repair={"hamming": index}, instance_seed=7, scens=["version 1\n"], objective=float(index),
+        repaired_map="m", repair=_repair(index, index) if repair is None else repair, instance_seed=7,
+        scens=["version 1\n"], objective=float(index),
         measures=[1.0, 2.0 * index], per_algorithm={"pibt": {"metric": 0.5}}, details={"hardness": 1.0}, agents=3,
         timings={"repair": 0.01}, node="node-a",
     )  # fmt: skip
@@ -51,9 +57,35 @@ def test_rows_come_back_decoded_with_enum_statuses(tmp_path):
     assert experiment.config == {"name": "x", "seed": 1} and experiment.status is JobStatus.QUEUED
     assert store.claim_next_queued().status is JobStatus.RUNNING
     (cell, evaluation), *_ = store.archive(experiment_id)
-    assert cell.grid_index == [1, 0] and evaluation.repair == {"hamming": 0} and evaluation.node == "node-a"
+    assert cell.grid_index == [1, 0] and evaluation.repair == _repair(0, 0) and evaluation.node == "node-a"
     assert store.runs(evaluation.id)[0].counters == {"steps": 4}
     assert [row.batch_index for row in store.evaluations(experiment_id)] == [0, 1, 2]
+
+
+def test_repairs_are_tallied_for_every_map_and_for_the_elites(tmp_path):
+    store = _store(tmp_path)
+    experiment_id = store.add_experiment("x", {"name": "x"}, 10)
+    repairs = [_repair(5, 5), _repair(41, 40), _repair(30, 20, wall_capped=True), {}]  # the last: a failed repair
+    ids = [store.add_evaluation(_evaluation(experiment_id, index, repair), []) for index, repair in enumerate(repairs)]
+    every = {"maps": 3, "proved": 1, "within_5_percent": 2, "gap_total": 11, "max_gap": 10, "hamming_total": 76,
+             "wall_capped": 1}  # fmt: skip
+    assert store.experiment(experiment_id).repair_quality == {"evaluated": every}  # no archive yet
+    archive = [ArchiveCellRow(experiment_id=experiment_id, cell_index=cell, grid_index=[0, cell], measures=[1.0, 2.0],
+                              objective=1.0, evaluation_id=ids[index]) for cell, index in ((3, 1), (4, 2), (5, 3))]  # fmt: skip
+    store.replace_archive(experiment_id, archive, iterations_done=1)
+    elites = {"maps": 2, "proved": 0, "within_5_percent": 1, "gap_total": 11, "max_gap": 10, "hamming_total": 71,
+              "wall_capped": 1}  # fmt: skip
+    assert store.experiment(experiment_id).repair_quality == {"evaluated": every, "elites": elites}
+    store.add_evaluation(_evaluation(experiment_id, 9, _repair(8, 8)), [])  # counted at once; the elites at the next rewrite
+    quality = store.experiment(experiment_id).repair_quality
+    assert quality["elites"] == elites and quality["evaluated"] == {**every, "maps": 4, "proved": 2, "within_5_percent": 3,
+                                                                    "hamming_total": 84}  # fmt: skip
+    # An experiment stored before tallies were kept has its maps counted in full with the next one.
+    with sqlite3.connect(tmp_path / "q.db") as db:
+        db.execute("update experiments set repair_quality_json = NULL")
+    store.add_evaluation(_evaluation(experiment_id, 10, _repair(3, 2)), [])
+    assert store.experiment(experiment_id).repair_quality == {"evaluated": {
+        **every, "maps": 5, "proved": 2, "within_5_percent": 3, "gap_total": 12, "hamming_total": 87}}  # fmt: skip
 
 
 def test_no_solution_runs_are_counted_per_elite_and_algorithm(tmp_path):
@@ -116,6 +148,7 @@ def test_yesterdays_database_is_upgraded_and_its_data_kept(tmp_path):
     assert row.archive_version == 0  # added by 0005 to rows stored before it
     assert row.coordinator_environments == [] and store.environments_of(1) == []  # 0006: none recorded then
     assert row.clipping is None  # 0008: not counted then
+    assert row.repair_quality is None  # 0009: not counted then
     with sqlite3.connect(path) as db:
         head = ScriptDirectory.from_config(config).get_current_head()
         assert db.execute("select version_num from alembic_version").fetchall() == [(head,)]

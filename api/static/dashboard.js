@@ -102,6 +102,10 @@ function progressStats(view) {
     view.clipping ? stat("in edge cells from beyond the ranges",
       `${view.clipping.elites.clipped} of ${view.clipping.elites.maps} elites; ` +
       `${(100 * view.clipping.evaluated.share).toFixed(1)}% of all maps`) : null,
+    view.repairs && view.repairs.elites && view.repairs.evaluated ? stat("repairs proved fewest changes",
+      `${view.repairs.elites.proved} of ${view.repairs.elites.maps} elites; ` +
+      `${(100 * view.repairs.evaluated.proved_share).toFixed(1)}% of all maps, at most ` +
+      `${view.repairs.evaluated.max_gap} cells above the bound`) : null,
     view.error ? stat("error", el("span", { class: "error" }, view.error)) : null);
 }
 
