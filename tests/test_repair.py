@@ -15,6 +15,7 @@ from workers.repair import RepairError, RepairResult, repair_map
 from workers.repair._branch import branch_and_cut
 from workers.repair._dual import ascend, dual_bound
 from workers.repair._greedy import greedy_choice, grow_from
+from workers.repair._local import _articulation_points, improve_choice
 from workers.repair._lp import _SPARSE_CAPACITY, CutLp, _separate, rounded_choice
 from workers.repair._mip import complete_integral, completion_fits, fractional_count
 from workers.repair._problem import (
@@ -57,7 +58,7 @@ def assert_valid(result: RepairResult, original: np.ndarray, bounds: tuple[int, 
     assert result.hamming == int((obst != original).sum())
     assert 0 <= result.lower_bound <= result.hamming
     assert result.optimal == (result.hamming == result.lower_bound)
-    assert result.method in {"unchanged", "steiner", "greedy", "dual", "lp", "cpsat"}
+    assert result.method in {"unchanged", "steiner", "greedy", "local", "dual", "lp", "cpsat"}
 
 
 def greedy_hamming(obst: np.ndarray, bounds: tuple[int, int]) -> int:
@@ -202,6 +203,89 @@ def test_greedy_opens_cells_that_join_several_regions(size: int) -> None:
     bounds = (0, size * size - 2)
     best = oracle_cpsat(obst, bounds, upper=size * size)
     assert greedy_hamming(obst, bounds) == best
+
+
+def striped_map(size: int, seed: int, flip: float) -> np.ndarray:
+    """Diagonal stripes two cells wide with a share of cells flipped: many one-cell regions, as the NCA's
+    high-KL maps of configs/quick.yaml have."""
+    row, col = np.indices((size, size))
+    return (((col - row) % 4) >= 2) ^ (np.random.default_rng(seed).random((size, size)) < flip)
+
+
+def chosen_mask(graph: ContractedGraph, choice) -> np.ndarray:
+    mask = np.zeros(graph.n_nodes, dtype=bool)
+    mask[list(choice.kept) + list(choice.tunnel)] = True
+    return mask
+
+
+def is_connected_choice(graph: ContractedGraph, mask: np.ndarray) -> bool:
+    ptr, idx = graph.adjacency
+    start = int(np.flatnonzero(mask)[0])
+    seen, stack = {start}, [start]
+    while stack:
+        v = stack.pop()
+        for u in idx[ptr[v]:ptr[v + 1]].tolist():
+            if mask[u] and u not in seen:
+                seen.add(u)
+                stack.append(u)
+    return len(seen) == int(mask.sum())
+
+
+def test_local_search_lowers_the_greedy_j_on_striped_maps() -> None:
+    """One more opened cell closes redundant ones or joins regions the greedy left filled; the result is a connected
+    choice of the J it reports, realised as a valid map, and never worse; on a 12x12 map it reaches the optimum."""
+    improved = 0
+    for size, seed, flip in itertools.product((12, 16, 20), range(5), (0.05, 0.1, 0.15)):
+        obst = striped_map(size, seed, flip)
+        bounds = paper_bounds(obst.size)
+        graph, limits, greedy, upper, _ = contracted(obst, bounds)
+        choice, cost, scans = improve_choice(graph, limits, greedy, 10**9)
+        assert cost == cost_of(graph, limits, choice) <= upper and scans > 0
+        assert is_connected_choice(graph, chosen_mask(graph, choice))
+        repaired = realize(graph, limits, choice)
+        assert ndimage.label(~repaired)[1] == 1 and bounds[0] <= repaired.sum() <= bounds[1]
+        assert int((repaired != obst).sum()) <= cost
+        improved += cost < upper
+    assert improved >= 20  # of 45 (measured: 24)
+    obst = striped_map(12, 0, 0.05)
+    graph, limits, greedy, upper, _ = contracted(obst, paper_bounds(obst.size))
+    cost = improve_choice(graph, limits, greedy, 10**9)[1]
+    assert (upper, cost) == (8, 6) and cost == oracle_cpsat(obst, paper_bounds(obst.size), upper)
+
+
+def test_local_search_keeps_to_its_work_limit() -> None:
+    obst = striped_map(20, 1, 0.15)
+    graph, limits, greedy, upper, _ = contracted(obst, paper_bounds(obst.size))
+    full_cost, full_scans = improve_choice(graph, limits, greedy, 10**9)[1:]
+    cost, scans = improve_choice(graph, limits, greedy, full_scans // 4)[1:]
+    assert full_cost <= cost <= upper and full_scans // 4 <= scans < full_scans // 2  # stops within a candidate's work
+
+
+def test_articulation_points_are_the_nodes_whose_removal_disconnects_the_choice() -> None:
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        obst = striped_map(10, int(rng.integers(1000)), 0.1)
+        graph, limits, greedy, _, _ = contracted(obst, paper_bounds(obst.size))
+        root = min(greedy.kept)
+        ptr, idx = graph.adjacency
+        # A connected choice with cycles: the part around the root of a random node set.
+        picked = rng.random(graph.n_nodes) < 0.7
+        picked[root] = True
+        mask = np.zeros(graph.n_nodes, dtype=bool)
+        mask[root], stack = True, [root]
+        while stack:
+            v = stack.pop()
+            for u in idx[ptr[v]:ptr[v + 1]].tolist():
+                if picked[u] and not mask[u]:
+                    mask[u] = True
+                    stack.append(u)
+        scratch = np.empty((6, graph.n_nodes), np.int64)
+        _articulation_points(mask, ptr, idx, root, scratch)
+        for v in np.flatnonzero(mask):
+            rest = mask.copy()
+            rest[v] = False
+            expected = rest.any() and not is_connected_choice(graph, rest)
+            assert bool(scratch[5][v]) == expected, v
 
 
 def contracted(obst: np.ndarray, bounds: tuple[int, int]):
@@ -368,12 +452,12 @@ def reproducibility_maps() -> list[tuple[np.ndarray, tuple[int, int], float]]:
     (noise, 1 s); cut LP stopped by its work limit, then CP-SAT stopped unproved (a
     larger noise map: CP-SAT only gets what the LP leaves of a budget this large)."""
     rng = np.random.default_rng(9)
-    for _ in range(5):  # maps the dual ascent proves alone
+    for _ in range(22):  # maps the dual ascent or the local search prove, or that take another path
         blobby_map(rng, 24, 24, 0.5, sigma=0.8)
     blobby = blobby_map(rng, 24, 24, 0.5, sigma=0.8)
     rng = np.random.default_rng(117)
     noise = noise_map(rng, 24, 24, rng.uniform(0.35, 0.5))
-    large = noise_map(np.random.default_rng(100), 32, 32, 0.5)
+    large = noise_map(np.random.default_rng(107), 32, 32, 0.5)
     return [(obst, paper_bounds(obst.size), limit)
             for obst, limit in ((blobby, 1.0), (noise, 1.0), (large, 8.0))]
 
@@ -794,7 +878,7 @@ def test_integral_completion_repeats_no_costly_mip_run(monkeypatch: pytest.Monke
 
 def COMPLETION_PROOF_MAP() -> tuple[np.ndarray, tuple[int, int]]:  # noqa: N802 - a constant
     """A 24x24 noise map (found by a search over seeds)."""
-    rng = np.random.default_rng(107)
+    rng = np.random.default_rng(398)
     obst = noise_map(rng, 24, 24, rng.uniform(0.35, 0.5))
     return obst, paper_bounds(obst.size)
 
@@ -802,16 +886,16 @@ def COMPLETION_PROOF_MAP() -> tuple[np.ndarray, tuple[int, int]]:  # noqa: N802 
 @pytest.mark.parametrize("limit", ["MAX_FRACTIONAL", "MAX_LIVE_ARCS"])
 def test_integral_completion_proves_what_the_roundings_do_not(
         monkeypatch: pytest.MonkeyPatch, limit: str) -> None:
-    """The LP converges at 22.5 with five fractional values: the roundings grow to 25,
-    the completion finds 23, which the LP's bound proves optimal. Either of its size
-    limits at 0 leaves the roundings alone."""
+    """The LP converges at 27.5 with five fractional values: the roundings grow to 29 (as
+    the greedy repair with the local search does), the completion finds 28, which the LP's
+    bound proves optimal. Either of its size limits at 0 leaves the roundings alone."""
     obst, bounds = COMPLETION_PROOF_MAP()
     result = repair_map(obst, bounds, time_limit=1.0)
     assert_valid(result, obst, bounds)
     assert result.optimal and result.method == "lp", result.message
     assert "integral completion over 5 values connected" in result.message, result.message
     monkeypatch.setattr(f"workers.repair._mip.{limit}", 0)  # roundings only
-    monkeypatch.setattr("workers.repair._repair._BRANCH_SHARE", 0.0)  # (stops at 24 here)
+    monkeypatch.setattr("workers.repair._repair._BRANCH_SHARE", 0.0)  # (branch and cut finds 28 too)
     rounded = repair_map(obst, bounds, time_limit=1.0)
     assert rounded.hamming > result.hamming and rounded.lower_bound == result.hamming, \
         rounded.message

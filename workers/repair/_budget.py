@@ -36,6 +36,11 @@ DUAL_SECONDS_PER_SCAN = 2.5e-8
 #: map of a thousand regions leaves the later stages little of its budget). The greedy
 #: repair is one growth per root it tries.
 GREEDY_SECONDS_PER_REGION_CELL = 6e-8
+#: The local search (``_local``), per adjacency entry scanned (measured 5-7 ns on the 42
+#: maps of a configs/quick.yaml run the 1 s repair did not prove, AMD EPYC; doubled, as
+#: that machine runs the repair about twice as fast as the one the other figures were
+#: fitted on).
+LOCAL_SECONDS_PER_SCAN = 1.2e-8
 #: Model building per candidate edge: 4-7 ms for 900-1,600 edges.
 LP_BUILD_SECONDS_PER_EDGE = 5e-6
 #: The least LP search worth building the model for (nominal seconds).
@@ -73,6 +78,10 @@ class WorkBudget:
         """Dual-ascent arc scans worth ``fraction`` of the budget, or what ``spent``
         nominal seconds leave of it when less."""
         return int(self._share(fraction, spent) / DUAL_SECONDS_PER_SCAN)
+
+    def local_scans(self, fraction: float) -> int:
+        """Local-search adjacency scans worth ``fraction`` of the budget."""
+        return int(fraction * self.seconds / LOCAL_SECONDS_PER_SCAN)
 
     def _share(self, fraction: float, spent: float) -> float:
         return max(0.0, min(fraction * self.seconds, self.seconds - spent))

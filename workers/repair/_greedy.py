@@ -76,7 +76,8 @@ def _run(graph: ContractedGraph, bounds: CountBounds, start: np.ndarray,
 
 
 @numba.njit(cache=True, nogil=True)
-def _cost(total_free, kept_size, n_tunnel, free_lo, free_hi):  # pragma: no cover - compiled
+def counts_cost(total_free, kept_size, n_tunnel, free_lo, free_hi):  # pragma: no cover - compiled
+    """J of a choice from its kept region cells and opened cells (``choice_cost`` compiled)."""
     free = kept_size + n_tunnel
     return (total_free - kept_size) + n_tunnel + max(0, free - free_hi) \
         + max(0, free_lo - free)
@@ -143,16 +144,16 @@ def _grow(chosen, ptr, idx, w, sizes, k, total_free, free_lo, free_hi,
     queue = np.empty(4 * idx.size + n + 8, np.int64)
     added = np.empty(n, np.int64)
     refused = np.zeros(n, np.bool_)  # cells whose move raised J once paths were known
-    size, n_tunnel = _counts(chosen, sizes, k)
+    size, n_tunnel = chosen_counts(chosen, sizes, k)
     while True:
         cheapest_paths(chosen, ptr, idx, w, sizes, dist, gain, pred, queue)
-        current = _cost(total_free, size, n_tunnel, free_lo, free_hi)
+        current = counts_cost(total_free, size, n_tunnel, free_lo, free_hi)
         pick = -1
         pick_cost = current
         for r in range(k):
             if chosen[r] or dist[r] >= 1 << 40:
                 continue
-            c = _cost(total_free, size + gain[r], n_tunnel + dist[r], free_lo, free_hi)
+            c = counts_cost(total_free, size + gain[r], n_tunnel + dist[r], free_lo, free_hi)
             if c < pick_cost:
                 pick, pick_cost = r, c
         for u in range(k, n):
@@ -163,7 +164,7 @@ def _grow(chosen, ptr, idx, w, sizes, k, total_free, free_lo, free_hi,
             touched = _touched_size(u, chosen, ptr, idx, sizes, k, pred[u])
             if touched == 0:
                 continue
-            c = _cost(total_free, size + gain[u] + touched, n_tunnel + dist[u],
+            c = counts_cost(total_free, size + gain[u] + touched, n_tunnel + dist[u],
                       free_lo, free_hi)
             if c < pick_cost:
                 pick, pick_cost = u, c
@@ -189,7 +190,7 @@ def _grow(chosen, ptr, idx, w, sizes, k, total_free, free_lo, free_hi,
                     added[count] = r
                     count += 1
                     size += sizes[r]
-            if _cost(total_free, size, n_tunnel, free_lo, free_hi) >= current:
+            if counts_cost(total_free, size, n_tunnel, free_lo, free_hi) >= current:
                 for i in range(count):
                     v = added[i]
                     chosen[v] = False
@@ -222,8 +223,8 @@ def _prune(chosen, root, ptr, idx, sizes, k, total_free, free_lo, free_hi):  # p
     n = chosen.size
     stack = np.empty(n, np.int64)
     seen = np.zeros(n, np.bool_)
-    size, n_tunnel = _counts(chosen, sizes, k)
-    current = _cost(total_free, size, n_tunnel, free_lo, free_hi)
+    size, n_tunnel = chosen_counts(chosen, sizes, k)
+    current = counts_cost(total_free, size, n_tunnel, free_lo, free_hi)
     order = np.argsort(sizes[:k], kind="mergesort")  # smallest first, then index
     improved = True
     while improved:
@@ -234,10 +235,10 @@ def _prune(chosen, root, ptr, idx, sizes, k, total_free, free_lo, free_hi):  # p
             trial = chosen.copy()
             trial[region] = False
             peel_dead_ends(trial, ptr, idx, k)
-            t_size, t_tunnel = _counts(trial, sizes, k)
+            t_size, t_tunnel = chosen_counts(trial, sizes, k)
             if _reached(trial, root, ptr, idx, stack, seen) != trial.sum():
                 continue
-            cost = _cost(total_free, t_size, t_tunnel, free_lo, free_hi)
+            cost = counts_cost(total_free, t_size, t_tunnel, free_lo, free_hi)
             if cost < current:
                 chosen[:] = trial
                 current = cost
@@ -245,7 +246,7 @@ def _prune(chosen, root, ptr, idx, sizes, k, total_free, free_lo, free_hi):  # p
 
 
 @numba.njit(cache=True, nogil=True)
-def _counts(chosen, sizes, k):  # pragma: no cover - compiled
+def chosen_counts(chosen, sizes, k):  # pragma: no cover - compiled
     """Kept region cells and opened obstacle cells of a chosen node set."""
     size = 0
     n_tunnel = 0

@@ -1,4 +1,4 @@
-"""repair_map: greedy, dual-ascent bound, then exact subset DP or (cut LP, completion, branch and cut, CP-SAT), then a validity check."""
+"""repair_map: greedy and local search, dual-ascent bound, exact subset DP or (cut LP, completion, branch and cut, CP-SAT), final check."""
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -10,6 +10,7 @@ from workers.repair._budget import (
     CPSAT_BUILD_SECONDS_PER_EDGE,
     CPSAT_MIN_SEARCH,
     DUAL_SECONDS_PER_SCAN,
+    LOCAL_SECONDS_PER_SCAN,
     LP_BUILD_SECONDS_PER_EDGE,
     LP_MIN_SEARCH,
     WallCap,
@@ -18,6 +19,7 @@ from workers.repair._budget import (
 from workers.repair._cpsat import solve_cpsat
 from workers.repair._dual import dual_bound
 from workers.repair._greedy import GREEDY_ROOTS, greedy_choice, grow_from
+from workers.repair._local import improve_choice
 from workers.repair._lp import CutLp, rounded_choice
 from workers.repair._mip import complete_integral, completion_fits
 from workers.repair._problem import (
@@ -68,6 +70,10 @@ _ROUNDING_THRESHOLDS = (0.5, 0.25, 0.75)
 #: uses its whole share runs 10-25 % past its nominal time (measured: with 0.9, p99 of
 #: nca32-s0.5 1.05 s and of noise32 1.16 s on a 1 s budget).
 _BRANCH_SHARE = 0.7
+#: The local search after the greedy repair and after each later set of growths may use
+#: at most this share of the budget (measured: 0.5-2.5 % each on 32x32 maps of hundreds
+#: of one-cell regions, where it lowers J by up to 15 %).
+_LOCAL_SHARE = 0.05
 
 
 def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float = 1.0,
@@ -137,7 +143,13 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
     detail = f"{graph.n_regions} regions; greedy {best_ham}"
     capped = False
     incumbent = greedy
+    local_scans = budget.local_scans(_LOCAL_SHARE)
     if best_ham > lower:
+        improved, improved_cost, scans = improve_choice(graph, limits, greedy, local_scans)
+        grown += LOCAL_SECONDS_PER_SCAN * scans
+        if improved_cost < upper:
+            detail += f"; local search {improved_cost}"
+            incumbent, upper, method = improved, improved_cost, "local"
         cands = candidates(graph, upper)
         detail += f"; {cands.nodes.size - cands.n_regions} candidate cells"
         dual = dual_bound(cands, limits, graph.total_free, upper,
@@ -153,8 +165,8 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
         # Only trees of ascents run to their end: a truncated one reaches few regions,
         # and growing it costs a greedy run (seconds on maps of a thousand regions).
         if dual.starts and upper > lower:
-            seeded, seeded_cost = _best_growth(graph, limits, dual.starts)
-            grown += per_growth * len(dual.starts)
+            seeded, seeded_cost, seconds = _best_growth(graph, limits, dual.starts, per_growth, local_scans)
+            grown += seconds
             detail += f", seeded greedy {seeded_cost}"
             if seeded_cost < upper:
                 incumbent, upper, method = seeded, seeded_cost, "dual"
@@ -188,8 +200,9 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                     capped = True
                 else:
                     lower = max(lower, relaxed.cost)
-                    seeded, seeded_cost = _best_growth(graph, limits, [relaxed.choice])
-                    grown += per_growth
+                    seeded, seeded_cost, seconds = _best_growth(graph, limits, [relaxed.choice], per_growth,
+                                                                local_scans)
+                    grown += seconds
                     detail += (f"; steiner bound over {terminals} largest regions "
                                f"{relaxed.cost}, seeded greedy {seeded_cost}")
                     if seeded_cost < upper:
@@ -216,8 +229,8 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                         capped = capped or completion.status == "capped"
                         if completion.start is not None:
                             starts.append(completion.start)
-                    rounded, rounded_cost = _best_growth(graph, limits, starts)
-                    grown += per_growth * len(starts)
+                    rounded, rounded_cost, seconds = _best_growth(graph, limits, starts, per_growth, local_scans)
+                    grown += seconds
                     detail += f", rounded {rounded_cost}"
                     if rounded_cost < upper:
                         incumbent, upper, method = rounded, rounded_cost, "lp"
@@ -266,12 +279,14 @@ def repair_map(obstacles: np.ndarray, bounds: tuple[int, int], time_limit: float
                         method, detail, capped)
 
 
-def _best_growth(graph: ContractedGraph, limits: CountBounds,
-                 starts: Sequence[Choice]) -> tuple[Choice, int]:
-    """The greedy growth of each start with the least J (the first of equal ones), and J."""
+def _best_growth(graph: ContractedGraph, limits: CountBounds, starts: Sequence[Choice], per_growth: float,
+                 local_scans: int) -> tuple[Choice, int, float]:
+    """The greedy growth of each start with the least J (the first of equal ones) after the local search, its J,
+    and the nominal seconds spent (``per_growth`` per growth, the local search by its scans)."""
     grown = [grow_from(graph, limits, start) for start in starts]
     best = int(np.argmin([cost for _, cost in grown]))
-    return grown[best]
+    choice, cost, scans = improve_choice(graph, limits, grown[best][0], local_scans)
+    return choice, cost, per_growth * len(starts) + LOCAL_SECONDS_PER_SCAN * scans
 
 
 def _affordable_terminals(cands: Candidates, budget: float) -> int:

@@ -28,7 +28,8 @@ class RepairResult:
     seconds : float
         Wall-clock time of the repair.
     method : str
-        ``"unchanged"``, ``"steiner"``, ``"greedy"``, ``"dual"`` (the dual ascent's
+        ``"unchanged"``, ``"steiner"``, ``"greedy"``, ``"local"`` (the greedy repair
+        improved by the local search), ``"dual"`` (the dual ascent's
         zero-reduced-cost tree, grown greedily), ``"lp"`` (the cut LP's rounded
         solution or its integral completion, grown greedily), ``"branch"`` (branch and
         cut on the LP) or ``"cpsat"``: what produced the map.
