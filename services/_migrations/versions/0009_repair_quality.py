@@ -8,7 +8,7 @@ down_revision = "0008"
 
 
 def upgrade() -> None:
-    """Add experiments.repair_quality_json (NULL for experiments stored before it: counted at their next archive rewrite)."""
+    """Add experiments.repair_quality_json (NULL for experiments stored before it: counted in full with their next map)."""
     with op.batch_alter_table("experiments") as table:
         table.add_column(sa.Column("repair_quality_json", sa.JSON, nullable=True))
 
