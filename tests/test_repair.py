@@ -21,6 +21,7 @@ from workers.repair._mip import complete_integral, completion_fits, fractional_c
 from workers.repair._problem import (
     ContractedGraph,
     candidates,
+    chosen_mask,
     cost_of,
     count_bounds,
     realize,
@@ -210,12 +211,6 @@ def striped_map(size: int, seed: int, flip: float) -> np.ndarray:
     high-KL maps of configs/quick.yaml have."""
     row, col = np.indices((size, size))
     return (((col - row) % 4) >= 2) ^ (np.random.default_rng(seed).random((size, size)) < flip)
-
-
-def chosen_mask(graph: ContractedGraph, choice) -> np.ndarray:
-    mask = np.zeros(graph.n_nodes, dtype=bool)
-    mask[list(choice.kept) + list(choice.tunnel)] = True
-    return mask
 
 
 def is_connected_choice(graph: ContractedGraph, mask: np.ndarray) -> bool:

@@ -8,7 +8,15 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from workers.repair._problem import Choice, ContractedGraph, CountBounds, cost_of, peel_dead_ends
+from workers.repair._problem import (
+    Choice,
+    ContractedGraph,
+    CountBounds,
+    choice_of,
+    chosen_mask,
+    cost_of,
+    peel_dead_ends,
+)
 
 #: Roots the greedy repair tries (the largest regions): one growth each.
 GREEDY_ROOTS = 3
@@ -41,11 +49,7 @@ def greedy_choice(graph: ContractedGraph, bounds: CountBounds,
 def grow_from(graph: ContractedGraph, bounds: CountBounds, start: Choice) -> tuple[Choice, int]:
     """Greedy growth and pruning from a connected start choice (e.g. a partial optimum):
     the grown choice and its J."""
-    chosen = np.zeros(graph.n_nodes, dtype=np.bool_)
-    chosen[list(start.kept)] = True
-    if start.tunnel:
-        chosen[list(start.tunnel)] = True
-    return _run(graph, bounds, chosen, min(start.kept))
+    return _run(graph, bounds, chosen_mask(graph, start), min(start.kept))
 
 
 def _run(graph: ContractedGraph, bounds: CountBounds, start: np.ndarray,
@@ -56,7 +60,7 @@ def _run(graph: ContractedGraph, bounds: CountBounds, start: np.ndarray,
     noise, cells last on some maps of large regions)."""
     ptr, idx = graph.adjacency
     k = graph.n_regions
-    sizes = np.r_[graph.region_sizes, np.zeros(graph.n_nodes - k, np.int64)]
+    sizes = graph.node_sizes
     best: Choice | None = None
     best_cost = 0
     for cells_first in (False, True):
@@ -65,9 +69,7 @@ def _run(graph: ContractedGraph, bounds: CountBounds, start: np.ndarray,
               bounds.free_lo, bounds.free_hi, cells_first)
         _prune(chosen, root, ptr, idx, sizes, k, graph.total_free,
                bounds.free_lo, bounds.free_hi)
-        nodes = np.flatnonzero(chosen)
-        choice = Choice(frozenset(int(v) for v in nodes[nodes < k]),
-                        frozenset(int(v) for v in nodes[nodes >= k]))
+        choice = choice_of(graph, chosen)
         cost = cost_of(graph, bounds, choice)
         if best is None or cost < best_cost:
             best, best_cost = choice, cost
@@ -165,7 +167,7 @@ def _grow(chosen, ptr, idx, w, sizes, k, total_free, free_lo, free_hi,
             if touched == 0:
                 continue
             c = counts_cost(total_free, size + gain[u] + touched, n_tunnel + dist[u],
-                      free_lo, free_hi)
+                            free_lo, free_hi)
             if c < pick_cost:
                 pick, pick_cost = u, c
         if pick < 0:

@@ -20,7 +20,7 @@ import numba
 import numpy as np
 
 from workers.repair._greedy import chosen_counts, counts_cost
-from workers.repair._problem import Choice, ContractedGraph, CountBounds, cost_of
+from workers.repair._problem import Choice, ContractedGraph, CountBounds, choice_of, chosen_mask, cost_of
 
 
 def improve_choice(graph: ContractedGraph, bounds: CountBounds, choice: Choice,
@@ -36,16 +36,10 @@ def improve_choice(graph: ContractedGraph, bounds: CountBounds, choice: Choice,
     if not choice.kept:
         return choice, cost_of(graph, bounds, choice), 0
     ptr, idx = graph.adjacency
-    k = graph.n_regions
-    chosen = np.zeros(graph.n_nodes, dtype=np.bool_)
-    chosen[list(choice.kept)] = True
-    if choice.tunnel:
-        chosen[list(choice.tunnel)] = True
-    sizes = np.r_[graph.region_sizes, np.zeros(graph.n_nodes - k, np.int64)]
-    scans = _search(chosen, ptr, idx, sizes, k, graph.total_free, bounds.free_lo, bounds.free_hi,
-                    min(choice.kept), max_scans)
-    nodes = np.flatnonzero(chosen)
-    improved = Choice(frozenset(int(v) for v in nodes[nodes < k]), frozenset(int(v) for v in nodes[nodes >= k]))
+    chosen = chosen_mask(graph, choice)
+    scans = _search(chosen, ptr, idx, graph.node_sizes, graph.n_regions, graph.total_free, bounds.free_lo,
+                    bounds.free_hi, min(choice.kept), max_scans)
+    improved = choice_of(graph, chosen)
     before, after = cost_of(graph, bounds, choice), cost_of(graph, bounds, improved)
     return (improved, after, int(scans)) if after < before else (choice, before, int(scans))
 

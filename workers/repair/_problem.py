@@ -118,6 +118,8 @@ class ContractedGraph:
         self.weights = np.r_[np.zeros(k, np.int64), np.ones(self.obstacle_cells.size, np.int64)]
         self.edges = self._edges()
         self.total_free = int(self.region_sizes.sum())
+        #: Free cells each node brings when chosen: a region's size, 0 for an obstacle cell.
+        self.node_sizes = np.r_[self.region_sizes, np.zeros(self.obstacle_cells.size, np.int64)]
         self.adjacency = neighbour_lists(self.edges, self.n_nodes)
 
     def _edges(self) -> np.ndarray:
@@ -139,6 +141,22 @@ class Choice:
 
     kept: frozenset[int]
     tunnel: frozenset[int]  # node ids >= n_regions
+
+
+def chosen_mask(graph: ContractedGraph, choice: Choice) -> np.ndarray:
+    """A choice as a mask over the graph's nodes (kept regions and opened cells True)."""
+    chosen = np.zeros(graph.n_nodes, dtype=np.bool_)
+    chosen[list(choice.kept)] = True
+    if choice.tunnel:
+        chosen[list(choice.tunnel)] = True
+    return chosen
+
+
+def choice_of(graph: ContractedGraph, chosen: np.ndarray) -> Choice:
+    """The choice a node mask holds (``chosen_mask`` inverted)."""
+    nodes = np.flatnonzero(chosen)
+    k = graph.n_regions
+    return Choice(frozenset(int(v) for v in nodes[nodes < k]), frozenset(int(v) for v in nodes[nodes >= k]))
 
 
 def choice_cost(graph: ContractedGraph, bounds: CountBounds, kept_size: int, n_tunnel: int) -> int:
