@@ -193,6 +193,7 @@ class AlgorithmOut(BaseModel):
     metric: str
     makespan_limit: int
     description: str
+    suboptimality: float | None = Field(description="the default bound w a config's 'suboptimality' replaces; null: takes none")
     available: bool
     problem: str | None
 

@@ -42,6 +42,10 @@ class AlgorithmInfo:
     anytime : bool
         An anytime solver: its first-solution CPU report is its runtime (when not above
         the OS-measured figure).
+    suboptimality : float | None
+        For a bounded-suboptimal solver, its default bound w, passed as
+        ``--suboptimality w`` (a config's ``suboptimality`` replaces it); None for one that
+        takes no bound.
     """
 
     name: str
@@ -54,13 +58,15 @@ class AlgorithmInfo:
     path_format: str = "xy"
     batch: bool = False
     anytime: bool = False
+    suboptimality: float | None = None
 
 
 BUILTIN_ALGORITHMS = (
     AlgorithmInfo("pibt", ("pibt",), "rsr", 1000, "PIBT (Okumura et al.), rule-based", path_format="moves"),
     AlgorithmInfo("cbs", ("eecbs", "--suboptimality", "1"), "runtime", 1000, "CBS: EECBS with w = 1, optimal",
                   path_format="moves"),
-    AlgorithmInfo("eecbs", ("eecbs", "--suboptimality", "1.5"), "runtime", 1000, "EECBS with w = 1.5", path_format="moves"),
+    AlgorithmInfo("eecbs", ("eecbs",), "runtime", 1000, "EECBS, bounded-suboptimal: w = 1.5 (the paper's) unless a config "
+                  "sets suboptimality", path_format="moves", suboptimality=1.5),
     AlgorithmInfo("pbs", ("pbs",), "runtime", 1000, "Priority-Based Search, incomplete", path_format="moves"),
     # LaCAM's first solutions on dense mazes run past 1,000 steps; the reference has no limit.
     AlgorithmInfo("lacam3", ("lacam3",), "runtime", 1_000_000, "LaCAM3 (LaCAM*), time to first solution",
@@ -108,6 +114,10 @@ class AlgorithmRegistry:
         path = Path(program[0]) if Path(program[0]).is_absolute() else self.solver_dir / program[0]
         return [str(path), *program[1:], *weights]
 
+    def takes_suboptimality(self) -> list[str]:
+        """The algorithms a config may give a ``suboptimality`` bound."""
+        return [name for name in self.names() if self.info(name).suboptimality is not None]
+
     def problem(self, name: str) -> str | None:
         """Why ``name`` cannot run here, or None when it can."""
         if name not in self._algorithms:
@@ -124,9 +134,11 @@ class AlgorithmRegistry:
     def command(self, spec: AlgorithmSpec) -> SolverCommand:
         """The solver command for one algorithm of a config."""
         info = self.info(spec.name)
+        bound = spec.suboptimality if spec.suboptimality is not None else info.suboptimality
+        suboptimality = () if bound is None else ("--suboptimality", repr(float(bound)))
         return SolverCommand(
             algorithm=spec.name,
-            argv=tuple(self.executable(spec.name)),
+            argv=(*self.executable(spec.name), *suboptimality),
             time_limit=spec.time_limit,
             makespan_limit=spec.makespan_limit or info.makespan_limit,
             path_format=info.path_format,

@@ -53,6 +53,7 @@ MAX_ARCHIVE_BYTES = 4 * 2**30  # cells x dimension x 8 B x 2 archives (pyribs st
 MAX_COVARIANCE_BYTES = 2 * 2**30  # full CMA-ES: emitters x dimension^2 x 8 B
 MAX_MEASURE_MAGNITUDE = 1e9  # measure ranges and thresholds stay finite when subtracted
 MAX_ALGORITHMS = 8
+MAX_SUBOPTIMALITY = 100.0  # EECBS's w: beyond it the focal lists hold every node anyway
 MAX_UNFINISHED_EXPERIMENTS = 100  # queued or running at once: what submitted but unrun work may store
 MAX_UNFINISHED_VALIDATIONS = 20  # queued or running at once (two run, the rest wait)
 MAX_NAME_LENGTH = 200
@@ -204,6 +205,8 @@ class AlgorithmSpec(_Strict):
                                        description="default: the algorithm's (PIBT 1000, LTF 512)")  # fmt: skip
     work_limit: int | None = Field(None, ge=1, le=MAX_WORK, strict=True,
                                    description="cap of the 'work' metric (expansions); needed for it")  # fmt: skip
+    suboptimality: _Float | None = Field(None, ge=1.0, le=MAX_SUBOPTIMALITY,
+                                         description="EECBS's bound w (default 1.5, the paper's; the authors ran 1.2)")  # fmt: skip
 
 
 class ObjectiveSpec(_Strict):

@@ -75,7 +75,8 @@ class Coordinator:
         for name in self.registry.names():
             info, problem = self.registry.info(name), self.registry.problem(name)
             entries.append({"name": name, "metric": info.metric, "makespan_limit": info.makespan_limit,
-                            "description": info.description, "available": problem is None, "problem": problem})  # fmt: skip
+                            "description": info.description, "suboptimality": info.suboptimality,
+                            "available": problem is None, "problem": problem})  # fmt: skip
         return entries
 
     def check_algorithms(self, algorithms) -> None:
@@ -84,6 +85,10 @@ class Coordinator:
             problem = self.registry.problem(algorithm.name)
             if problem:
                 raise ConfigProblem(("algorithms", index, "name"), problem)
+            if algorithm.suboptimality is not None and self.registry.info(algorithm.name).suboptimality is None:
+                takers = ", ".join(self.registry.takes_suboptimality()) or "none here"
+                reason = f"{algorithm.name} takes no suboptimality bound (algorithms that do: {takers}; cbs is EECBS with w = 1)"
+                raise ConfigProblem(("algorithms", index, "suboptimality"), reason)
 
     def check(self, config: ExperimentConfig) -> None:
         """Raise :class:`ConfigProblem` when a config cannot run on this coordinator."""

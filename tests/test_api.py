@@ -52,6 +52,8 @@ def _error_locations(response):
         ({"map": {"height": 16, "width": 16, "obstacle_bounds": [77, 300]}}, ("body", "map", "obstacle_bounds")),
         ({"instances": {"count": 2, "agents": 200}}, ("body", "instances", "agents")),
         ({"surprise": 1}, ("body", "surprise")),
+        ({"algorithms": [{"name": "eecbs", "suboptimality": 0.9}]}, ("body", "algorithms", 0, "suboptimality")),
+        ({"algorithms": [{"name": "pibt", "suboptimality": 1.2}]}, ("body", "algorithms", 0, "suboptimality")),
     ],
 )
 def test_bad_configs_get_422_with_the_field(client, change, location):
@@ -70,6 +72,16 @@ def test_algorithms_lists_what_can_run(client):
     listing = {a["name"]: a for a in client.get("/algorithms").json()}
     assert listing["pibt"]["available"] and listing["pibt"]["metric"] == "rsr"
     assert {"cbs", "eecbs", "pbs", "lacam3", "ltf"} <= set(listing)
+    assert listing["eecbs"]["suboptimality"] == 1.5
+    assert listing["cbs"]["suboptimality"] is None and listing["pibt"]["suboptimality"] is None
+
+
+def test_a_suboptimality_for_an_algorithm_without_one_is_refused_with_the_reason(client):
+    response = client.post("/experiments", json=tiny_config(algorithms=[{"name": "cbs", "suboptimality": 1.2}]))
+    assert response.status_code == 422, response.text
+    (error,) = response.json()["detail"]
+    assert tuple(error["loc"]) == ("body", "algorithms", 0, "suboptimality")
+    assert "cbs takes no suboptimality bound" in error["msg"] and "eecbs" in error["msg"]
 
 
 def test_a_pibt_experiment_end_to_end(client):

@@ -34,6 +34,14 @@ def test_paper_tile_kl_references_and_ranges():
         assert (kl.low, kl.high, kl.reference) == (0.0, 1.0, reference), stem
 
 
+def test_eecbs_configs_run_as_the_authors_did():
+    """The one-algorithm run's w = 1.2 and the EECBS-vs-PBS run's 10 s limit (../shared/notes/authors-code.md)."""
+    (eecbs,) = load_config(REPO / "configs" / "paper" / "eecbs.yaml").algorithms
+    assert (eecbs.name, eecbs.suboptimality, eecbs.time_limit) == ("eecbs", 1.2, 20.0)
+    pair = load_config(REPO / "configs" / "paper" / "eecbs-vs-pbs.yaml").algorithms
+    assert [(a.name, a.time_limit) for a in pair] == [("eecbs", 10.0), ("pbs", 10.0)]
+
+
 def test_pibt_vs_ltf_uses_makespan_512_for_both():
     config = load_config(REPO / "configs" / "paper" / "pibt-vs-ltf.yaml")
     assert [a.makespan_limit for a in config.algorithms] == [512, 512]

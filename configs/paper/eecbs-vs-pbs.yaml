@@ -1,6 +1,6 @@
 # The paper's EECBS vs PBS comparison: maximise |t_EECBS - t_PBS| (signed difference stored).
 # Reproduces the authors' runs (the code that made the released maps) where they differ
-# from the paper's text: CMA-ME, 5 x 20 maps per iteration, full CMA-ES, the tile KL.
+# from the paper's text: CMA-ME, 5 x 20 maps per iteration, full CMA-ES, the tile KL, T = 10 s.
 name: paper-eecbs-vs-pbs
 seed: 0
 map:
@@ -19,11 +19,13 @@ search:
 instances:
   count: 5                        # N_e
   agents: 50
+# The authors' stored runtimes stop at about 10 s (the paper's text says T = 20 s). Their
+# EECBS bound here is not on record: the paper's w = 1.5 (their one-algorithm run: 1.2).
 algorithms:
-  - {name: eecbs, time_limit: 20}
+  - {name: eecbs, time_limit: 10, suboptimality: 1.5}
   # Ours follows the reference PBS rule for rule with 3.5x less CPU per low-level expansion
   # (README); to run the authors' PBS itself, register its build as a solver and name it here.
-  - {name: pbs, time_limit: 20}
+  - {name: pbs, time_limit: 10}
 objective:
   realization: difference
   metric: runtime

@@ -1,6 +1,6 @@
-# The paper's EECBS experiment (w = 1.5).
+# The paper's EECBS experiment.
 # Reproduces the authors' runs (the code that made the released maps) where they differ
-# from the paper's text: CMA-ME, 5 x 20 maps per iteration, full CMA-ES, the tile KL.
+# from the paper's text: CMA-ME, 5 x 20 maps per iteration, full CMA-ES, the tile KL, w = 1.2.
 name: paper-eecbs
 seed: 0
 map:
@@ -20,7 +20,7 @@ instances:
   count: 5                        # N_e
   agents: 50
 algorithms:
-  - {name: eecbs, time_limit: 20}
+  - {name: eecbs, time_limit: 20, suboptimality: 1.2}   # the authors' bound (the paper's text says 1.5)
 objective:
   realization: single
   metric: runtime
