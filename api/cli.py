@@ -272,12 +272,12 @@ def cmd_cancel(args) -> int:
 
 
 def _report(view: dict, url: str | None, environments: list[dict]) -> int:
-    from services import environment_lines
-
+    """The end of a run: its set-ups, clipped and repaired shares and where its results are (lines the server wrote)."""
     if view["status"] != "done":
         print(f"experiment {view['id']} ended {view['status']}: {view.get('error', '')}", file=sys.stderr)
         return 1
-    for line in environment_lines(environments, "maps"):
+    workers = [entry for entry in environments if entry["role"] == "worker"]
+    for line in [entry["line"] for entry in workers] + [entry["warning"] for entry in workers if entry["warning"]]:
         print(line, flush=True)
     if view.get("clipping"):
         print(_clipping_line(view["clipping"]), flush=True)

@@ -128,6 +128,8 @@ class _EnvironmentFields(BaseModel):
     nodes: list[str] = Field(description="the Ray nodes that ran under it")
     record: dict = Field(description="qdmapper source digest and git commit, library versions, SHA-256 of the "
                                      "files and folders the solver commands name, Python, platform and CPU model")
+    line: str = Field(description="the record in one line, as the command line prints it")
+    warning: str | None = Field(description="for a worker set-up that differs from the first: in what, as printed")
 
 
 class EnvironmentOut(_EnvironmentFields):

@@ -6,7 +6,7 @@ from workers import record_differences, source_label
 
 
 def environment_lines(entries: Sequence[dict], unit: str) -> list[str]:
-    """One line per worker environment, then a warning when there is more than one.
+    """One line per worker environment, then a warning for each that differs from the first.
 
     Parameters
     ----------
@@ -17,14 +17,36 @@ def environment_lines(entries: Sequence[dict], unit: str) -> list[str]:
     unit : str
         The key of the count, as it is printed ("maps", "instances").
     """
+    described = with_lines(entries, unit)
+    workers = [entry for entry in described if entry["role"] == "worker"]
+    return [entry["line"] for entry in workers] + [entry["warning"] for entry in workers if entry["warning"]]
+
+
+def with_lines(entries: Sequence[dict], unit: str) -> list[dict]:
+    """The entries, each with its ``line`` and ``warning`` as :func:`environment_lines` prints them.
+
+    A client prints them without this module's imports (``qdmapper submit``). The
+    coordinator's line names it; its warning, and the first worker's, is None.
+    """
     workers = [entry for entry in entries if entry["role"] == "worker"]
-    lines = [f"set-up {entry['fingerprint']} ({entry[unit]} {unit} on {len(entry['nodes'])} node(s)): {_summary(entry['record'])}"
-             for entry in workers]  # fmt: skip
-    for other in workers[1:]:
-        differences = "; ".join(record_differences(workers[0]["record"], other["record"]))
-        lines.append(f"warning: set-up {other['fingerprint']} differs from {workers[0]['fingerprint']} in {differences}: "
-                     "its runs are not comparable with the others'")  # fmt: skip
-    return lines
+    described = []
+    for entry in entries:
+        if entry["role"] != "worker":
+            line, warning = f"coordinator {entry['fingerprint']}: {_summary(entry['record'])}", None
+        else:
+            line = (f"set-up {entry['fingerprint']} ({entry[unit]} {unit} on {len(entry['nodes'])} node(s)): "
+                    f"{_summary(entry['record'])}")  # fmt: skip
+            warning = None if entry is workers[0] else _warning(workers[0], entry)
+        described.append({**entry, "line": line, "warning": warning})
+    return described
+
+
+def _warning(first: dict, other: dict) -> str | None:
+    differences = "; ".join(record_differences(first["record"], other["record"]))
+    if not differences:
+        return None
+    return (f"warning: set-up {other['fingerprint']} differs from {first['fingerprint']} in {differences}: "
+            "its runs are not comparable with the others'")
 
 
 def _summary(record: dict) -> str:

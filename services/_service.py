@@ -12,6 +12,7 @@ import yaml
 from mapf import format_scen, parse_map, parse_scen
 from services._algorithms import BUILTIN_ALGORITHMS, AlgorithmRegistry, load_solvers_file
 from services._config import MAX_UNFINISHED_EXPERIMENTS, MAX_UNFINISHED_VALIDATIONS, ExperimentConfig, StoredRecordError, read_stored
+from services._environments import with_lines
 from services._experiment_runner import ExperimentRunner, build_objective_rule, evaluation_rate
 from services._figures import archive_heatmap_png, render_map_png
 from services._memory import freeze_long_lived_objects
@@ -374,7 +375,8 @@ class Coordinator:
     def validation_environments(self, row: ValidationJobRow) -> list[dict]:
         """The worker environments of a finished validation job's runs, with their records (see ValidationReport)."""
         records = self.store.environment_records(entry["fingerprint"] for entry in row.environments)
-        return [{**entry, "role": "worker", "record": records.get(entry["fingerprint"], {})} for entry in row.environments]
+        entries = [{**entry, "role": "worker", "record": records.get(entry["fingerprint"], {})} for entry in row.environments]
+        return with_lines(entries, "instances")
 
     # -- files ------------------------------------------------------------------------
     def export_dir(self, experiment_id: int) -> Path:
@@ -390,7 +392,7 @@ class Coordinator:
         were not all evaluated alike (another solver build, library or CPU).
         """
         self.experiment(experiment_id)
-        return self.store.environments_of(experiment_id)
+        return with_lines(self.store.environments_of(experiment_id), "maps")
 
     def export(self, experiment_id: int, status: JobStatus | None = None, hardest: int = 5) -> Path:
         """Write heatmap.png, archive.csv, environments.json, config.yaml, summary.json and the hardest elites' files.

@@ -8,7 +8,7 @@ import threading
 
 import yaml
 
-from conftest import REPO
+from conftest import REPO, SOLVER_DIR, solver_binary
 from tiny_config import tiny_config
 
 
@@ -116,6 +116,30 @@ def test_submit_is_validated_by_the_server(tmp_path):
         assert done.stdout == f"submitted experiment 1 (over-http) to {url}\n"
     stored = app.state.coordinator.experiments()
     assert [(row.id, row.name, row.status) for row in stored] == [(1, "over-http", "queued")]
+
+
+# Run in the CLI's process: after main() returns, it prints which heavy packages it imported.
+_IMPORT_PROBE = ("import sys; from api.cli import main; code = main(sys.argv[1:]); "
+                 "print('imported:', sorted({'services', 'workers', 'torch', 'ray'} & set(sys.modules))); sys.exit(code)")
+
+
+def test_submit_follows_the_experiment_and_prints_the_servers_set_up_lines_without_the_service(tmp_path, ray_cluster):
+    from api import create_app
+    from services import Settings, environment_lines
+
+    solver_binary("pibt")
+    app = create_app(Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=2))
+    (tmp_path / "ok.yaml").write_text(yaml.safe_dump(tiny_config(name="followed")))
+    with _served(app) as url:
+        done = subprocess.run([sys.executable, "-c", _IMPORT_PROBE, "submit", str(tmp_path / "ok.yaml"), "--url", url,
+                               "--wait-for-server", "30"], cwd=REPO, capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0] == f"submitted experiment 1 (followed) to {url}" and lines[-1] == "imported: []"
+    expected = environment_lines(app.state.coordinator.environments(1), "maps")
+    assert expected and expected[0].startswith("set-up ") and " (16 maps on 1 node(s)): QD-MAPPER " in expected[0]
+    assert [line for line in lines if line.startswith(("set-up ", "warning: set-up "))] == expected
+    assert any(line.startswith("repairs proved to change the fewest cells: ") for line in lines)
 
 
 def test_cancel_over_http_then_delete_in_the_data_folder(tmp_path):
