@@ -20,6 +20,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from services.generator import NCAGenerator
 from workers import REALIZATIONS, Direction, Metric, Realization
+from workers.instances import InstanceMethod
 from workers.measures import TileReferenceName
 
 
@@ -158,7 +159,12 @@ class SearchSpec(_Strict):
 
 
 class InstanceSpec(_Strict):
-    """MAPF instances generated on every repaired map (even-bucket method).
+    """MAPF instances generated on every repaired map.
+
+    ``method``: ``even``, the MAPF benchmark's distance buckets (the paper's text), or
+    ``far-bands``, the rule of the code that made the paper's archives: pairs longer than
+    a quarter of the map's longest shortest path, agents spread over five row-major bands
+    of starts (``workers.instances.generate_far_band_instances``).
 
     With an ``agents`` measure the search also chooses the number of agents, within
     ``agents_range``; ``agents`` is then refused, as it would have no effect (and left
@@ -166,6 +172,7 @@ class InstanceSpec(_Strict):
     """
 
     count: int = Field(5, ge=1, le=MAX_INSTANCES, strict=True, description="N_e instances per map")
+    method: InstanceMethod = Field("even", description="even (the benchmark's buckets) or far-bands (the authors' code)")
     agents: _Agents = 150
     agents_range: tuple[_Agents, _Agents] | None = Field(None, description="[min, max] agents when 'agents' is a measure")
 

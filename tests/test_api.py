@@ -51,6 +51,7 @@ def _error_locations(response):
         ({"measures": [{"name": "curvature", "low": 0, "high": 1, "bins": 3}]}, ("body", "measures", 0, "name")),
         ({"map": {"height": 16, "width": 16, "obstacle_bounds": [77, 300]}}, ("body", "map", "obstacle_bounds")),
         ({"instances": {"count": 2, "agents": 200}}, ("body", "instances", "agents")),
+        ({"instances": {"count": 2, "agents": 20, "method": "uneven"}}, ("body", "instances", "method")),
         ({"surprise": 1}, ("body", "surprise")),
         ({"algorithms": [{"name": "eecbs", "suboptimality": 0.9}]}, ("body", "algorithms", 0, "suboptimality")),
         ({"algorithms": [{"name": "pibt", "suboptimality": 1.2}]}, ("body", "algorithms", 0, "suboptimality")),

@@ -20,6 +20,7 @@ def test_every_paper_experiment_has_a_config():
         assert (search.algorithm, search.es, search.evaluations, search.emitters, search.batch_size, search.sigma0) == (
             "cma-me", "cma_es", 10_000, 5, 20, 0.2), path.name  # the authors' runs
         assert config.instances.count == 5 and config.generator.iterations == 50
+        assert config.instances.method == "far-bands", path.name  # the authors' start/goal rule
         for measure in config.measures:
             assert measure.bins == 80
             if measure.name == "obstacles":

@@ -3,10 +3,11 @@
 import numpy as np
 
 from conftest import SOLVER_DIR, solver_binary
-from mapf import is_connected, parse_scen, write_map
+from mapf import format_scen, is_connected, parse_scen, write_map
 from services import AlgorithmRegistry, ExperimentConfig, Settings, build_evaluation_spec
 from tiny_config import tiny_config
 from workers import evaluate_map
+from workers.instances import generate_instances, instance_to_scen_entries
 
 
 def _spec(tmp_path, measures=None, **settings):
@@ -30,6 +31,22 @@ def test_an_unrepaired_map_is_repaired_evaluated_and_scored(tmp_path):
     pibt = outcome.per_algorithm["pibt"]
     assert 0.0 <= pibt["success_rate"] <= 1.0 and pibt["failed_runs"] == 0
     assert outcome.objective == spec.rule.score([pibt["metric"]], 20).objective
+
+
+def test_a_configs_instance_method_makes_the_maps_instances(tmp_path):
+    solver_binary("pibt")
+    data = tiny_config()
+    data["instances"]["method"] = "far-bands"
+    config = ExperimentConfig.model_validate(data)
+    spec = build_evaluation_spec(config, AlgorithmRegistry(SOLVER_DIR), Settings(data_dir=tmp_path))
+    assert spec.instance_method == "far-bands"
+    raw = np.zeros((16, 16), dtype=bool)
+    far = evaluate_map(raw, spec, seed=5, agents=20)
+    even = evaluate_map(raw, spec.__class__(**{**spec.__dict__, "instance_method": "even"}), seed=5, agents=20)
+    assert far.success and even.success and np.array_equal(far.repaired_map, even.repaired_map)
+    expected = generate_instances("far-bands", far.repaired_map, 20, 2, seed=5)
+    assert far.scen_texts == tuple(format_scen(instance_to_scen_entries(i, "map.map", far.repaired_map)) for i in expected)
+    assert far.scen_texts != even.scen_texts
 
 
 def test_an_unrepairable_map_is_a_failed_evaluation(tmp_path):

@@ -1,4 +1,4 @@
-"""Tests of workers.instances: even-bucket MAPF instance generation and .scen export."""
+"""Tests of workers.instances: even-bucket and far-band MAPF instance generation and .scen export."""
 
 import collections
 import heapq
@@ -11,7 +11,7 @@ import pytest
 
 import mapf
 from conftest import shared_data
-from workers.instances import Instance, generate_even_instances, instance_to_scen_entries
+from workers.instances import Instance, generate_even_instances, generate_instances, instance_to_scen_entries
 
 
 def random_connected_map(size: int, density: float, seed: int) -> np.ndarray:
@@ -194,3 +194,46 @@ def test_bucket_table_matches_an_independent_dijkstra_on_every_pair():
         dist = dijkstra(obstacles, start, octile=True)
         expected = [-1 if j == i else int(math.floor(dist[g] / 4 + 1e-9)) for j, g in enumerate(cells)]
         assert table[i].tolist() == expected
+
+
+def _far_pairs_by_band(obstacles: np.ndarray, divisor: int) -> tuple[list[list[tuple]], dict]:
+    """The pairs longer than the longest shortest path / divisor, row-major, in the generator's five bands."""
+    cells = [tuple(int(v) for v in cell) for cell in np.argwhere(~obstacles)]  # row-major
+    grid = {cell: dijkstra(obstacles, cell, octile=False) for cell in cells}
+    longest = max(max(row.values()) for row in grid.values())
+    far = [(s, g) for s in cells for g in cells if grid[s][g] > longest / divisor]
+    return [list(band) for band in np.array_split(np.array(far, dtype=object), 5)], grid
+
+
+def test_far_band_pairs_are_far_distinct_and_dealt_band_by_band(map32):
+    bands, grid = _far_pairs_by_band(map32, 4)
+    band_of = {(tuple(s), tuple(g)): index for index, band in enumerate(bands) for s, g in band}
+    for instance in generate_instances("far-bands", map32, 23, 3, seed=5):
+        pairs = list(zip(instance.starts, instance.goals))
+        assert len(set(instance.starts)) == len(set(instance.goals)) == 23
+        assert all(pair in band_of for pair in pairs)  # every pair is far: no draw was refused 15 times
+        assert [band_of[pair] for pair in pairs] == [0] * 5 + [1] * 5 + [2] * 5 + [3] * 4 + [4] * 4
+        assert list(instance.grid_distances) == [grid[s][g] for s, g in pairs]
+        assert list(instance.buckets) == [int(d // 4 + 1e-9) for d in instance.distances]
+
+
+def test_far_bands_draw_shorter_pairs_once_a_crowded_instance_has_refused_draws(map32):
+    bands, grid = _far_pairs_by_band(map32, 4)
+    far = {(tuple(s), tuple(g)) for band in bands for s, g in band}
+    longest = max(max(row.values()) for row in grid.values())
+    (instance,) = generate_instances("far-bands", map32, 300, 1, seed=5)
+    pairs = list(zip(instance.starts, instance.goals))
+    assert len(set(instance.starts)) == len(set(instance.goals)) == 300
+    assert all(grid[s][g] > longest / 8 for s, g in pairs)
+    assert 0 < sum(pair not in far for pair in pairs) < 300  # the later agents' pairs are the eighth's
+    assert pairs[0] in far
+
+
+def test_far_bands_repeat_for_a_seed_and_refuse_maps_too_small():
+    obstacles = random_connected_map(16, 0.3, seed=1)
+    assert generate_instances("far-bands", obstacles, 20, 2, seed=4) == generate_instances("far-bands", obstacles, 20, 2, seed=4)
+    assert generate_instances("far-bands", obstacles, 20, 2, seed=4) != generate_instances("far-bands", obstacles, 20, 2, seed=5)
+    with pytest.raises(ValueError, match="fewer than 300 agents"):
+        generate_instances("far-bands", obstacles, 300, 1, seed=0)
+    with pytest.raises(ValueError, match="unknown instance method"):
+        generate_instances("uneven", obstacles, 2, 1, seed=0)

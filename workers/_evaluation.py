@@ -11,7 +11,7 @@ from workers._environment import Environment, current_environment
 from workers._objectives import MetricSpec, ObjectiveRule
 from workers._process import JobStopped, lower_priority
 from workers._solver_runs import MapJob, RunResult, RunStatus, SolverCommand, run_map_job
-from workers.instances import generate_even_instances, instance_to_scen_entries
+from workers.instances import InstanceMethod, generate_instances, instance_to_scen_entries
 from workers.measures import MeasureSet
 from workers.repair import RepairError, repair_map
 
@@ -28,6 +28,7 @@ class EvaluationSpec:
     obstacle_bounds: tuple[int, int]
     repair_time_limit: float
     instance_count: int
+    instance_method: InstanceMethod
     commands: tuple[SolverCommand, ...]
     rule: ObjectiveRule
     measure_names: tuple[str, ...]
@@ -103,7 +104,7 @@ def evaluate_map(raw_map: np.ndarray, spec: EvaluationSpec, seed: int, agents: i
 
     clock = time.perf_counter()
     try:
-        instances = generate_even_instances(repair.obstacles, agents, spec.instance_count, seed)
+        instances = generate_instances(spec.instance_method, repair.obstacles, agents, spec.instance_count, seed)
     except ValueError as error:
         outcome.failure_reason = f"instance generation failed: {error}"
         return outcome

@@ -10,7 +10,7 @@ install` runs it once; a worker whose cache is warm only loads the code.
 import numpy as np
 from scipy import ndimage
 
-from workers.instances import generate_even_instances
+from workers.instances import INSTANCE_METHODS, generate_instances
 from workers.measures import MEASURE_NAMES, make_measure
 from workers.repair import repair_map
 
@@ -39,7 +39,8 @@ def precompile_kernels(side: int = 16, seed: int = 0) -> int:
     maps = _maps(side, rng)
     for obstacles in maps:
         repaired = repair_map(obstacles, bounds, time_limit=1.0, seed=seed).obstacles
-        generate_even_instances(repaired, 8, 1, seed)
+        for method in INSTANCE_METHODS:
+            generate_instances(method, repaired, 8, 1, seed)
         for measure in measures:
             measure(repaired)
     # Dozens of regions on a larger map: more than the exact DP affords, so the cut LP's

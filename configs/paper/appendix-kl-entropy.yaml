@@ -1,7 +1,7 @@
 # The appendix's PBS archive over the tile KL (maze reference) x the tile-pattern
 # entropy (raw interior 3x3 pattern counts, base 512).
-# Reproduces the authors' runs: CMA-ME, 5 x 20 maps per iteration, full CMA-ES; ranges
-# as theirs; values beyond an edge in the edge cell.
+# Reproduces the authors' runs: CMA-ME, 5 x 20 maps per iteration, full CMA-ES, the
+# start/goal rule; ranges as theirs; values beyond an edge in the edge cell.
 name: paper-appendix-kl-entropy
 seed: 0
 map:
@@ -19,6 +19,7 @@ search:
   es: cma_es                      # full covariance at 1,730 dimensions (benchmarks/results/es.md)
 instances:
   count: 5                        # N_e
+  method: far-bands               # the authors' start/goal rule (the paper's text says even)
   agents: 50
 algorithms:
   - {name: pbs, time_limit: 20}

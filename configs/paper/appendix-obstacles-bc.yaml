@@ -2,8 +2,8 @@
 # (penultimate_count_std: the path-end count std their code computed; betweenness_std is
 # the exact one). The paper's run optimised the repair's similarity score and ran PBS on
 # the maps afterwards; this project has no such objective, so PBS's runtime is the objective.
-# Reproduces the authors' runs: CMA-ME, 5 x 20 maps per iteration, full CMA-ES; ranges
-# as theirs; values beyond an edge in the edge cell.
+# Reproduces the authors' runs: CMA-ME, 5 x 20 maps per iteration, full CMA-ES, the
+# start/goal rule; ranges as theirs; values beyond an edge in the edge cell.
 name: paper-appendix-obstacles-bc
 seed: 0
 map:
@@ -21,6 +21,7 @@ search:
   es: cma_es                      # full covariance at 1,730 dimensions (benchmarks/results/es.md)
 instances:
   count: 5                        # N_e
+  method: far-bands               # the authors' start/goal rule (the paper's text says even)
   agents: 50
 algorithms:
   - {name: pbs, time_limit: 20}

@@ -1,6 +1,7 @@
 # The paper's EECBS vs PBS comparison: maximise |t_EECBS - t_PBS| (signed difference stored).
 # Reproduces the authors' runs (the code that made the released maps) where they differ
-# from the paper's text: CMA-ME, 5 x 20 maps per iteration, full CMA-ES, the tile KL, T = 10 s.
+# from the paper's text: CMA-ME, 5 x 20 maps per iteration, full CMA-ES, the tile KL,
+# the start/goal rule, T = 10 s.
 name: paper-eecbs-vs-pbs
 seed: 0
 map:
@@ -18,6 +19,7 @@ search:
   es: cma_es                      # full covariance at 1,730 dimensions (benchmarks/results/es.md)
 instances:
   count: 5                        # N_e
+  method: far-bands               # the authors' start/goal rule (the paper's text says even)
   agents: 50
 # The authors' stored runtimes stop at about 10 s (the paper's text says T = 20 s). Their
 # EECBS bound here is not on record: the paper's w = 1.5 (their one-algorithm run: 1.2).

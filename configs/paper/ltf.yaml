@@ -1,6 +1,7 @@
 # The paper's Learn-to-Follow experiment (minimise RSR). Weights: QDMAPPER_LTF_WEIGHTS on the server.
 # Reproduces the authors' runs (the code that made the released maps) where they differ
-# from the paper's text: CMA-ME, 5 x 20 maps per iteration, full CMA-ES, the tile KL.
+# from the paper's text: CMA-ME, 5 x 20 maps per iteration, full CMA-ES, the tile KL,
+# the start/goal rule.
 name: paper-ltf
 seed: 0
 map:
@@ -18,6 +19,7 @@ search:
   es: cma_es                      # full covariance at 1,730 dimensions (benchmarks/results/es.md)
 instances:
   count: 5                        # N_e
+  method: far-bands               # the authors' start/goal rule (the paper's text says even)
   agents: 150
 algorithms:
   - {name: ltf, time_limit: 600, makespan_limit: 512}

@@ -1,6 +1,7 @@
 # The paper's PIBT vs LTF comparison: maximise |r_PIBT - r_LTF| (one RSR constant C for both).
 # Reproduces the authors' runs (the code that made the released maps) where they differ
-# from the paper's text: CMA-ME, 5 x 20 maps per iteration, full CMA-ES, the tile KL.
+# from the paper's text: CMA-ME, 5 x 20 maps per iteration, full CMA-ES, the tile KL,
+# the start/goal rule.
 name: paper-pibt-vs-ltf
 seed: 0
 map:
@@ -18,6 +19,7 @@ search:
   es: cma_es                      # full covariance at 1,730 dimensions (benchmarks/results/es.md)
 instances:
   count: 5                        # N_e
+  method: far-bands               # the authors' start/goal rule (the paper's text says even)
   agents: 150
 algorithms:
   # M = 512 for both, as the paper (validation reports held against its PIBT_LTF numbers use it too).

@@ -234,12 +234,11 @@ def generate_even_instances(
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     sampler = _EvenSampler(_BucketPairs(octile_bucket_matrix(graph, bucket_size)), rng)
     drawn = [sampler.draw(num_agents) for _ in range(count)]
-    return [_to_instance(graph, rows) for rows in drawn]
+    return [instance_of(graph, np.array([r[0] for r in rows]), np.array([r[1] for r in rows]), bucket_size) for rows in drawn]
 
 
-def _to_instance(graph: InstanceGraph, rows: list[tuple[int, int, int]]) -> Instance:
-    starts = np.array([r[0] for r in rows], dtype=np.int64)
-    goals = np.array([r[1] for r in rows], dtype=np.int64)
+def instance_of(graph: InstanceGraph, starts: np.ndarray, goals: np.ndarray, bucket_size: float = 4) -> Instance:
+    """The instance of these start and goal cells (indices into ``graph.cells``), with their distances and buckets."""
     octile, grid = pair_distances(graph, starts, goals)
     cell = graph.cells
     return Instance(
@@ -247,5 +246,6 @@ def _to_instance(graph: InstanceGraph, rows: list[tuple[int, int, int]]) -> Inst
         goals=tuple((int(cell[g, 0]), int(cell[g, 1])) for g in goals),
         distances=tuple(float(d) for d in octile),
         grid_distances=tuple(int(d) for d in grid),
-        buckets=tuple(r[2] for r in rows),
+        # As octile_bucket_matrix: sums of 1 and sqrt 2 on a bucket's edge stay in it.
+        buckets=tuple(int(np.floor(d / bucket_size + 1e-9)) for d in octile),
     )

@@ -110,6 +110,18 @@ def octile_bucket_matrix(graph: InstanceGraph, bucket_size: float) -> np.ndarray
     return out
 
 
+def grid_distance_matrix(graph: InstanceGraph) -> np.ndarray:
+    """4-connected shortest-path length of every ordered pair of cells (one BFS per cell), 0 on the diagonal.
+
+    int16 (int32 on huge maps): a path is shorter than the component's cell count.
+    """
+    dtype = np.int16 if graph.size < np.iinfo(np.int16).max else np.int32
+    out = np.empty((graph.size, graph.size), dtype=dtype)
+    four = graph.four
+    _grid_distance_rows(four.indptr, four.indices, out)
+    return out
+
+
 def pair_distances(
     graph: InstanceGraph, starts: np.ndarray, goals: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -209,6 +221,27 @@ def _octile_pair_distances(indptr, indices, weights, starts, goals, out):
     for i in range(starts.size):
         _octile_search(indptr, indices, weights, starts[i], goals[i], dist, settled, cells, keys)
         out[i] = dist[goals[i]]
+
+
+@numba.njit(cache=True, nogil=True)
+def _grid_distance_rows(indptr, indices, out):
+    n = indptr.size - 1
+    queue = np.empty(n, dtype=np.int64)
+    for source in range(n):
+        row = out[source]
+        row[:] = -1
+        row[source] = 0
+        queue[0] = source
+        head, tail = 0, 1
+        while head < tail:
+            v = queue[head]
+            head += 1
+            for e in range(indptr[v], indptr[v + 1]):
+                w = indices[e]
+                if row[w] < 0:
+                    row[w] = row[v] + 1
+                    queue[tail] = w
+                    tail += 1
 
 
 @numba.njit(cache=True, nogil=True)
