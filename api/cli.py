@@ -371,6 +371,10 @@ def cmd_validate(args) -> int:
     if args.agents is None and not args.stored_instances:
         raise UsageError("--agents is needed unless --stored-instances runs the instances the map files store")
     fresh = {} if args.stored_instances or args.instances is None else {"instances": args.instances}
+    if args.instance_method is not None:
+        if args.stored_instances:
+            raise UsageError("--instance-method draws fresh instances; --stored-instances runs the stored ones")
+        fresh["method"] = args.instance_method
     try:
         request = ValidationRequest(
             maps=[_validation_map(path, args.stored_instances, args.instances) for path in args.maps],
@@ -620,6 +624,8 @@ def build_parser() -> argparse.ArgumentParser:
                           help="agents per instance (needed for fresh instances; stored: default all stored)")
     validate.add_argument("--instances", type=int,
                           help="K fresh instances per map (default 200); stored: the first K (default all)")
+    validate.add_argument("--instance-method", choices=("even", "far-bands"),
+                          help="how fresh instances are drawn: even (default, the benchmark's) or far-bands (the authors')")
     validate.add_argument("--seed", type=int, default=0)
     validate.add_argument("--csv", type=Path, help="also write the report as CSV")
     validate.add_argument("--data-dir", type=Path)

@@ -1,4 +1,4 @@
-"""Validation runs (the paper's Table 3): algorithms on K fresh even instances, or given ones, per chosen map."""
+"""Validation runs (the paper's Table 3): algorithms on K fresh instances (even or far-band), or given ones, per chosen map."""
 
 import csv
 import io
@@ -34,7 +34,7 @@ from services._settings import Settings
 from services._storage import JobStatus
 from services._task_window import TaskWindow, new_stop_signal
 from workers import Environment, MapJob, NodeRuns, RunResult, RunStatus, SolverCommand, run_map_job_on_node, runtime_value
-from workers.instances import generate_even_instances, instance_from_pairs, instance_to_scen_entries
+from workers.instances import InstanceMethod, generate_instances, instance_from_pairs, instance_to_scen_entries
 
 _LOG = logging.getLogger("qdmapper.validation")
 _run_remote = ray.remote(num_cpus=1, max_retries=1)(run_map_job_on_node)
@@ -136,13 +136,15 @@ def _checked_scen(text: str, obstacles: np.ndarray, index: int) -> int:
 
 
 class ValidationRequest(BaseModel):
-    """Run algorithms on K fresh even instances of each map, or on the instances given with it."""
+    """Run algorithms on K fresh instances of each map (``method`` as an experiment's), or on the instances given with it."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     maps: list[MapSource] = Field(min_length=1, max_length=1000)
     algorithms: list[AlgorithmSpec] = Field(min_length=1, max_length=MAX_ALGORITHMS)
     instances: int = Field(200, ge=1, le=MAX_VALIDATION_INSTANCES, strict=True,
                            description="K fresh instances per map without scens")
+    method: InstanceMethod = Field("even", description="how fresh instances are drawn: even (the benchmark's buckets) or "
+                                                       "far-bands (the paper's authors' rule), as instances.method")
     agents: int | None = Field(None, ge=1, le=MAX_AGENTS, strict=True,
                                description="agents per instance: the first ones of a given scen; default: all a scen has")
     seed: int = Field(0, ge=0, le=2**31 - 1, strict=True)
@@ -156,6 +158,8 @@ class ValidationRequest(BaseModel):
             if algorithm.work_limit is not None and submitted(info):
                 message = "work_limit only applies with metric work; a validation reports success and runtime, not work"
                 raise field_error(("algorithms", index, "work_limit"), message, algorithm.work_limit)
+        if "method" in self.model_fields_set and all(source.scens is not None for source in self.maps) and submitted(info):
+            raise field_error(("method",), "every map is given with its scens: no fresh instance is drawn", self.method)
         for index, source in enumerate(self.maps):
             if self.agents is None and source.scens is None:
                 raise field_error(("agents",), f"agents is needed for maps[{index}], which has no scens", None)
@@ -375,10 +379,10 @@ class ValidationRunner:
 
     @staticmethod
     def _scens(source: MapSource, name: str, obstacles: np.ndarray, request: ValidationRequest, map_index: int) -> list[str]:
-        """The .scen texts a map runs: the ones given with it, else fresh even instances."""
+        """The .scen texts a map runs: the ones given with it, else fresh instances by the request's method."""
         if source.scens is not None:
             return list(source.scens)
-        instances = generate_even_instances(obstacles, request.agents, request.instances, request.seed + map_index)
+        instances = generate_instances(request.method, obstacles, request.agents, request.instances, request.seed + map_index)
         return [format_scen(instance_to_scen_entries(instance, f"{name}.map", obstacles)) for instance in instances]
 
 

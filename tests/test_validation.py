@@ -310,3 +310,37 @@ def test_cli_validates_released_maps(tmp_path):
     assert "PIBT/" in done.stdout and "agent SR" in done.stdout
     assert "set-up " in done.stdout and " (4 instances on 1 node(s)): QD-MAPPER " in done.stdout
     assert len(csv.read_text().splitlines()) == 3
+
+
+def test_fresh_instances_are_drawn_by_the_requests_method():
+    from mapf import format_scen
+    from services._validation import ValidationRequest, ValidationRunner
+    from workers.instances import generate_instances, instance_to_scen_entries
+
+    obstacles = np.zeros((8, 8), dtype=bool)
+    obstacles[3:5, 1:7] = True
+    source = {"name": "wall", "map": format_map(obstacles)}
+    for method in ("even", "far-bands"):
+        request = ValidationRequest(maps=[source], algorithms=[{"name": "pibt"}], instances=3, agents=6, seed=4, method=method)
+        scens = ValidationRunner._scens(request.maps[0], "wall", obstacles, request, 1)
+        expected = generate_instances(method, obstacles, 6, 3, 5)  # the request's seed + the map's index
+        assert scens == [format_scen(instance_to_scen_entries(instance, "wall.map", obstacles)) for instance in expected]
+    assert ValidationRequest(maps=[source], algorithms=[{"name": "pibt"}], agents=6).method == "even"
+
+
+def test_an_instance_method_without_fresh_instances_is_refused(client):
+    response = client.post("/validations", json={"maps": [{"map": CORRIDOR, "scens": [SWAP]}], "method": "far-bands",
+                                                 "algorithms": [{"name": "pibt"}]})  # fmt: skip
+    assert response.status_code == 422, response.text
+    (error,) = response.json()["detail"]
+    assert error["loc"] == ["body", "method"] and "no fresh instance is drawn" in error["msg"]
+    stored = _cli(str(shared_data() / "qdmapper-released" / "PBS" / "7_79.json"), "--algorithm", "pbs:5",
+                  "--stored-instances", "--instance-method", "far-bands")  # fmt: skip
+    assert stored.returncode == 2 and "--instance-method draws fresh instances" in stored.stderr
+
+
+def test_the_command_lines_instance_methods_are_the_workers():
+    from workers.instances import INSTANCE_METHODS
+
+    done = _cli("--help")
+    assert done.returncode == 0 and "{" + ",".join(INSTANCE_METHODS) + "}" in done.stdout
