@@ -2,16 +2,19 @@
 
 import collections
 import heapq
+import json
 import math
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.sparse
+import scipy.sparse.csgraph
 
 import mapf
 from conftest import shared_data
-from workers.instances import Instance, generate_even_instances, generate_instances, instance_to_scen_entries
+from workers.instances import Instance, band_of_agent, generate_even_instances, generate_instances, instance_to_scen_entries
 
 
 def random_connected_map(size: int, density: float, seed: int) -> np.ndarray:
@@ -208,13 +211,91 @@ def _far_pairs_by_band(obstacles: np.ndarray, divisor: int) -> tuple[list[list[t
 def test_far_band_pairs_are_far_distinct_and_dealt_band_by_band(map32):
     bands, grid = _far_pairs_by_band(map32, 4)
     band_of = {(tuple(s), tuple(g)): index for index, band in enumerate(bands) for s, g in band}
-    for instance in generate_instances("far-bands", map32, 23, 3, seed=5):
+    for instance in generate_instances("far-bands", map32, 10, 3, seed=5):
         pairs = list(zip(instance.starts, instance.goals))
-        assert len(set(instance.starts)) == len(set(instance.goals)) == 23
+        assert len(set(instance.starts)) == len(set(instance.goals)) == 10
         assert all(pair in band_of for pair in pairs)  # every pair is far: no draw was refused 15 times
-        assert [band_of[pair] for pair in pairs] == [0] * 5 + [1] * 5 + [2] * 5 + [3] * 4 + [4] * 4
+        # Two refusals would send a draw to the next band; few agents on a large map see none.
+        assert [band_of[pair] for pair in pairs] == [0, 0, 0, 1, 1, 2, 2, 3, 3, 4]
         assert list(instance.grid_distances) == [grid[s][g] for s, g in pairs]
         assert list(instance.buckets) == [int(d // 4 + 1e-9) for d in instance.distances]
+
+
+def test_band_shares_are_the_authors():
+    assert [band_of_agent(agent, 50) for agent in range(50)] == [0] * 11 + [1] * 10 + [2] * 10 + [3] * 10 + [4] * 9
+    assert [band_of_agent(agent, 3) for agent in range(3)] == [0, 0, 1]
+
+
+def _grid_distances(obstacles: np.ndarray) -> tuple[list[tuple[int, int]], np.ndarray]:
+    """The free cells (row-major) and their 4-connected distances, by scipy's BFS (-1: unreachable)."""
+    cells = [tuple(int(v) for v in cell) for cell in np.argwhere(~obstacles)]
+    number = {cell: index for index, cell in enumerate(cells)}
+    edges = [(number[r, c], number[r + dr, c + dc]) for r, c in cells for dr, dc in ((0, 1), (1, 0))
+             if (r + dr, c + dc) in number]  # fmt: skip
+    rows, cols = np.array(edges).T
+    adjacency = scipy.sparse.coo_matrix((np.ones(rows.size), (rows, cols)), shape=(len(cells), len(cells)))
+    distances = scipy.sparse.csgraph.shortest_path(adjacency, directed=False, unweighted=True)
+    return cells, np.where(np.isinf(distances), -1, distances).astype(int)
+
+
+def test_the_released_maps_stored_instances_follow_the_far_band_rule():
+    """The authors' 240 stored instances: far pairs band by band (or the next band) until the fallback, whose
+    pairs are all above an eighth; distinct starts and goals; the commonest band count the one of band_of_agent."""
+    counts = collections.Counter()
+    placed = [0, 0]  # agents in their band or the next, agents looked at
+    for path in sorted((shared_data() / "qdmapper-released").glob("*/*.json")):
+        stored = json.loads(path.read_text())
+        obstacles = np.array([[tile == "@" for tile in row] for row in stored["layout"]])
+        width = obstacles.shape[1]
+        cells, grid = _grid_distances(obstacles)
+        longest = grid.max()
+        far = np.flatnonzero(grid > longest / 4)  # row-major (start, goal) numbers
+        band_ends = np.cumsum([part.size for part in np.array_split(far, 5)])
+        number = {cell: index for index, cell in enumerate(cells)}
+        for starts, goals in zip(stored["start"], stored["goal"]):
+            pairs = [(number[divmod(s, width)], number[divmod(g, width)]) for s, g in zip(starts, goals)]
+            agents = len(pairs)
+            assert len(set(starts)) == len(set(goals)) == agents, path.name
+            assert all(grid[s, g] > longest / 8 for s, g in pairs), path.name
+            positions = np.searchsorted(far, [s * len(cells) + g for s, g in pairs])
+            bands = [int(np.searchsorted(band_ends, p, "right")) if grid[s, g] > longest / 4 else None
+                     for p, (s, g) in zip(positions, pairs)]  # fmt: skip
+            homes = [band_of_agent(agent, agents) for agent in range(agents)]
+            shares = tuple(bands.count(index) for index in range(5))
+            counts[agents, shares] += 1
+            if shares == tuple(homes.count(index) for index in range(5)):
+                assert bands == homes, path.name  # drawn band by band, in order
+            # Until the first pair below a quarter (the fallback's, which may also be far), each
+            # agent's pair is in its band or, after refusals, the next.
+            before = bands[: bands.index(None)] if None in bands else bands
+            placed[0] += sum(band in (home, (home + 1) % 5) for band, home in zip(before, homes))
+            placed[1] += len(before)
+    assert sum(counts.values()) == 240
+    assert counts.most_common(1)[0][0] == (50, (11, 10, 10, 10, 9))
+    assert placed[0] >= 0.95 * placed[1]  # 98.6 %: the rest are fallback draws above a quarter
+
+
+def test_far_band_instances_of_the_released_maps_are_as_long_as_the_stored_ones():
+    """Fresh far-band instances on the released maps against the authors' stored ones: the same mean pair
+    length and share of pairs above a quarter (even instances are longer and fewer are far)."""
+    lengths = collections.defaultdict(list)  # source -> [(length, longest)]
+    for number, path in enumerate(sorted((shared_data() / "qdmapper-released").glob("*/*.json"))):
+        stored = json.loads(path.read_text())
+        obstacles = np.array([[tile == "@" for tile in row] for row in stored["layout"]])
+        width = obstacles.shape[1]
+        cells, grid = _grid_distances(obstacles)
+        index = {cell: position for position, cell in enumerate(cells)}
+        longest = grid.max()
+        for starts, goals in zip(stored["start"], stored["goal"]):
+            lengths["stored"] += [(grid[index[divmod(s, width)], index[divmod(g, width)]], longest) for s, g in zip(starts, goals)]
+        for method in ("far-bands", "even"):
+            for instance in generate_instances(method, obstacles, len(stored["start"][0]), 5, seed=number):
+                lengths[method] += [(grid[index[s], index[g]], longest) for s, g in zip(instance.starts, instance.goals)]
+    mean = {source: np.mean([length for length, _ in pairs]) for source, pairs in lengths.items()}
+    far = {source: np.mean([length > longest / 4 for length, longest in pairs]) for source, pairs in lengths.items()}
+    assert abs(mean["far-bands"] - mean["stored"]) < 0.02 * mean["stored"]  # measured 61.7 against 61.5
+    assert abs(far["far-bands"] - far["stored"]) < 0.02  # 0.902 against 0.905
+    assert mean["even"] > 1.08 * mean["stored"] and far["even"] < far["stored"] - 0.08  # 68.9, 0.776
 
 
 def test_far_bands_draw_shorter_pairs_once_a_crowded_instance_has_refused_draws(map32):

@@ -6,21 +6,35 @@ from workers.instances._even import Instance, instance_of
 from workers.instances._graph import build_instance_graph, grid_distance_matrix
 
 #: Bands of starts: the far pairs in row-major order (by start, then goal), cut into this
-#: many runs of (nearly) equal length; each band gets (nearly) the same share of agents.
+#: many runs of (nearly) equal length, the first ones one pair longer.
 BANDS = 5
 # A pair is far when its length is above the longest shortest path of the map over
-# _FAR_DIVISOR; after _REFUSALS_BEFORE_FALLBACK refused draws (a start or a goal already
-# taken) in one instance, its remaining agents draw from the pairs above it over
-# _FALLBACK_DIVISOR, unbanded. The authors' code's numbers.
+# _FAR_DIVISOR; once an instance has refused _REFUSALS_BEFORE_FALLBACK draws (a start or
+# a goal already taken), its remaining agents draw from the pairs above it over
+# _FALLBACK_DIVISOR, unbanded; while its refusals + 1 is a multiple of _NEXT_BAND_EVERY,
+# it draws from the next band (the last band's next is the first). The authors' numbers.
 _FAR_DIVISOR = 4
 _FALLBACK_DIVISOR = 8
 _REFUSALS_BEFORE_FALLBACK = 15
-# Draws from one pool before its pairs still open are listed and one is chosen among them.
+_NEXT_BAND_EVERY = 3
+# Refused draws in a row from the fallback pairs before its pairs still open are listed
+# and one is chosen among them (the authors' code would loop on).
 _TRIES_BEFORE_LISTING = 64
 
 
+def band_of_agent(agent: int, num_agents: int) -> int:
+    """The band agent number ``agent`` (0-based, in drawing order) draws from, before refusals move it.
+
+    With m = num_agents // BANDS: agents 0 to m the first band (m + 1 of them), each next
+    m agents the next band, the rest the last band (m - 1 when num_agents is a multiple
+    of BANDS), as in the authors' code.
+    """
+    share = max(1, num_agents // BANDS)
+    return min(BANDS - 1, max(0, (agent - 1) // share))
+
+
 class _FarBandSampler:
-    """Draws one instance's pairs: each band's quota, uniformly among the band's pairs, distinct starts and goals."""
+    """Draws one instance's pairs band by band, uniformly among a band's pairs, with distinct starts and goals."""
 
     def __init__(self, distances: np.ndarray, rng: np.random.Generator) -> None:
         longest = int(distances.max()) if distances.size else 0
@@ -32,41 +46,46 @@ class _FarBandSampler:
         self._rng = rng
 
     def draw(self, num_agents: int) -> tuple[np.ndarray, np.ndarray]:
-        """Start and goal cell indices of ``num_agents`` agents, band by band (the authors' order)."""
+        """Start and goal cell indices of ``num_agents`` agents, in the order they were drawn."""
         if self._far.size < num_agents:
             raise ValueError(f"the map has {self._far.size} far start/goal pairs, fewer than {num_agents} agents")
         used_start = np.zeros(self._n, dtype=bool)
         used_goal = np.zeros(self._n, dtype=bool)
-        quotas = [part.size for part in np.array_split(np.arange(num_agents), BANDS)]
         pairs: list[int] = []
-        refusals = 0
-        for band, quota in zip(self._bands, quotas):
-            for _ in range(quota):
-                pool = band if refusals < _REFUSALS_BEFORE_FALLBACK and band.size else self._fallback
-                pair, refused = self._pick(pool, used_start, used_goal)
-                refusals += refused
-                if pair is None and pool is not self._fallback:
-                    pair, refused = self._pick(self._fallback, used_start, used_goal)
-                    refusals += refused
-                if pair is None:
-                    raise ValueError(f"only {len(pairs)} of {num_agents} agents could get distinct starts and goals")
-                used_start[pair // self._n] = used_goal[pair % self._n] = True
-                pairs.append(pair)
+        refusals = in_a_row = 0
+        while len(pairs) < num_agents:
+            pool = self._pool(band_of_agent(len(pairs), num_agents), refusals)
+            pair = int(pool[self._rng.integers(pool.size)])
+            start, goal = divmod(pair, self._n)
+            if used_start[start] or used_goal[goal]:
+                refusals += 1
+                in_a_row += 1
+                if in_a_row >= _TRIES_BEFORE_LISTING and pool is self._fallback:
+                    pair = self._open_pair(used_start, used_goal, len(pairs), num_agents)
+                    start, goal = divmod(pair, self._n)
+                else:
+                    continue
+            used_start[start] = used_goal[goal] = True
+            pairs.append(pair)
+            in_a_row = 0
         linear = np.array(pairs, dtype=np.int64)
         return linear // self._n, linear % self._n
 
-    def _pick(self, pool: np.ndarray, used_start: np.ndarray, used_goal: np.ndarray) -> tuple[int | None, int]:
-        """A uniformly random pair of ``pool`` whose start and goal are free (None if none is), and the draws refused."""
-        if pool.size == 0:
-            return None, 0
-        for refused in range(_TRIES_BEFORE_LISTING):
-            pair = int(pool[self._rng.integers(pool.size)])
-            if not used_start[pair // self._n] and not used_goal[pair % self._n]:
-                return pair, refused
+    def _pool(self, band: int, refusals: int) -> np.ndarray:
+        """The pairs the next draw is made from."""
+        if refusals >= _REFUSALS_BEFORE_FALLBACK:
+            return self._fallback
+        if (refusals + 1) % _NEXT_BAND_EVERY == 0:
+            band = (band + 1) % BANDS
+        return self._bands[band] if self._bands[band].size else self._fallback
+
+    def _open_pair(self, used_start: np.ndarray, used_goal: np.ndarray, drawn: int, num_agents: int) -> int:
+        """A uniformly random fallback pair whose start and goal are both free (ValueError if none is)."""
+        pool = self._fallback
         open_pairs = pool[~used_start[pool // self._n] & ~used_goal[pool % self._n]]
         if open_pairs.size == 0:
-            return None, _TRIES_BEFORE_LISTING
-        return int(open_pairs[self._rng.integers(open_pairs.size)]), _TRIES_BEFORE_LISTING
+            raise ValueError(f"only {drawn} of {num_agents} agents could get distinct starts and goals")
+        return int(open_pairs[self._rng.integers(open_pairs.size)])
 
 
 def generate_far_band_instances(
@@ -77,17 +96,18 @@ def generate_far_band_instances(
     A start/goal pair is far when its 4-connected shortest path is longer than a quarter
     of the map's longest one. The far pairs, in row-major order (by start, then goal),
     are cut into :data:`BANDS` runs of nearly equal length, so each band holds the starts
-    of a horizontal strip of the map; each band gets a nearly equal share of the agents
-    (the first ``num_agents % BANDS`` bands one more), each agent a pair drawn uniformly
-    from its band whose start no agent starts at and whose goal no agent ends at (a start
-    may be another agent's goal). After 15 refused draws in an instance, the rest of its
-    agents draw from all pairs longer than an eighth of the longest path, as the authors'
-    code does. Agents keep the order they were drawn in, band by band.
+    of a horizontal strip of the map. Agents are drawn in order, band by band (see
+    :func:`band_of_agent`: with 50 agents 11, 10, 10, 10 and 9), each a pair drawn
+    uniformly from its band whose start no agent starts at and whose goal no agent ends
+    at (a start may be another agent's goal); a draw that fails that is refused. While
+    the refusals so far + 1 are a multiple of 3 the draws come from the next band, and
+    after 15 refusals the rest of the instance's agents draw from all pairs longer than
+    an eighth of the longest path: as the authors' code does, whose 240 stored instances
+    of the released maps hold these band counts. Agents keep the order they were drawn in.
 
-    Left out of the authors' code, on purpose: its first band gets one agent more and its
-    last one fewer than an even share; after every third refused draw it draws from the
-    next band; it never draws a band's last pair; it loops forever when the pairs run out
-    (here: a ValueError).
+    Left out of the authors' code: it never draws a band's last pair; it loops forever
+    when the pairs run out (here: a ValueError); its random numbers (numpy's global
+    generator) cannot be replayed.
 
     Parameters
     ----------
