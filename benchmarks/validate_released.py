@@ -1,10 +1,9 @@
-"""The paper's Table 3 on its released maps: their stored instances (or fresh even ones), per map and per set."""
+"""The paper's Table 3 on its released maps: their stored instances (or fresh even or far-band ones), per map and per set."""
 
 import argparse
 import datetime
 import os
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +22,7 @@ from services import (  # noqa: E402
     report_text,
 )
 from workers import cpu_model, current_environment, source_label  # noqa: E402
+from workers.instances import INSTANCE_METHODS  # noqa: E402
 
 RELEASED = REPO.parent / "shared" / "data" / "qdmapper-released"
 FOLLOWER_LITE = REPO.parent / "shared" / "data" / "ltf" / "follower-lite"
@@ -48,8 +48,6 @@ class Study:
     # released file -> the paper's Table 3 row (the paper names its maps (a)-(d), not files).
     paper: dict[str, PaperRow]
     mapping_note: str = ""
-    # Solvers registered for this study only (solvers-file entries; program[0] is a binary in the solver dir).
-    solvers: tuple[dict, ...] = ()
 
 
 _SEARCH_T = 20.0
@@ -94,12 +92,8 @@ STUDIES = {
     ),
     "cbs": Study(("CBS",), ({"name": "cbs", "time_limit": _SEARCH_T},), 50, {}),
     "eecbs": Study(("EECBS",), ({"name": "eecbs", "time_limit": _SEARCH_T},), 50, {}),
-    # The authors' one-algorithm EECBS run used w = 1.2 (the paper says 1.5, the registry's eecbs).
-    "eecbs-w1.2": Study(
-        ("EECBS",), ({"name": "eecbs-w1.2", "time_limit": _SEARCH_T},), 50, {},
-        solvers=({"name": "eecbs-w1.2", "program": ["eecbs", "--suboptimality", "1.2"], "metric": "runtime",
-                  "description": "EECBS with w = 1.2, as the authors' one-algorithm run"},),
-    ),  # fmt: skip
+    # The authors' one-algorithm EECBS run used w = 1.2 (the paper says 1.5, the registry's default).
+    "eecbs-w1.2": Study(("EECBS",), ({"name": "eecbs", "time_limit": _SEARCH_T, "suboptimality": 1.2},), 50, {}),
     "pbs": Study(("PBS",), ({"name": "pbs", "time_limit": _SEARCH_T},), 50, {}),
     "pibt": Study(("PIBT",), ({"name": "pibt", "time_limit": _SEARCH_T, "makespan_limit": 1000},), 150, {}),
     "ltf": Study(("LTF",), (_LTF,), 150, {}),
@@ -169,24 +163,13 @@ def set_totals(rows: list[ValidationRow]) -> str:
     return "\n".join(lines)
 
 
-def _solvers_file(study: Study, folder: Path) -> Path | None:
-    """A solvers file registering the study's own solvers (binaries of the solver dir), or None."""
-    if not study.solvers:
-        return None
-    import yaml
-
-    solver_dir = Settings.from_env().solver_dir.resolve()
-    entries = [{**entry, "program": [str(solver_dir / entry["program"][0]), *entry["program"][1:]]} for entry in study.solvers]
-    path = folder / "solvers.yaml"
-    path.write_text(yaml.safe_dump({"solvers": entries}))
-    return path
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("study", choices=sorted(STUDIES))
     parser.add_argument("--fresh", type=int, metavar="K",
-                        help="K fresh even instances per map instead of the stored ones")  # fmt: skip
+                        help="K fresh instances per map instead of the stored ones")  # fmt: skip
+    parser.add_argument("--instance-method", choices=INSTANCE_METHODS, default="even",
+                        help="how fresh instances are drawn: even (the benchmark's) or far-bands (the authors' rule)")  # fmt: skip
     parser.add_argument("--stored", type=int, metavar="K", help="only the first K stored instances (default all 5)")
     parser.add_argument("--ltf-weights", type=Path, default=FOLLOWER_LITE,
                         help="Learn-to-Follow checkpoint folder (default: FollowerLite in shared data)")  # fmt: skip
@@ -202,28 +185,31 @@ def main() -> None:
             if args.fresh is None:
                 source["scens"] = list(read_stored_scens(path)[: args.stored])
             sources.append(source)
-    fresh = {} if args.fresh is None else {"instances": args.fresh, "agents": study.agents}
+    if args.fresh is None and args.instance_method != "even":
+        parser.error("--instance-method draws fresh instances: give --fresh K")
+    fresh = {} if args.fresh is None else {"instances": args.fresh, "agents": study.agents, "method": args.instance_method}
     request = ValidationRequest(maps=sources, algorithms=list(study.algorithms), **fresh)
-    with tempfile.TemporaryDirectory(prefix="qdm-validate-") as folder:
-        settings = Settings.from_env(ltf_weights=args.ltf_weights, solvers_file=_solvers_file(study, Path(folder)))
-        coordinator = Coordinator(settings)
-        load_before = os.getloadavg()[0]
-        commit = source_label(current_environment().record)  # the code that makes the report, read before it runs
-        start = time.perf_counter()
-        report = coordinator.validate_in_process(request)
-        rows = report.rows
-        seconds = time.perf_counter() - start
+    coordinator = Coordinator(Settings.from_env(ltf_weights=args.ltf_weights))
+    load_before = os.getloadavg()[0]
+    commit = source_label(current_environment().record)  # the code that makes the report, read before it runs
+    start = time.perf_counter()
+    report = coordinator.validate_in_process(request)
+    rows = report.rows
+    seconds = time.perf_counter() - start
     command = "python benchmarks/validate_released.py " + " ".join(sys.argv[1:])
     algorithms = ", ".join(
-        f"{a['name']} (T = {a['time_limit']:g} s" + (f", M = {a['makespan_limit']})" if "makespan_limit" in a else ")")
+        f"{a['name']} (T = {a['time_limit']:g} s" + (f", w = {a['suboptimality']:g}" if "suboptimality" in a else "")
+        + (f", M = {a['makespan_limit']})" if "makespan_limit" in a else ")")
         for a in study.algorithms
     )
     instances = (
-        f"K = {args.fresh} fresh even instances per map, {study.agents} agents"
+        f"K = {args.fresh} fresh {args.instance_method} instances per map, {study.agents} agents"
         if args.fresh is not None
         else f"the instances the files store ({args.stored or 5} per map, every stored agent: "
         f"{sorted({count for s in request.maps for count in s.scen_agents})} agents)"
     )
+    few = (f"these are {args.fresh}, so a rate moves in steps of 1/{args.fresh}" if args.fresh is not None
+           else f"these are the few stored with each file, so a rate moves in steps of 1/{args.stored or 5}")  # fmt: skip
     weights = ""
     if any(a["name"] == "ltf" for a in study.algorithms):
         weights = (
@@ -239,17 +225,17 @@ def main() -> None:
         f"Algorithms: {algorithms}; {instances}.{weights} 'SR (instances)' is the fraction of instances solved "
         "completely, 'agent SR' the mean fraction of agents at their goals, runtime the mean CPU seconds "
         "(the OS's figure) with unsolved runs counted as T, except a no_solution answer, which counts the CPU "
-        "it took (as the authors recorded PBS's). The paper's Table 3 ran 200 fresh instances per "
-        "map; these are the few stored with each file, so a rate here moves in steps of 1/5 and is held "
-        "against the paper's as a sign, not a measurement of the same quantity. The paper's SR is the "
-        "instances solved for EECBS and PBS, the agents at their goals for PIBT and LTF.\n\n"
+        f"it took (as the authors recorded PBS's). The paper's Table 3 ran 200 fresh instances per map; {few}, "
+        "so a rate here is held against the paper's as a sign, not a measurement of the same quantity. The "
+        "paper's SR is the instances solved for EECBS and PBS, the agents at their goals for PIBT and LTF.\n\n"
     )
     body = [header, "## Per map and algorithm\n\n" + summary_table(study, rows, paths) + "\n"]
     if study.mapping_note:
         body.append(study.mapping_note + "\n")
     body.append("## Per set\n\n" + set_totals(rows) + "\n")
     body.append("## The report as `qdmapper validate` prints it\n\n```\n" + report_text(rows, report.environments) + "\n```\n")
-    stem = f"validation-{'fresh' if args.fresh is not None else 'stored'}-{args.study}"
+    kind = "stored" if args.fresh is None else "fresh" if args.instance_method == "even" else f"fresh-{args.instance_method}"
+    stem = f"validation-{kind}-{args.study}"
     (RESULTS / f"{stem}.md").write_text("\n".join(body))
     (RESULTS / f"{stem}.csv").write_text(report_csv(rows))
     print("\n".join(body))
