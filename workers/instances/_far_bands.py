@@ -1,5 +1,6 @@
 """MAPF instances as the paper's authors' code drew them: far start/goal pairs, agents spread over bands of starts."""
 
+import numba
 import numpy as np
 
 from workers.instances._even import Instance, instance_of
@@ -33,59 +34,101 @@ def band_of_agent(agent: int, num_agents: int) -> int:
     return min(BANDS - 1, max(0, (agent - 1) // share))
 
 
+class _LongPairs:
+    """The ordered pairs of cells whose distance is above a threshold, numbered row-major (by start, then goal).
+
+    Not listed: a position is found from the per-start counts and one row of the
+    distance table, so the memory is the table's and a vector, not one entry per pair
+    (tens of millions of pairs on a 64 x 64 map).
+    """
+
+    def __init__(self, distances: np.ndarray, threshold: float) -> None:
+        self._distances = distances
+        self._threshold = threshold
+        self._ends = np.cumsum(_count_above(distances, threshold))  # pairs of the starts up to each one
+        self.size = int(self._ends[-1]) if self._ends.size else 0
+
+    def at(self, position: int) -> tuple[int, int]:
+        """The (start, goal) numbered ``position``."""
+        start = int(np.searchsorted(self._ends, position, "right"))
+        before = int(self._ends[start - 1]) if start else 0
+        return start, int(np.flatnonzero(self._distances[start] > self._threshold)[position - before])
+
+    def open_pair(self, used_start: np.ndarray, used_goal: np.ndarray, rng: np.random.Generator) -> tuple[int, int] | None:
+        """A uniformly random pair whose start and goal are both unused, or None."""
+        goals = {int(s): np.flatnonzero((self._distances[s] > self._threshold) & ~used_goal)
+                 for s in np.flatnonzero(~used_start)}  # fmt: skip
+        total = sum(row.size for row in goals.values())
+        if total == 0:
+            return None
+        pick = int(rng.integers(total))
+        for start, row in goals.items():
+            if pick < row.size:
+                return start, int(row[pick])
+            pick -= row.size
+        raise AssertionError("unreachable: pick < total")
+
+
+@numba.njit(cache=True, nogil=True)
+def _count_above(distances, threshold):
+    counts = np.zeros(distances.shape[0], dtype=np.int64)
+    for s in range(distances.shape[0]):
+        for g in range(distances.shape[1]):
+            if distances[s, g] > threshold:
+                counts[s] += 1
+    return counts
+
+
 class _FarBandSampler:
     """Draws one instance's pairs band by band, uniformly among a band's pairs, with distinct starts and goals."""
 
     def __init__(self, distances: np.ndarray, rng: np.random.Generator) -> None:
         longest = int(distances.max()) if distances.size else 0
-        # Linear indices start * n + goal: row-major, so a band is a run of starts.
-        self._far = np.flatnonzero(distances > longest / _FAR_DIVISOR)
-        self._fallback = np.flatnonzero(distances > longest / _FALLBACK_DIVISOR)
-        self._bands = np.array_split(self._far, BANDS)
-        self._n = distances.shape[0]
+        self._far = _LongPairs(distances, longest / _FAR_DIVISOR)
+        self._fallback = _LongPairs(distances, longest / _FALLBACK_DIVISOR)
+        # Each band a run of far-pair positions, cut as np.array_split cuts: the first ones one longer.
+        share, longer = divmod(self._far.size, BANDS)
+        sizes = [share + 1] * longer + [share] * (BANDS - longer)
+        self._bands = [(int(end) - size, int(end)) for size, end in zip(sizes, np.cumsum(sizes))]
+        self._cells = distances.shape[0]
         self._rng = rng
 
     def draw(self, num_agents: int) -> tuple[np.ndarray, np.ndarray]:
         """Start and goal cell indices of ``num_agents`` agents, in the order they were drawn."""
         if self._far.size < num_agents:
             raise ValueError(f"the map has {self._far.size} far start/goal pairs, fewer than {num_agents} agents")
-        used_start = np.zeros(self._n, dtype=bool)
-        used_goal = np.zeros(self._n, dtype=bool)
-        pairs: list[int] = []
+        used_start = np.zeros(self._cells, dtype=bool)
+        used_goal = np.zeros(self._cells, dtype=bool)
+        pairs: list[tuple[int, int]] = []
         refusals = in_a_row = 0
         while len(pairs) < num_agents:
-            pool = self._pool(band_of_agent(len(pairs), num_agents), refusals)
-            pair = int(pool[self._rng.integers(pool.size)])
-            start, goal = divmod(pair, self._n)
+            pairs_from, low, high = self._pool(band_of_agent(len(pairs), num_agents), refusals)
+            start, goal = pairs_from.at(int(self._rng.integers(low, high)))
             if used_start[start] or used_goal[goal]:
                 refusals += 1
                 in_a_row += 1
-                if in_a_row >= _TRIES_BEFORE_LISTING and pool is self._fallback:
-                    pair = self._open_pair(used_start, used_goal, len(pairs), num_agents)
-                    start, goal = divmod(pair, self._n)
-                else:
+                if in_a_row < _TRIES_BEFORE_LISTING or pairs_from is not self._fallback:
                     continue
+                found = self._fallback.open_pair(used_start, used_goal, self._rng)
+                if found is None:
+                    raise ValueError(f"only {len(pairs)} of {num_agents} agents could get distinct starts and goals")
+                start, goal = found
             used_start[start] = used_goal[goal] = True
-            pairs.append(pair)
+            pairs.append((start, goal))
             in_a_row = 0
-        linear = np.array(pairs, dtype=np.int64)
-        return linear // self._n, linear % self._n
+        drawn = np.array(pairs, dtype=np.int64)
+        return drawn[:, 0], drawn[:, 1]
 
-    def _pool(self, band: int, refusals: int) -> np.ndarray:
-        """The pairs the next draw is made from."""
+    def _pool(self, band: int, refusals: int) -> tuple[_LongPairs, int, int]:
+        """The pairs the next draw is made from: a pair set and a run of its positions."""
         if refusals >= _REFUSALS_BEFORE_FALLBACK:
-            return self._fallback
+            return self._fallback, 0, self._fallback.size
         if (refusals + 1) % _NEXT_BAND_EVERY == 0:
             band = (band + 1) % BANDS
-        return self._bands[band] if self._bands[band].size else self._fallback
-
-    def _open_pair(self, used_start: np.ndarray, used_goal: np.ndarray, drawn: int, num_agents: int) -> int:
-        """A uniformly random fallback pair whose start and goal are both free (ValueError if none is)."""
-        pool = self._fallback
-        open_pairs = pool[~used_start[pool // self._n] & ~used_goal[pool % self._n]]
-        if open_pairs.size == 0:
-            raise ValueError(f"only {drawn} of {num_agents} agents could get distinct starts and goals")
-        return int(open_pairs[self._rng.integers(open_pairs.size)])
+        low, high = self._bands[band]
+        if low == high:
+            return self._fallback, 0, self._fallback.size
+        return self._far, low, high
 
 
 def generate_far_band_instances(
