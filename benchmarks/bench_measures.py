@@ -19,7 +19,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from workers.instances import generate_even_instances  # noqa: E402
+from workers.instances import generate_even_instances, generate_far_band_instances  # noqa: E402
 from workers.measures import MEASURE_NAMES, MazeReference, generate_maze, make_measure  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,6 +85,7 @@ def first_call_s() -> float:
     start = time.perf_counter()
     betweenness_centrality(np.zeros((3, 3), dtype=bool))
     generate_even_instances(np.zeros((4, 4), dtype=bool), 2, 1, 0)
+    generate_far_band_instances(np.zeros((4, 4), dtype=bool), 2, 1, 0)
     return time.perf_counter() - start
 
 
@@ -109,6 +110,9 @@ def main() -> None:
     agents = {k: min(150, int((~m).sum()) // 2) for k, m in maps.items()}
     instance_ms = [best_ms(generate_even_instances, m, agents[k], 5, 0) for k, m in maps.items()]
     rows.append(["instances: 150 agents x 5 (even)"] + [f"{t:.1f}" for t in instance_ms])
+    far_ms = [best_ms(generate_far_band_instances, m, agents[k], 5, 0) for k, m in maps.items()]
+    rows.append(["instances: 150 agents x 5 (far-bands)"] + [f"{t:.1f}" for t in far_ms])
+    rows.append(["far-bands / even"] + [f"{f / e:.2f}x" for f, e in zip(far_ms, instance_ms)])
     from workers.measures import betweenness_centrality
 
     between_ms = [best_ms(betweenness_centrality, m) for m in maps.values()]

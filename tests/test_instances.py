@@ -310,6 +310,14 @@ def test_far_bands_draw_shorter_pairs_once_a_crowded_instance_has_refused_draws(
     assert pairs[0] in far
 
 
+def test_far_bands_give_every_free_cell_an_agent_when_asked(map32):
+    """With as many agents as cells, random draws stall: the open pairs left are counted and one is chosen."""
+    cells = {tuple(int(v) for v in cell) for cell in np.argwhere(~map32)}
+    (instance,) = generate_instances("far-bands", map32, len(cells), 1, seed=5)
+    assert set(instance.starts) == set(instance.goals) == cells
+    assert all(s != g for s, g in zip(instance.starts, instance.goals))
+
+
 def test_far_bands_repeat_for_a_seed_and_refuse_maps_too_small():
     obstacles = random_connected_map(16, 0.3, seed=1)
     assert generate_instances("far-bands", obstacles, 20, 2, seed=4) == generate_instances("far-bands", obstacles, 20, 2, seed=4)

@@ -55,18 +55,18 @@ class _LongPairs:
         return start, int(np.flatnonzero(self._distances[start] > self._threshold)[position - before])
 
     def open_pair(self, used_start: np.ndarray, used_goal: np.ndarray, rng: np.random.Generator) -> tuple[int, int] | None:
-        """A uniformly random pair whose start and goal are both unused, or None."""
-        goals = {int(s): np.flatnonzero((self._distances[s] > self._threshold) & ~used_goal)
-                 for s in np.flatnonzero(~used_start)}  # fmt: skip
-        total = sum(row.size for row in goals.values())
-        if total == 0:
+        """A uniformly random pair whose start and goal are both unused, or None (counted row by row, not listed)."""
+        starts = np.flatnonzero(~used_start)
+        counts = np.array([np.count_nonzero(self._open_goals(s, used_goal)) for s in starts], dtype=np.int64)
+        if counts.sum() == 0:
             return None
-        pick = int(rng.integers(total))
-        for start, row in goals.items():
-            if pick < row.size:
-                return start, int(row[pick])
-            pick -= row.size
-        raise AssertionError("unreachable: pick < total")
+        pick = int(rng.integers(counts.sum()))
+        row = int(np.searchsorted(np.cumsum(counts), pick, "right"))
+        before = int(counts[:row].sum())
+        return int(starts[row]), int(np.flatnonzero(self._open_goals(starts[row], used_goal))[pick - before])
+
+    def _open_goals(self, start: int, used_goal: np.ndarray) -> np.ndarray:
+        return (self._distances[start] > self._threshold) & ~used_goal
 
 
 @numba.njit(cache=True, nogil=True)
