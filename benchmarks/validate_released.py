@@ -225,8 +225,8 @@ def main() -> None:
         f"Algorithms: {algorithms}; {instances}.{weights} 'SR (instances)' is the fraction of instances solved "
         "completely, 'agent SR' the mean fraction of agents at their goals, runtime the mean CPU seconds "
         "(the OS's figure) with unsolved runs counted as T, except a no_solution answer, which counts the CPU "
-        f"it took (as the authors recorded PBS's). The paper's Table 3 ran 200 fresh instances per map; {few}, "
-        "so a rate here is held against the paper's as a sign, not a measurement of the same quantity. The "
+        f"it took (as the authors recorded PBS's). The paper's Table 3 ran 200 fresh instances per map; {few}: "
+        "a rate here is held against the paper's as a sign, not a measurement of the same quantity. The "
         "paper's SR is the instances solved for EECBS and PBS, the agents at their goals for PIBT and LTF.\n\n"
     )
     body = [header, "## Per map and algorithm\n\n" + summary_table(study, rows, paths) + "\n"]
