@@ -363,7 +363,7 @@ def _validation_map(path: Path, stored: bool, instances: int | None) -> dict:
 
 
 def cmd_validate(args) -> int:
-    """Run algorithms on K fresh even instances of map files, or on the ones they store; print a table, write CSV."""
+    """Run algorithms on K fresh instances (even or far-band) of map files, or on the ones they store; print a table, write CSV."""
     from services import ConfigProblem, ValidationRequest, report_csv, report_text
 
     if args.csv:
@@ -614,12 +614,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--data-dir", type=Path)
     run.set_defaults(handler=cmd_run)
 
-    validate = commands.add_parser("validate", help="run algorithms on K fresh even instances of map files, or stored ones")
+    validate = commands.add_parser("validate", help="run algorithms on K fresh instances of map files, or stored ones")
     validate.add_argument("maps", nargs="+", type=Path, help="MovingAI .map files or released QD-MAPPER .json maps")
     validate.add_argument("--algorithm", action="append", required=True, metavar="NAME[:SECONDS]",
                           help="algorithm and optional time limit; repeat for several")
     validate.add_argument("--stored-instances", action="store_true",
-                          help="run the instances the released .json maps store instead of fresh even ones")
+                          help="run the instances the released .json maps store instead of fresh ones")
     validate.add_argument("--agents", type=int,
                           help="agents per instance (needed for fresh instances; stored: default all stored)")
     validate.add_argument("--instances", type=int,

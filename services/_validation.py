@@ -58,7 +58,7 @@ class MapSource(BaseModel):
     map: str | None = Field(None, max_length=MAX_MAP_TEXT, description="MovingAI .map text")
     scens: list[_ScenText] | None = Field(
         None, min_length=1, max_length=MAX_VALIDATION_INSTANCES,
-        description="MovingAI .scen texts of the instances to run on `map` (instead of fresh even ones)",
+        description="MovingAI .scen texts of the instances to run on `map` (instead of fresh ones)",
     )  # fmt: skip
     _free_cells: int | None = PrivateAttr(None)
     _scen_agents: tuple[int, ...] = PrivateAttr(())
@@ -88,7 +88,7 @@ class MapSource(BaseModel):
         return self._scen_agents
 
     def instance_count(self, fresh: int) -> int:
-        """Instances this map runs: its given scens, else ``fresh`` even ones."""
+        """Instances this map runs: its given scens, else ``fresh`` newly drawn ones."""
         return len(self.scens) if self.scens is not None else fresh
 
 

@@ -1,4 +1,4 @@
-"""Validation runs: algorithms on K fresh even instances of archive cells or given maps."""
+"""Validation runs: algorithms on K fresh instances (even or far-band) of archive cells or given maps."""
 
 from fastapi import APIRouter, Response, status
 
