@@ -224,24 +224,28 @@ def _octile_pair_distances(indptr, indices, weights, starts, goals, out):
 
 
 @numba.njit(cache=True, nogil=True)
+def _bfs(indptr, indices, source, target, dist, queue):
+    """4-connected BFS from ``source`` into ``dist`` (-1: not reached); stops once ``target`` (>= 0) is reached."""
+    dist[:] = -1
+    dist[source] = 0
+    queue[0] = source
+    head, tail = 0, 1
+    while head < tail and (target < 0 or dist[target] < 0):
+        v = queue[head]
+        head += 1
+        for e in range(indptr[v], indptr[v + 1]):
+            w = indices[e]
+            if dist[w] < 0:
+                dist[w] = dist[v] + 1
+                queue[tail] = w
+                tail += 1
+
+
+@numba.njit(cache=True, nogil=True)
 def _grid_distance_rows(indptr, indices, out):
-    n = indptr.size - 1
-    queue = np.empty(n, dtype=np.int64)
-    for source in range(n):
-        row = out[source]
-        row[:] = -1
-        row[source] = 0
-        queue[0] = source
-        head, tail = 0, 1
-        while head < tail:
-            v = queue[head]
-            head += 1
-            for e in range(indptr[v], indptr[v + 1]):
-                w = indices[e]
-                if row[w] < 0:
-                    row[w] = row[v] + 1
-                    queue[tail] = w
-                    tail += 1
+    queue = np.empty(indptr.size - 1, dtype=np.int64)
+    for source in range(indptr.size - 1):
+        _bfs(indptr, indices, source, -1, out[source], queue)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -250,17 +254,5 @@ def _grid_pair_distances(indptr, indices, starts, goals, out):
     dist = np.empty(n, dtype=np.int64)
     queue = np.empty(n, dtype=np.int64)
     for i in range(starts.size):
-        dist[:] = -1
-        dist[starts[i]] = 0
-        queue[0] = starts[i]
-        head, tail = 0, 1
-        while head < tail and dist[goals[i]] < 0:
-            v = queue[head]
-            head += 1
-            for e in range(indptr[v], indptr[v + 1]):
-                w = indices[e]
-                if dist[w] < 0:
-                    dist[w] = dist[v] + 1
-                    queue[tail] = w
-                    tail += 1
+        _bfs(indptr, indices, starts[i], goals[i], dist, queue)
         out[i] = dist[goals[i]]
