@@ -223,18 +223,23 @@ def generate_even_instances(
         When the largest free component has fewer cells than agents, or the pairs run
         out before every agent has a distinct start and a distinct goal.
     """
+    graph, rng = instance_graph_and_rng(obstacles, num_agents, count, seed)
+    sampler = _EvenSampler(_BucketPairs(octile_bucket_matrix(graph, bucket_size)), rng)
+    drawn = [sampler.draw(num_agents) for _ in range(count)]
+    return [instance_of(graph, np.array([r[0] for r in rows]), np.array([r[1] for r in rows]), bucket_size) for rows in drawn]
+
+
+def instance_graph_and_rng(obstacles: np.ndarray, num_agents: int, count: int,
+                           seed: int | np.random.Generator) -> tuple[InstanceGraph, np.random.Generator]:  # fmt: skip
+    """The graph instances are drawn on and the generator they are drawn with; ValueError for
+    a non-positive agent count, a negative instance count, or fewer cells than agents."""
     if num_agents < 1 or count < 0:
         raise ValueError(f"need num_agents >= 1 and count >= 0, got {num_agents}, {count}")
     graph = build_instance_graph(obstacles)
     if graph.size < num_agents:
-        raise ValueError(
-            f"the map's largest free component has {graph.size} cells, fewer than "
-            f"{num_agents} agents"
-        )
+        raise ValueError(f"the map's largest free component has {graph.size} cells, fewer than {num_agents} agents")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    sampler = _EvenSampler(_BucketPairs(octile_bucket_matrix(graph, bucket_size)), rng)
-    drawn = [sampler.draw(num_agents) for _ in range(count)]
-    return [instance_of(graph, np.array([r[0] for r in rows]), np.array([r[1] for r in rows]), bucket_size) for rows in drawn]
+    return graph, rng
 
 
 def instance_of(graph: InstanceGraph, starts: np.ndarray, goals: np.ndarray, bucket_size: float = 4) -> Instance:

@@ -3,8 +3,8 @@
 import numba
 import numpy as np
 
-from workers.instances._even import Instance, instance_of
-from workers.instances._graph import build_instance_graph, grid_distance_matrix
+from workers.instances._even import Instance, instance_graph_and_rng, instance_of
+from workers.instances._graph import grid_distance_matrix
 
 #: Bands of starts: the far pairs in row-major order (by start, then goal), cut into this
 #: many runs of (nearly) equal length, the first ones one pair longer.
@@ -176,11 +176,6 @@ def generate_far_band_instances(
         When the map has fewer far pairs than agents, or the pairs run out before every
         agent has a distinct start and a distinct goal.
     """
-    if num_agents < 1 or count < 0:
-        raise ValueError(f"need num_agents >= 1 and count >= 0, got {num_agents}, {count}")
-    graph = build_instance_graph(obstacles)
-    if graph.size < num_agents:
-        raise ValueError(f"the map's largest free component has {graph.size} cells, fewer than {num_agents} agents")
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    graph, rng = instance_graph_and_rng(obstacles, num_agents, count, seed)
     sampler = _FarBandSampler(grid_distance_matrix(graph), rng)
     return [instance_of(graph, *sampler.draw(num_agents)) for _ in range(count)]
