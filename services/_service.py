@@ -19,7 +19,15 @@ from services._memory import freeze_long_lived_objects
 from services._queue import ExperimentQueue
 from services._settings import Settings
 from services._storage import ArchiveCellRow, EvaluationRow, ExperimentRow, JobStatus, RunRow, Store, ValidationJobRow
-from services._validation import MapSource, ValidationJobs, ValidationReport, ValidationRequest, ValidationRow, ValidationRunner
+from services._validation import (
+    MapSource,
+    ValidationJobs,
+    ValidationMap,
+    ValidationReport,
+    ValidationRequest,
+    ValidationRow,
+    ValidationRunner,
+)
 from workers import ObjectiveRule, Shown
 
 
@@ -305,12 +313,18 @@ class Coordinator:
         return archive_heatmap_png(config, measures, values, label, cmap)
 
     # -- validation -------------------------------------------------------------------
-    def resolve_map(self, source: MapSource, index: int) -> tuple[str, np.ndarray]:
-        """The name and obstacles of a map to validate (an archive elite or given text)."""
+    def resolve_map(self, source: MapSource, index: int, request: ValidationRequest) -> ValidationMap:
+        """A map to validate (an archive elite or given text): its name, obstacles and instance method.
+
+        An archive cell's fresh instances are drawn by its experiment's ``instances.method``
+        unless the request names one.
+        """
         if source.map is not None:
-            return source.name or f"map-{index}", parse_map(source.map)
+            return ValidationMap.resolved(source, source.name or f"map-{index}", parse_map(source.map), request)
         _, evaluation = self.elite(source.experiment_id, source.cell)
-        return source.name or f"experiment-{source.experiment_id}-cell-{source.cell}", parse_map(evaluation.repaired_map)
+        method = self.config(self.experiment(source.experiment_id)).instances.method
+        name = source.name or f"experiment-{source.experiment_id}-cell-{source.cell}"
+        return ValidationMap.resolved(source, name, parse_map(evaluation.repaired_map), request, method)
 
     def check_validation(self, request: ValidationRequest) -> None:
         """ConfigProblem unless every algorithm can run and every archive cell named holds a map the agents fit in.
@@ -340,7 +354,7 @@ class Coordinator:
     def validate_in_process(self, request: ValidationRequest, progress=None) -> ValidationReport:
         """Check and run a validation in this process; its report (``progress(done, total)`` as it goes)."""
         self.check_validation(request)
-        maps = [self.resolve_map(source, index) for index, source in enumerate(request.maps)]
+        maps = [self.resolve_map(source, index, request) for index, source in enumerate(request.maps)]
         return self.validations.validator.run(maps, request, progress)
 
     def validation(self, job_id: int) -> ValidationJobRow:

@@ -136,15 +136,22 @@ def _checked_scen(text: str, obstacles: np.ndarray, index: int) -> int:
 
 
 class ValidationRequest(BaseModel):
-    """Run algorithms on K fresh instances of each map (``method`` as an experiment's), or on the instances given with it."""
+    """Run algorithms on K fresh instances of each map (``method`` as an experiment's), or on the instances given with it.
+
+    ``method`` left out, an archive cell's instances are drawn as its experiment drew its
+    own (a far-band experiment's cells are validated on far-band instances).
+    """
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     maps: list[MapSource] = Field(min_length=1, max_length=1000)
     algorithms: list[AlgorithmSpec] = Field(min_length=1, max_length=MAX_ALGORITHMS)
     instances: int = Field(200, ge=1, le=MAX_VALIDATION_INSTANCES, strict=True,
                            description="K fresh instances per map without scens")
-    method: InstanceMethod = Field("even", description="how fresh instances are drawn: even (the benchmark's buckets) or "
-                                                       "far-bands (the paper's authors' rule), as instances.method")
+    method: InstanceMethod | None = Field(
+        None, description="how fresh instances are drawn: even (the benchmark's buckets) or far-bands (the paper's "
+                          "authors' rule), as instances.method; default: an archive cell's experiment's instances.method, "
+                          "even for a map given as text",
+    )  # fmt: skip
     agents: int | None = Field(None, ge=1, le=MAX_AGENTS, strict=True,
                                description="agents per instance: the first ones of a given scen; default: all a scen has")
     seed: int = Field(0, ge=0, le=2**31 - 1, strict=True)
@@ -192,12 +199,41 @@ class ValidationRequest(BaseModel):
 
 
 @dataclass(frozen=True)
+class ValidationMap:
+    """A map of a validation, resolved: its name, its obstacles, how its fresh instances are drawn.
+
+    Attributes
+    ----------
+    name : str
+        The name its report lines carry.
+    obstacles : np.ndarray
+        Boolean (height, width) grid, True = obstacle.
+    instance_method : InstanceMethod | None
+        The method of its fresh instances; None when it runs the scens given with it.
+    """
+
+    name: str
+    obstacles: np.ndarray
+    instance_method: InstanceMethod | None
+
+    @staticmethod
+    def resolved(source: MapSource, name: str, obstacles: np.ndarray, request: "ValidationRequest",
+                 experiment_method: InstanceMethod | None = None) -> "ValidationMap":  # fmt: skip
+        """The map of ``source``: the request's method, else its experiment's (an archive cell), else even."""
+        if source.scens is not None:
+            return ValidationMap(name, obstacles, None)
+        return ValidationMap(name, obstacles, request.method or experiment_method or "even")
+
+
+@dataclass(frozen=True)
 class ValidationRow:
     """One map x algorithm line of a validation report.
 
     The runs of each status are counted (solved, timeout, no_solution, makespan_limit,
     failed add up to ``instances``); reports stored before the status counts were kept
-    have None there.
+    have None there. ``instance_method`` is how the map's instances came: even,
+    far-bands, or given (the scens given with the map); None in reports stored before
+    it was kept.
     """
 
     map: str
@@ -211,9 +247,10 @@ class ValidationRow:
     timeout_runs: int | None = None
     no_solution_runs: int | None = None
     makespan_limit_runs: int | None = None
+    instance_method: str | None = None
 
     @staticmethod
-    def from_runs(map_name: str, command: SolverCommand, runs: list[RunResult]) -> "ValidationRow":
+    def from_runs(validated: ValidationMap, command: SolverCommand, runs: list[RunResult]) -> "ValidationRow":
         """Aggregate the runs of one algorithm on one map.
 
         The runtime is as in experiments (``runtime_value``): capped at T, unsolved = T,
@@ -225,7 +262,7 @@ class ValidationRow:
             return sum(r.status is status for r in runs)
 
         return ValidationRow(
-            map=map_name,
+            map=validated.name,
             algorithm=command.algorithm,
             instances=len(runs),
             solved_fraction=float(np.mean([r.solved for r in runs])),
@@ -236,12 +273,13 @@ class ValidationRow:
             timeout_runs=count(RunStatus.TIMEOUT),
             no_solution_runs=count(RunStatus.NO_SOLUTION),
             makespan_limit_runs=count(RunStatus.MAKESPAN_LIMIT),
+            instance_method=validated.instance_method or "given",
         )
 
 
 COLUMNS = (
     "map", "algorithm", "instances", "solved_fraction", "mean_success_rate", "mean_runtime",
-    "solved_runs", "timeout_runs", "no_solution_runs", "makespan_limit_runs", "failed_runs",
+    "solved_runs", "timeout_runs", "no_solution_runs", "makespan_limit_runs", "failed_runs", "instance_method",
 )  # fmt: skip
 
 
@@ -292,14 +330,14 @@ def report_text(rows: list[ValidationRow], environments: Sequence[dict] = ()) ->
     counts = (("solved", "solved_runs"), ("timeout", "timeout_runs"), ("no_sol", "no_solution_runs"),
               ("M", "makespan_limit_runs"))  # fmt: skip
     header = (
-        f"{'map':<28} {'algorithm':<10} {'K':>5} {'solved':>7} {'agent SR':>8} {'runtime s':>9} "
+        f"{'map':<28} {'algorithm':<10} {'K':>5} {'instances':<9} {'solved':>7} {'agent SR':>8} {'runtime s':>9} "
         + " ".join(f"{label:>7}" for label, _ in counts) + f" {'failed':>6}"
     )
     lines = [header, "-" * len(header)]
     for r in rows:
         shown = " ".join(f"{'-' if getattr(r, field) is None else getattr(r, field):>7}" for _, field in counts)
         lines.append(
-            f"{r.map[:28]:<28} {r.algorithm:<10} {r.instances:>5} {100 * r.solved_fraction:>6.1f}% "
+            f"{r.map[:28]:<28} {r.algorithm:<10} {r.instances:>5} {r.instance_method or '-':<9} {100 * r.solved_fraction:>6.1f}% "
             f"{100 * r.mean_success_rate:>7.1f}% {r.mean_runtime:>9.3f} {shown} {r.failed_runs:>6}"
         )
     if environments:
@@ -325,10 +363,10 @@ class ValidationRunner:
         self.settings = settings
         self.registry = registry
 
-    def run(self, maps: list[tuple[str, np.ndarray]], request: ValidationRequest,
+    def run(self, maps: list[ValidationMap], request: ValidationRequest,
             progress: Callable[[int, int], None] | None = None,
             should_stop: Callable[[], bool] = lambda: False) -> ValidationReport | None:  # fmt: skip
-        """Validate named maps (those of ``request.maps``, in order); ``progress(done, total)`` is called as runs finish.
+        """Validate the resolved maps of ``request.maps``, in order; ``progress(done, total)`` is called as runs finish.
 
         Returns None once ``should_stop()`` is true (the runs under way are told to stop).
         """
@@ -351,13 +389,13 @@ class ValidationRunner:
                 results[(map_index, number)] = _task_runs(ref, commands, agents, tally)
                 done += len(commands)
 
-        for map_index, ((name, obstacles), source) in enumerate(zip(maps, request.maps)):
+        for map_index, (validated, source) in enumerate(zip(maps, request.maps)):
             if should_stop():  # generating a thousand maps' instances takes minutes of this process's CPU
                 window.abandon()
                 return None
-            map_text = format_map(obstacles)
+            map_text = format_map(validated.obstacles)
             agents = request.agents_per_instance(source)
-            for number, scen in enumerate(self._scens(source, name, obstacles, request, map_index)):
+            for number, scen in enumerate(self._scens(source, validated, request, map_index)):
                 job = MapJob(map_text, (scen,), agents[number], request.seed + number, commands, stop)
                 window.add((map_index, number, agents[number], job))
                 total += len(commands)
@@ -369,21 +407,23 @@ class ValidationRunner:
             collect(timeout=1.0)
             progress(done, total)
         rows = []
-        for map_index, ((name, _), source) in enumerate(zip(maps, request.maps)):
+        for map_index, (validated, source) in enumerate(zip(maps, request.maps)):
             count = source.instance_count(request.instances)
             runs = [run for number in range(count) for run in results[(map_index, number)]]
             for command in commands:
                 own = [run for run in runs if run.algorithm == command.algorithm]
-                rows.append(ValidationRow.from_runs(name, command, own))
+                rows.append(ValidationRow.from_runs(validated, command, own))
         return ValidationReport(rows, tally.entries())
 
     @staticmethod
-    def _scens(source: MapSource, name: str, obstacles: np.ndarray, request: ValidationRequest, map_index: int) -> list[str]:
-        """The .scen texts a map runs: the ones given with it, else fresh instances by the request's method."""
-        if source.scens is not None:
+    def _scens(source: MapSource, validated: ValidationMap, request: ValidationRequest, map_index: int) -> list[str]:
+        """The .scen texts a map runs: the ones given with it, else fresh instances by its method."""
+        if validated.instance_method is None:
             return list(source.scens)
-        instances = generate_instances(request.method, obstacles, request.agents, request.instances, request.seed + map_index)
-        return [format_scen(instance_to_scen_entries(instance, f"{name}.map", obstacles)) for instance in instances]
+        obstacles = validated.obstacles
+        instances = generate_instances(validated.instance_method, obstacles, request.agents, request.instances,
+                                       request.seed + map_index)  # fmt: skip
+        return [format_scen(instance_to_scen_entries(instance, f"{validated.name}.map", obstacles)) for instance in instances]
 
 
 def _task_runs(ref, commands: tuple[SolverCommand, ...], agents: int, tally: EnvironmentTally) -> list[RunResult]:
@@ -551,7 +591,7 @@ class ValidationJobs:
         if not self._set_status(job_id, JobStatus.RUNNING):
             return
         try:
-            maps = [self._resolve_map(source, index) for index, source in enumerate(request.maps)]
+            maps = [self._resolve_map(source, index, request) for index, source in enumerate(request.maps)]
             report = self.validator.run(maps, request, lambda done, total: self.store.update_validation(job_id, runs_done=done),
                                         should_stop=lambda: job_id in self._cancelled)  # fmt: skip
         except Exception as error:  # noqa: BLE001 - recorded on the job, the service lives on

@@ -248,7 +248,7 @@ def test_reports_stored_before_the_status_counts_still_read():
     old = ValidationRow(map="m", algorithm="pbs", instances=5, solved_fraction=0.4, mean_success_rate=0.4,
                         mean_runtime=12.0, failed_runs=0)  # fmt: skip
     assert "      -" in report_text([old]).splitlines()[-1]
-    assert report_csv([old]).splitlines()[1] == "m,pbs,5,0.4,0.4,12.0,,,,,0"
+    assert report_csv([old]).splitlines()[1] == "m,pbs,5,0.4,0.4,12.0,,,,,0,"
 
 
 def _cli(*args: str, cwd=REPO) -> subprocess.CompletedProcess:
@@ -266,8 +266,9 @@ def test_cli_runs_the_stored_instances(tmp_path):
                 "--data-dir", str(tmp_path))  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
     header, line = csv.read_text().splitlines()
-    assert header.endswith("solved_runs,timeout_runs,no_solution_runs,makespan_limit_runs,failed_runs")
+    assert header.endswith("solved_runs,timeout_runs,no_solution_runs,makespan_limit_runs,failed_runs,instance_method")
     assert line.startswith("PBS_EECBS/6_30,pbs,2,")  # 2 stored instances of 50 agents, not 200 fresh ones
+    assert line.endswith(",given")
     assert "no_sol" in done.stdout
 
 
@@ -314,7 +315,7 @@ def test_cli_validates_released_maps(tmp_path):
 
 def test_fresh_instances_are_drawn_by_the_requests_method():
     from mapf import format_scen
-    from services._validation import ValidationRequest, ValidationRunner
+    from services._validation import ValidationMap, ValidationRequest, ValidationRunner
     from workers.instances import generate_instances, instance_to_scen_entries
 
     obstacles = np.zeros((8, 8), dtype=bool)
@@ -322,10 +323,69 @@ def test_fresh_instances_are_drawn_by_the_requests_method():
     source = {"name": "wall", "map": format_map(obstacles)}
     for method in ("even", "far-bands"):
         request = ValidationRequest(maps=[source], algorithms=[{"name": "pibt"}], instances=3, agents=6, seed=4, method=method)
-        scens = ValidationRunner._scens(request.maps[0], "wall", obstacles, request, 1)
+        validated = ValidationMap.resolved(request.maps[0], "wall", obstacles, request, experiment_method="far-bands")
+        assert validated.instance_method == method  # the request's method wins over an experiment's
+        scens = ValidationRunner._scens(request.maps[0], validated, request, 1)
         expected = generate_instances(method, obstacles, 6, 3, 5)  # the request's seed + the map's index
         assert scens == [format_scen(instance_to_scen_entries(instance, "wall.map", obstacles)) for instance in expected]
-    assert ValidationRequest(maps=[source], algorithms=[{"name": "pibt"}], agents=6).method == "even"
+    request = ValidationRequest(maps=[source], algorithms=[{"name": "pibt"}], agents=6)
+    assert ValidationMap.resolved(request.maps[0], "wall", obstacles, request).instance_method == "even"
+
+
+def _archived_map(store, obstacles: np.ndarray, method: str) -> int:
+    """An experiment of ``method`` whose cell 0 holds ``obstacles``; its id."""
+    import yaml
+
+    from services import ExperimentConfig
+    from services._storage import ArchiveCellRow, EvaluationRow, JobStatus
+
+    config = ExperimentConfig.model_validate({**yaml.safe_load((REPO / "configs" / "quick.yaml").read_text()),
+                                              "instances": {"method": method}})  # fmt: skip
+    experiment_id = store.add_experiment(config.name, config.model_dump(mode="json"), 1)
+    store.update_experiment(experiment_id, status=JobStatus.DONE)
+    text = format_map(obstacles)
+    evaluation = EvaluationRow(
+        experiment_id=experiment_id, iteration=0, batch_index=0, params=b"\0" * 4, success=True, raw_map=text,
+        repaired_map=text, repair={}, instance_seed=0, scens=[], objective=0.0, measures=[0.0, 0.0], per_algorithm={},
+        details={}, agents=2, timings={}, node="",
+    )  # fmt: skip
+    evaluation_id = store.add_evaluation(evaluation, [])
+    cell = ArchiveCellRow(experiment_id=experiment_id, cell_index=0, grid_index=[0, 0], measures=[0.0, 0.0], objective=0.0,
+                          evaluation_id=evaluation_id)  # fmt: skip
+    store.replace_archive(experiment_id, [cell], iterations_done=1, qd_score=0.0, coverage=0.0)
+    return experiment_id
+
+
+def test_an_archive_cell_is_validated_on_instances_drawn_as_its_experiment_drew_its_own(tmp_path, ray_cluster):
+    from mapf import format_scen
+    from services import ValidationRequest
+    from services._validation import ValidationRunner
+    from workers.instances import generate_instances, instance_to_scen_entries
+
+    solver_binary("pibt")
+    obstacles = np.zeros((12, 12), dtype=bool)
+    obstacles[5:7, 2:10] = True
+    settings = Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=2)
+    with TestClient(create_app(settings, run_queue=False)) as app:
+        coordinator = app.app.state.coordinator
+        far, even = _archived_map(coordinator.store, obstacles, "far-bands"), _archived_map(coordinator.store, obstacles, "even")
+        maps = [{"experiment_id": far, "cell": 0}, {"experiment_id": even, "cell": 0}, {"name": "text", "map": format_map(obstacles)},
+                {"name": "given", "map": CORRIDOR, "scens": [SWAP]}]  # fmt: skip
+        request = ValidationRequest(maps=maps, algorithms=[{"name": "pibt", "time_limit": 5}], instances=2, agents=2, seed=3)
+        resolved = [coordinator.resolve_map(source, index, request) for index, source in enumerate(request.maps)]
+        assert [m.instance_method for m in resolved] == ["far-bands", "even", "even", None]
+        drawn = ValidationRunner._scens(request.maps[0], resolved[0], request, 0)
+        expected = generate_instances("far-bands", obstacles, 2, 2, 3)
+        assert drawn == [format_scen(instance_to_scen_entries(i, f"{resolved[0].name}.map", obstacles)) for i in expected]
+        assert drawn != ValidationRunner._scens(request.maps[1], resolved[1], request, 0)
+
+        report = coordinator.validate_in_process(request)
+        assert [row.instance_method for row in report.rows] == ["far-bands", "even", "even", "given"]
+        assert report_csv(report.rows).splitlines()[1].endswith(",far-bands")
+        assert "far-bands" in report_text(report.rows).splitlines()[2]
+
+        named = request.model_copy(update={"method": "even"})  # the request's method is every fresh map's
+        assert coordinator.resolve_map(named.maps[0], 0, named).instance_method == "even"
 
 
 def test_an_instance_method_without_fresh_instances_is_refused(client):
