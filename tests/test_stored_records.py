@@ -102,7 +102,7 @@ def test_at_most_two_validations_run_at_once_and_the_rest_wait_queued(tmp_path):
     settings = Settings(data_dir=tmp_path, solver_dir=SOLVER_DIR, num_cpus=1)
     store = Coordinator(settings).store
     validator = BlockingValidator()
-    jobs = ValidationJobs(store, validator, lambda source, index: ("m", None))
+    jobs = ValidationJobs(store, validator, lambda source, index, request: None)
     jobs.start()
     request = ValidationRequest.model_validate({"maps": [{"map": "type octile\nheight 4\nwidth 4\nmap\n" + "....\n" * 4}],
                                                 "algorithms": [{"name": "pibt"}], "agents": 2})  # fmt: skip
