@@ -524,10 +524,12 @@ class ValidationJobs:
 
     Until :meth:`start` (a coordinator that serves without running jobs never calls it)
     a submitted validation stays queued; ``start`` runs every one not finished, at most
-    :data:`MAX_RUNNING_VALIDATIONS` at once.
+    :data:`MAX_RUNNING_VALIDATIONS` at once. ``resolve_map(source, index, request)``
+    gives a job's maps when it starts (an archive cell's map is read then).
     """
 
-    def __init__(self, store, validator: ValidationRunner, resolve_map) -> None:
+    def __init__(self, store, validator: ValidationRunner,
+                 resolve_map: Callable[[MapSource, int, ValidationRequest], ValidationMap]) -> None:  # fmt: skip
         self.store = store
         self.validator = validator
         self._resolve_map = resolve_map
