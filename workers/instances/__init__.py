@@ -1,8 +1,9 @@
 """MAPF instances on a map: the benchmark's "even" distance-bucket method, the paper's authors' far pairs in bands, or given pairs."""
 
-from workers.instances._even import Instance, generate_even_instances
+from workers.instances._even import generate_even_instances
 from workers.instances._far_bands import band_of_agent, generate_far_band_instances
 from workers.instances._given import instance_from_pairs
+from workers.instances._instance import Instance
 from workers.instances._methods import INSTANCE_METHODS, InstanceMethod, generate_instances
 from workers.instances._scen import instance_to_scen_entries
 

@@ -3,8 +3,8 @@
 import numba
 import numpy as np
 
-from workers.instances._even import Instance, instance_graph_and_rng, instance_of
 from workers.instances._graph import grid_distance_matrix
+from workers.instances._instance import Instance, instance_graph_and_rng, instance_of
 
 #: Bands of starts: the far pairs in row-major order (by start, then goal), cut into this
 #: many runs of (nearly) equal length, the first ones one pair longer.

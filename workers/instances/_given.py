@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from workers.instances._even import Instance
-from workers.instances._graph import build_instance_graph, pair_distances
+from workers.instances._graph import build_instance_graph
+from workers.instances._instance import Instance, instance_of
 
 
 def instance_from_pairs(
@@ -48,11 +48,4 @@ def instance_from_pairs(
 
     start_ids = np.array([cell_index("start", i, cell) for i, cell in enumerate(starts)], dtype=np.int64)
     goal_ids = np.array([cell_index("goal", i, cell) for i, cell in enumerate(goals)], dtype=np.int64)
-    octile, grid = pair_distances(graph, start_ids, goal_ids)
-    return Instance(
-        starts=tuple((int(r), int(c)) for r, c in starts),
-        goals=tuple((int(r), int(c)) for r, c in goals),
-        distances=tuple(float(d) for d in octile),
-        grid_distances=tuple(int(d) for d in grid),
-        buckets=tuple(int(d // bucket_size) for d in octile),
-    )
+    return instance_of(graph, start_ids, goal_ids, bucket_size)

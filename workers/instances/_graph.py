@@ -110,6 +110,14 @@ def octile_bucket_matrix(graph: InstanceGraph, bucket_size: float) -> np.ndarray
     return out
 
 
+@numba.njit(cache=True, nogil=True)
+def octile_bucket(distance, bucket_size):
+    """The benchmark's bucket floor(octile distance / bucket_size) of one distance."""
+    # The tolerance keeps sums of 1 and sqrt 2 that equal a multiple of the bucket size
+    # in that bucket.
+    return int(np.floor(distance / bucket_size + 1e-9))
+
+
 def grid_distance_matrix(graph: InstanceGraph) -> np.ndarray:
     """4-connected shortest-path length of every ordered pair of cells (one BFS per cell), 0 on the diagonal.
 
@@ -205,9 +213,7 @@ def _octile_bucket_rows(indptr, indices, weights, bucket_size, out):
     for source in range(n):
         _octile_search(indptr, indices, weights, source, -1, dist, settled, cells, keys)
         for v in range(n):
-            # The tolerance keeps sums of 1 and sqrt 2 that equal a multiple of the
-            # bucket size in that bucket.
-            out[source, v] = int(np.floor(dist[v] / bucket_size + 1e-9)) if settled[v] else -1
+            out[source, v] = octile_bucket(dist[v], bucket_size) if settled[v] else -1
         out[source, source] = -1  # start == goal is not a useful pair
 
 

@@ -4,8 +4,9 @@ from typing import Literal, get_args
 
 import numpy as np
 
-from workers.instances._even import Instance, generate_even_instances
+from workers.instances._even import generate_even_instances
 from workers.instances._far_bands import generate_far_band_instances
+from workers.instances._instance import Instance
 
 InstanceMethod = Literal["even", "far-bands"]
 INSTANCE_METHODS: tuple[str, ...] = get_args(InstanceMethod)

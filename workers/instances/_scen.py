@@ -3,7 +3,7 @@
 import numpy as np
 
 from mapf import ScenarioEntry
-from workers.instances._even import Instance
+from workers.instances._instance import Instance
 
 
 def instance_to_scen_entries(
