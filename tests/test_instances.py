@@ -238,26 +238,34 @@ def _grid_distances(obstacles: np.ndarray) -> tuple[list[tuple[int, int]], np.nd
     return cells, np.where(np.isinf(distances), -1, distances).astype(int)
 
 
-def test_the_released_maps_stored_instances_follow_the_far_band_rule():
-    """The authors' 240 stored instances: far pairs band by band (or the next band) until the fallback, whose
-    pairs are all above an eighth; distinct starts and goals; the commonest band count the one of band_of_agent."""
-    counts = collections.Counter()
-    placed = [0, 0]  # agents in their band or the next, agents looked at
+def _released_maps():
+    """Each released map: its record, its obstacles, the index of each free (row, col) cell and the cells'
+    4-connected distances, and each stored instance's (start, goal) pairs as those indices."""
     for path in sorted((shared_data() / "qdmapper-released").glob("*/*.json")):
         stored = json.loads(path.read_text())
         obstacles = np.array([[tile == "@" for tile in row] for row in stored["layout"]])
         width = obstacles.shape[1]
         cells, grid = _grid_distances(obstacles)
+        number = {cell: index for index, cell in enumerate(cells)}
+        pairs = [[(number[divmod(s, width)], number[divmod(g, width)]) for s, g in zip(starts, goals)]
+                 for starts, goals in zip(stored["start"], stored["goal"])]  # fmt: skip
+        yield path, stored, obstacles, number, grid, pairs
+
+
+def test_the_released_maps_stored_instances_follow_the_far_band_rule():
+    """The authors' 240 stored instances: far pairs band by band (or the next band) until the fallback, whose
+    pairs are all above an eighth; distinct starts and goals; the commonest band count the one of band_of_agent."""
+    counts = collections.Counter()
+    placed = [0, 0]  # agents in their band or the next, agents looked at
+    for path, _, _, index, grid, instances in _released_maps():
         longest = grid.max()
         far = np.flatnonzero(grid > longest / 4)  # row-major (start, goal) numbers
         band_ends = np.cumsum([part.size for part in np.array_split(far, 5)])
-        number = {cell: index for index, cell in enumerate(cells)}
-        for starts, goals in zip(stored["start"], stored["goal"]):
-            pairs = [(number[divmod(s, width)], number[divmod(g, width)]) for s, g in zip(starts, goals)]
+        for pairs in instances:
             agents = len(pairs)
-            assert len(set(starts)) == len(set(goals)) == agents, path.name
+            assert len({s for s, _ in pairs}) == len({g for _, g in pairs}) == agents, path.name
             assert all(grid[s, g] > longest / 8 for s, g in pairs), path.name
-            positions = np.searchsorted(far, [s * len(cells) + g for s, g in pairs])
+            positions = np.searchsorted(far, [s * len(index) + g for s, g in pairs])
             bands = [int(np.searchsorted(band_ends, p, "right")) if grid[s, g] > longest / 4 else None
                      for p, (s, g) in zip(positions, pairs)]  # fmt: skip
             homes = [band_of_agent(agent, agents) for agent in range(agents)]
@@ -279,15 +287,10 @@ def test_far_band_instances_of_the_released_maps_are_as_long_as_the_stored_ones(
     """Fresh far-band instances on the released maps against the authors' stored ones: the same mean pair
     length and share of pairs above a quarter (even instances are longer and fewer are far)."""
     lengths = collections.defaultdict(list)  # source -> [(length, longest)]
-    for number, path in enumerate(sorted((shared_data() / "qdmapper-released").glob("*/*.json"))):
-        stored = json.loads(path.read_text())
-        obstacles = np.array([[tile == "@" for tile in row] for row in stored["layout"]])
-        width = obstacles.shape[1]
-        cells, grid = _grid_distances(obstacles)
-        index = {cell: position for position, cell in enumerate(cells)}
+    for number, (_, stored, obstacles, index, grid, instances) in enumerate(_released_maps()):
         longest = grid.max()
-        for starts, goals in zip(stored["start"], stored["goal"]):
-            lengths["stored"] += [(grid[index[divmod(s, width)], index[divmod(g, width)]], longest) for s, g in zip(starts, goals)]
+        for pairs in instances:
+            lengths["stored"] += [(grid[s, g], longest) for s, g in pairs]
         for method in ("far-bands", "even"):
             for instance in generate_instances(method, obstacles, len(stored["start"][0]), 5, seed=number):
                 lengths[method] += [(grid[index[s], index[g]], longest) for s, g in zip(instance.starts, instance.goals)]
