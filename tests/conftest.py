@@ -1,11 +1,14 @@
-"""Shared test fixtures: paths, benchmark files, real solver binaries, stored row counts, one local Ray."""
+"""Shared test fixtures: paths, benchmark files, released maps, real solver binaries, stored row counts, one local Ray."""
 
+import json
 import sqlite3
 import subprocess
 import sys
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
@@ -29,10 +32,10 @@ def run_python(code: str, timeout: float = 120) -> subprocess.CompletedProcess:
 
 
 def solver_binary(name: str) -> Path:
-    """A compiled solver; fails (not skips) when missing, since CI always builds them."""
+    """A compiled solver or C++ test of solvers/build/bin; fails (not skips) when missing, since CI always builds them."""
     path = SOLVER_DIR / name
     if not path.is_file():
-        pytest.fail(f"solver binary {path} is missing: {BUILD_HINT}")
+        pytest.fail(f"binary {path} is missing: {BUILD_HINT}")
     return path
 
 
@@ -47,6 +50,39 @@ def benchmark_files(name: str, destination: Path, scen: str = "even-1") -> tuple
             target.write_bytes(bundle.read(members[wanted]))
             paths.append(target)
     return paths[0], paths[1]
+
+
+@dataclass(frozen=True)
+class ReleasedMap:
+    """A released QD-MAPPER map as the tests read it, apart from the product's reader: its file, its JSON
+    record and its obstacles (`layout` rows, `@` blocked)."""
+
+    path: Path
+    record: dict
+    obstacles: np.ndarray
+
+    def instance(self, number: int = 0, agents: int | None = None) -> tuple[list[tuple[int, int]], list[tuple[int, int]]]:
+        """The starts and goals in (row, col) of stored instance ``number``, its first ``agents`` (all by default)."""
+        width = self.obstacles.shape[1]
+        return tuple([divmod(cell, width) for cell in self.record[key][number][:agents]] for key in ("start", "goal"))
+
+
+def released_maps(folder: str = "*", stem: str = "*") -> list[ReleasedMap]:
+    """The released maps of one set (`PIBT`, `PBS_EECBS`, ...; every set by default) sorted by path; fails
+    where none matches (the reference data holds 48)."""
+    paths = sorted((shared_data() / "qdmapper-released").glob(f"{folder}/{stem}.json"))
+    if not paths:
+        pytest.fail(f"no released map {folder}/{stem}.json in the reference data")
+    maps = []
+    for path in paths:
+        record = json.loads(path.read_text())
+        maps.append(ReleasedMap(path, record, np.array([[tile == "@" for tile in row] for row in record["layout"]])))
+    return maps
+
+
+def released_map(folder: str, stem: str) -> ReleasedMap:
+    """One released map, e.g. ``released_map("PBS", "35_53")``."""
+    return released_maps(folder, stem)[0]
 
 
 def write_instance(directory: Path, rows: list[str], pairs: list[tuple[tuple[int, int], tuple[int, int]]],

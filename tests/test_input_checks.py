@@ -16,7 +16,7 @@ from pydantic import ValidationError
 
 from api import create_app
 from api.cli import main
-from conftest import SOLVER_DIR, row_counts, shared_data
+from conftest import SOLVER_DIR, released_maps, row_counts
 from mapf import format_map
 from services import ExperimentConfig, Settings, ValidationRequest, read_map_file
 from services._config import MAX_MAP_SIDE, read_stored
@@ -87,11 +87,12 @@ def test_released_layouts_read_dots_free_and_ats_blocked(tmp_path):
 
 
 def test_every_released_map_still_reads():
-    paths = sorted((shared_data() / "qdmapper-released").glob("*/*.json"))
-    assert len(paths) == 48
-    for path in paths:
-        _, obstacles = read_map_file(path)
-        assert obstacles.shape == (32, 32) and 0 < obstacles.sum() < 32 * 32, path
+    maps = released_maps()
+    assert len(maps) == 48
+    for released in maps:
+        _, obstacles = read_map_file(released.path)
+        assert obstacles.shape == (32, 32) and 0 < obstacles.sum() < 32 * 32, released.path
+        assert np.array_equal(obstacles, released.obstacles), released.path
 
 
 # -- 2. work_limit only with the work metric ---------------------------------------------------------------

@@ -2,9 +2,7 @@
 
 import collections
 import heapq
-import json
 import math
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +11,7 @@ import scipy.sparse
 import scipy.sparse.csgraph
 
 import mapf
-from conftest import shared_data
+from conftest import benchmark_files, released_maps
 from workers.instances import Instance, band_of_agent, generate_even_instances, generate_instances, instance_to_scen_entries
 
 
@@ -152,12 +150,8 @@ def test_scen_entries_round_trip(tmp_path, map32, instances32):
 
 
 def _benchmark(name: str, tmp_path: Path) -> tuple[np.ndarray, list[list]]:
-    archive = shared_data() / "mapf-benchmark" / f"{name}.zip"
-    with zipfile.ZipFile(archive) as z:
-        z.extractall(tmp_path)
-    root = next(p.parent for p in tmp_path.rglob(f"{name}.map"))
-    scens = [mapf.read_scen(root / f"{name}-even-{i}.scen") for i in (1, 2, 3)]
-    return mapf.read_map(root / f"{name}.map"), scens
+    files = [benchmark_files(name, tmp_path, f"even-{i}") for i in (1, 2, 3)]
+    return mapf.read_map(files[0][0]), [mapf.read_scen(scen_path) for _, scen_path in files]
 
 
 @pytest.mark.parametrize("name", ["random-32-32-20", "maze-32-32-2", "room-32-32-4"])
@@ -239,17 +233,14 @@ def _grid_distances(obstacles: np.ndarray) -> tuple[list[tuple[int, int]], np.nd
 
 
 def _released_maps():
-    """Each released map: its record, its obstacles, the index of each free (row, col) cell and the cells'
-    4-connected distances, and each stored instance's (start, goal) pairs as those indices."""
-    for path in sorted((shared_data() / "qdmapper-released").glob("*/*.json")):
-        stored = json.loads(path.read_text())
-        obstacles = np.array([[tile == "@" for tile in row] for row in stored["layout"]])
-        width = obstacles.shape[1]
-        cells, grid = _grid_distances(obstacles)
+    """Each released map, the index of each of its free (row, col) cells and the cells' 4-connected
+    distances, and each stored instance's (start, goal) pairs as those indices."""
+    for released in released_maps():
+        cells, grid = _grid_distances(released.obstacles)
         number = {cell: index for index, cell in enumerate(cells)}
-        pairs = [[(number[divmod(s, width)], number[divmod(g, width)]) for s, g in zip(starts, goals)]
-                 for starts, goals in zip(stored["start"], stored["goal"])]  # fmt: skip
-        yield path, stored, obstacles, number, grid, pairs
+        pairs = [[(number[start], number[goal]) for start, goal in zip(*released.instance(instance))]
+                 for instance in range(len(released.record["start"]))]  # fmt: skip
+        yield released, number, grid, pairs
 
 
 def test_the_released_maps_stored_instances_follow_the_far_band_rule():
@@ -257,14 +248,14 @@ def test_the_released_maps_stored_instances_follow_the_far_band_rule():
     pairs are all above an eighth; distinct starts and goals; the commonest band count the one of band_of_agent."""
     counts = collections.Counter()
     placed = [0, 0]  # agents in their band or the next, agents looked at
-    for path, _, _, index, grid, instances in _released_maps():
+    for released, index, grid, instances in _released_maps():
         longest = grid.max()
         far = np.flatnonzero(grid > longest / 4)  # row-major (start, goal) numbers
         band_ends = np.cumsum([part.size for part in np.array_split(far, 5)])
         for pairs in instances:
             agents = len(pairs)
-            assert len({s for s, _ in pairs}) == len({g for _, g in pairs}) == agents, path.name
-            assert all(grid[s, g] > longest / 8 for s, g in pairs), path.name
+            assert len({s for s, _ in pairs}) == len({g for _, g in pairs}) == agents, released.path.name
+            assert all(grid[s, g] > longest / 8 for s, g in pairs), released.path.name
             positions = np.searchsorted(far, [s * len(index) + g for s, g in pairs])
             bands = [int(np.searchsorted(band_ends, p, "right")) if grid[s, g] > longest / 4 else None
                      for p, (s, g) in zip(positions, pairs)]  # fmt: skip
@@ -272,7 +263,7 @@ def test_the_released_maps_stored_instances_follow_the_far_band_rule():
             shares = tuple(bands.count(index) for index in range(5))
             counts[agents, shares] += 1
             if shares == tuple(homes.count(index) for index in range(5)):
-                assert bands == homes, path.name  # drawn band by band, in order
+                assert bands == homes, released.path.name  # drawn band by band, in order
             # Until the first pair below a quarter (the fallback's, which may also be far), each
             # agent's pair is in its band or, after refusals, the next.
             before = bands[: bands.index(None)] if None in bands else bands
@@ -287,12 +278,13 @@ def test_far_band_instances_of_the_released_maps_are_as_long_as_the_stored_ones(
     """Fresh far-band instances on the released maps against the authors' stored ones: the same mean pair
     length and share of pairs above a quarter (even instances are longer and fewer are far)."""
     lengths = collections.defaultdict(list)  # source -> [(length, longest)]
-    for number, (_, stored, obstacles, index, grid, instances) in enumerate(_released_maps()):
+    for number, (released, index, grid, instances) in enumerate(_released_maps()):
         longest = grid.max()
         for pairs in instances:
             lengths["stored"] += [(grid[s, g], longest) for s, g in pairs]
         for method in ("far-bands", "even"):
-            for instance in generate_instances(method, obstacles, len(stored["start"][0]), 5, seed=number):
+            agents = len(released.record["start"][0])
+            for instance in generate_instances(method, released.obstacles, agents, 5, seed=number):
                 lengths[method] += [(grid[index[s], index[g]], longest) for s, g in zip(instance.starts, instance.goals)]
     mean = {source: np.mean([length for length, _ in pairs]) for source, pairs in lengths.items()}
     far = {source: np.mean([length > longest / 4 for length, longest in pairs]) for source, pairs in lengths.items()}

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from api.cli import main
-from conftest import REPO, shared_data
+from conftest import REPO, released_maps, shared_data
 
 # The released sets and the paper config whose measures made their archive.
 RELEASED_CONFIGS = {
@@ -20,10 +20,9 @@ def measure_csv(capsys, config: Path, maps: list[Path]) -> list[list[str]]:
 
 
 def test_every_released_map_lands_in_its_named_cell(capsys):
-    released = shared_data() / "qdmapper-released"
     total = 0
     for folder, stem in RELEASED_CONFIGS.items():
-        paths = sorted((released / folder).glob("*.json"))
+        paths = [released.path for released in released_maps(folder)]
         rows = measure_csv(capsys, REPO / "configs" / "paper" / f"{stem}.yaml", paths)
         assert rows[0] == ["map", "obstacles", "tile_kl", "cell"]
         for path, row in zip(paths, rows[1:], strict=True):
@@ -57,6 +56,6 @@ def test_bad_input_is_a_clear_error(capsys, tmp_path):
 def test_the_two_references_disagree_on_released_maps(stem, capsys):
     # The reference matters: under the other one, some released maps land elsewhere.
     other = {"pibt": "PBS", "pbs": "PIBT"}[stem]
-    paths = sorted((shared_data() / "qdmapper-released" / other).glob("*.json"))
+    paths = [released.path for released in released_maps(other)]
     rows = measure_csv(capsys, REPO / "configs" / "paper" / f"{stem}.yaml", paths)
     assert sum(row[-1] != path.stem for path, row in zip(paths, rows[1:])) >= 4

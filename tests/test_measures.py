@@ -3,14 +3,13 @@
 import json
 import math
 import pickle
-from pathlib import Path
 
 import networkx as nx
 import numpy as np
 import pytest
 
 import mapf
-from conftest import shared_data
+from conftest import released_maps, shared_data
 from workers.measures import (
     MEASURE_NAMES,
     TILE_REFERENCE_NAMES,
@@ -241,23 +240,14 @@ def test_lambda2_of_a_corridor_and_of_a_split_map():
     assert make_measure("lambda2")(np.zeros((1, n), dtype=bool)) > 0
 
 
-def released_maps() -> list[tuple[Path, dict, np.ndarray]]:
-    paths = sorted((shared_data() / "qdmapper-released").glob("*/*.json"))
-    assert len(paths) == 48
-    out = []
-    for path in paths:
-        data = json.loads(path.read_text())
-        out.append((path, data, np.array([[tile == "@" for tile in row] for row in data["layout"]])))
-    return out
-
-
 def test_penultimate_count_std_reproduces_the_released_std_bc():
     """The authors' "std of BC" stored in the released maps that carry one (28 of 48)."""
-    carrying = [(path, data, obstacles) for path, data, obstacles in released_maps() if "std_bc" in data]
+    carrying = [released for released in released_maps() if "std_bc" in released.record]
     assert len(carrying) == 28
-    for path, data, obstacles in carrying:
-        assert penultimate_count_std(obstacles) == pytest.approx(data["std_bc"], rel=1e-9), path
-        assert make_measure("betweenness_std")(obstacles) != pytest.approx(data["std_bc"], rel=1e-3)
+    for released in carrying:
+        std_bc = released.record["std_bc"]
+        assert penultimate_count_std(released.obstacles) == pytest.approx(std_bc, rel=1e-9), released.path
+        assert make_measure("betweenness_std")(released.obstacles) != pytest.approx(std_bc, rel=1e-3)
 
 
 def test_penultimate_count_std_by_hand_on_a_corridor():
@@ -269,10 +259,10 @@ def test_penultimate_count_std_by_hand_on_a_corridor():
 
 
 def test_lambda2_matches_networkx_spectrum_on_released_maps():
-    for path, _, obstacles in released_maps()[::12]:
-        graph, _ = grid_graph(obstacles)
+    for released in released_maps()[::12]:
+        graph, _ = grid_graph(released.obstacles)
         expected = sorted(nx.normalized_laplacian_spectrum(graph))[1]
-        assert lambda2(obstacles) == pytest.approx(expected, rel=1e-6, abs=1e-12), path
+        assert lambda2(released.obstacles) == pytest.approx(expected, rel=1e-6, abs=1e-12), released.path
 
 
 # --- Weisfeiler-Lehman -----------------------------------------------------------------

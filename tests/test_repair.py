@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import itertools
-import json
 import time
 
 import numpy as np
@@ -10,7 +9,7 @@ import pytest
 from ortools.sat.python import cp_model
 from scipy import ndimage
 
-from conftest import shared_data
+from conftest import released_maps
 from workers.repair import RepairError, RepairResult, repair_map
 from workers.repair._branch import branch_and_cut
 from workers.repair._dual import ascend, dual_bound
@@ -533,14 +532,11 @@ def test_int_map_accepted() -> None:
 
 
 def test_released_maps_unchanged_and_perturbed_repairable() -> None:
-    paths = sorted((shared_data() / "qdmapper-released").glob("*/*.json"))
-    assert paths, "the released QD-MAPPER maps are missing from the reference data"
     rng = np.random.default_rng(12)
-    for path in paths[:10]:
-        layout = json.loads(path.read_text())["layout"]
-        obst = np.array([[ch != "." for ch in row] for row in layout])
+    for released in released_maps()[:10]:
+        obst = released.obstacles
         bounds = (307, 717)
-        assert repair_map(obst, bounds).method == "unchanged", path.name
+        assert repair_map(obst, bounds).method == "unchanged", released.path.name
         noisy = obst ^ (rng.random(obst.shape) < 0.03)
         result = repair_map(noisy, bounds, time_limit=5.0)
         assert_valid(result, noisy, bounds)

@@ -2,19 +2,13 @@
 
 import json
 import subprocess
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import shared_data, write_instance
+from conftest import benchmark_files, solver_binary, write_instance
 from mapf import SolverResult, bfs_distances, format_map, read_map, read_scen, validate_paths
-
-REPO = Path(__file__).resolve().parents[1]
-PIBT = REPO / "solvers" / "build" / "bin" / "pibt"
-CORE_TEST = REPO / "solvers" / "build" / "bin" / "mapf_core_test"
-BUILD_COMMAND = "cmake -S solvers -B solvers/build && cmake --build solvers/build -j2"
 
 RESULT_KEYS = {
     "solver", "status", "message", "num_agents", "cpu_seconds",
@@ -26,9 +20,7 @@ RESULT_KEYS = {
 @pytest.fixture(scope="module")
 def pibt() -> Path:
     """The built pibt binary; fails (not skips) when it has not been built."""
-    if not PIBT.is_file():
-        pytest.fail(f"{PIBT} is missing; build it from {REPO} with: {BUILD_COMMAND}")
-    return PIBT
+    return solver_binary("pibt")
 
 
 def run_solver(binary: Path, out: Path, *args: str) -> tuple[subprocess.CompletedProcess, dict | None]:
@@ -77,9 +69,7 @@ def open_instance(tmp_path: Path) -> tuple[Path, Path]:
 
 def test_core_self_test_passes(tmp_path):
     """The C++ checks of grid, readers, validator, options, JSON and run_solver."""
-    if not CORE_TEST.is_file():
-        pytest.fail(f"{CORE_TEST} is missing; build it from {REPO} with: {BUILD_COMMAND}")
-    proc = subprocess.run([str(CORE_TEST), str(tmp_path)], capture_output=True, text=True,
+    proc = subprocess.run([str(solver_binary("mapf_core_test")), str(tmp_path)], capture_output=True, text=True,
                           timeout=60, check=False)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "FAIL" not in proc.stdout
@@ -302,24 +292,12 @@ def test_generated_map_roundtrip_with_format_map(pibt, tmp_path):
 
 # --- benchmark maps ---------------------------------------------------------------------
 
-def extract_benchmark(tmp_path: Path, name: str, scen: str) -> tuple[Path, Path]:
-    """Extract <name>.map and <name>-<scen>.scen from the shared benchmark zip."""
-    archive = shared_data() / "mapf-benchmark" / f"{name}.zip"
-    wanted = {f"{name}.map", f"{name}-{scen}.scen"}
-    with zipfile.ZipFile(archive) as zf:
-        for member in zf.namelist():
-            base = member.rsplit("/", 1)[-1]
-            if base in wanted:
-                (tmp_path / base).write_bytes(zf.read(member))
-    return tmp_path / f"{name}.map", tmp_path / f"{name}-{scen}.scen"
-
-
 def strip_cpu(data: dict) -> dict:
     return {k: v for k, v in data.items() if k not in ("cpu_seconds", "first_solution_cpu_seconds")}
 
 
 def test_deterministic_per_seed(pibt, tmp_path):
-    map_path, scen_path = extract_benchmark(tmp_path, "random-32-32-10", "random-1")
+    map_path, scen_path = benchmark_files("random-32-32-10", tmp_path, "random-1")
     runs = []
     for k, seed in enumerate([3, 3, 4, 5, 6]):
         _, data = run_solver(pibt, tmp_path / f"out{k}.json",
@@ -335,7 +313,7 @@ def test_deterministic_per_seed(pibt, tmp_path):
     ("maze-128-128-10", "random-1", 1000),
 ])
 def test_solves_benchmark_instances(pibt, tmp_path, name, scen, agents):
-    map_path, scen_path = extract_benchmark(tmp_path, name, scen)
+    map_path, scen_path = benchmark_files(name, tmp_path, scen)
     proc, data = run_solver(pibt, tmp_path / "out.json", *common_args(map_path, scen_path, agents))
     assert proc.returncode == 0, proc.stderr
     assert data["status"] == "solved", data["message"]
@@ -345,7 +323,7 @@ def test_solves_benchmark_instances(pibt, tmp_path, name, scen, agents):
 
 @pytest.mark.parametrize("name, agents", [("maze-32-32-2", 300), ("maze-32-32-4", 395)])
 def test_dense_mazes_hit_the_makespan_limit(pibt, tmp_path, name, agents):
-    map_path, scen_path = extract_benchmark(tmp_path, name, "random-1")
+    map_path, scen_path = benchmark_files(name, tmp_path, "random-1")
     proc, data = run_solver(pibt, tmp_path / "out.json", *common_args(map_path, scen_path, agents))
     assert proc.returncode == 0, proc.stderr
     assert data["status"] == "makespan_limit"

@@ -9,12 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import benchmark_files, write_instance
+from conftest import benchmark_files, solver_binary, write_instance
 from mapf import SolverResult, free_components, read_map, read_scen, validate_paths
-
-REPO = Path(__file__).resolve().parents[1]
-EECBS = REPO / "solvers" / "build" / "bin" / "eecbs"
-BUILD_COMMAND = "cmake -S solvers -B solvers/build && cmake --build solvers/build -j2"
 
 Cell = tuple[int, int]
 
@@ -47,9 +43,7 @@ VARIANTS = [
 @pytest.fixture(scope="module")
 def eecbs() -> Path:
     """The built eecbs binary; fails (not skips) when it has not been built."""
-    if not EECBS.is_file():
-        pytest.fail(f"{EECBS} is missing; build it from {REPO} with: {BUILD_COMMAND}")
-    return EECBS
+    return solver_binary("eecbs")
 
 
 

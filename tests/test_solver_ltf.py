@@ -12,7 +12,7 @@ import torch
 
 import ltf
 import ltf.cli
-from conftest import REPO, benchmark_files, shared_data
+from conftest import REPO, benchmark_files, released_map, released_maps, shared_data
 from ltf import (
     FollowerConfig,
     GuidePaths,
@@ -511,14 +511,9 @@ def test_cli_batch_usage_errors_exit_2_without_output(tmp_path: Path) -> None:
 
 
 def test_released_ltf_map_stored_instance_gives_valid_paths(tmp_path: Path, lite_network) -> None:
-    released = sorted((shared_data() / "qdmapper-released" / "LTF").glob("*.json"))
-    if not released:
-        pytest.skip("no released LTF maps")
-    record = json.loads(released[0].read_text())
-    obstacles = np.array([[c == "@" for c in row] for row in record["layout"]])
-    width = record["n_col"]
-    starts = [divmod(cell, width) for cell in record["start"][0][:150]]
-    goals = [divmod(cell, width) for cell in record["goal"][0][:150]]
+    released = released_maps("LTF")[0]
+    obstacles = released.obstacles
+    starts, goals = released.instance(0, 150)
     episode = ltf.FollowerSolver(lite_network).solve(obstacles, starts, goals, makespan_limit=48, seed=3)
     report = validate_paths(obstacles, starts, goals, episode.paths())
     assert report.valid, report.reason
@@ -546,12 +541,9 @@ def golden_instance(kind: str, name: str, agents: int, work: Path) -> tuple[np.n
         map_path, scen_path = benchmark_files(name, work, "random-1")
         entries = read_scen(scen_path)[:agents]
         return read_map(map_path), np.array([e.start for e in entries]), np.array([e.goal for e in entries])
-    record = json.loads((shared_data() / "qdmapper-released" / "LTF" / f"{name}.json").read_text())
-    obstacles = np.array([[c == "@" for c in row] for row in record["layout"]])
-    width = record["n_col"]
-    starts = np.array([divmod(cell, width) for cell in record["start"][0][:agents]])
-    goals = np.array([divmod(cell, width) for cell in record["goal"][0][:agents]])
-    return obstacles, starts, goals
+    released = released_map("LTF", name)
+    starts, goals = released.instance(0, agents)
+    return released.obstacles, np.array(starts), np.array(goals)
 
 
 def episode_digest(episode: ltf.EpisodeResult) -> str:

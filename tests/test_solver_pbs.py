@@ -7,13 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import write_instance
+from conftest import benchmark_files, released_map, solver_binary, write_instance
 from mapf import SolverResult, free_components, read_map, read_scen, validate_paths
-
-REPO = Path(__file__).resolve().parents[1]
-PBS = REPO / "solvers" / "build" / "bin" / "pbs"
-BUILD_COMMAND = "cmake -S solvers -B solvers/build && cmake --build solvers/build -j2"
-SHARED_DATA = REPO.parent / "shared" / "data"
 
 # Two agents swap the ends of a three-cell corridor with a one-cell pocket below its middle.
 # Whichever agent has priority walks straight through and the other has nowhere to wait,
@@ -29,9 +24,7 @@ POCKET_SOLUTION = [
 @pytest.fixture(scope="module")
 def pbs() -> Path:
     """The built pbs binary; fails (not skips) when it has not been built."""
-    if not PBS.is_file():
-        pytest.fail(f"{PBS} is missing; build it from {REPO} with: {BUILD_COMMAND}")
-    return PBS
+    return solver_binary("pbs")
 
 
 
@@ -143,16 +136,7 @@ def test_same_seed_same_output(pbs: Path, tmp_path: Path) -> None:
 
 
 def test_benchmark_maze_solution_passes_validator(pbs: Path, tmp_path: Path) -> None:
-    zip_path = SHARED_DATA / "mapf-benchmark" / "maze-32-32-2.zip"
-    if not zip_path.is_file():
-        pytest.skip(f"benchmark data {zip_path} is absent")
-    import zipfile
-
-    with zipfile.ZipFile(zip_path) as bundle:
-        members = {Path(m).name: m for m in bundle.namelist()}
-        for name in ("maze-32-32-2.map", "maze-32-32-2-random-1.scen"):
-            (tmp_path / name).write_bytes(bundle.read(members[name]))
-    map_path, scen_path = tmp_path / "maze-32-32-2.map", tmp_path / "maze-32-32-2-random-1.scen"
+    map_path, scen_path = benchmark_files("maze-32-32-2", tmp_path, "random-1")
     data = run_pbs(pbs, tmp_path / "out.json", map_path, scen_path, 40)
     assert_valid_solution(map_path, scen_path, data)
 
@@ -160,14 +144,9 @@ def test_benchmark_maze_solution_passes_validator(pbs: Path, tmp_path: Path) -> 
 def test_released_corridor_map_is_no_solution(pbs: Path, tmp_path: Path) -> None:
     # The paper's PBS archive cell 35_53: long corridors with one-tile entries, on which
     # PBS reports no solution rather than running out of time.
-    released = SHARED_DATA / "qdmapper-released" / "PBS" / "35_53.json"
-    if not released.is_file():
-        pytest.skip(f"released map {released} is absent")
-    spec = json.loads(released.read_text())
-    width = spec["n_col"]
-    cell = lambda flat: (flat // width, flat % width)  # noqa: E731
-    pairs = [(cell(s), cell(g)) for s, g in zip(spec["start"][0], spec["goal"][0])]
-    map_path, scen_path = write_instance(tmp_path, spec["layout"], pairs, name="released")
+    released = released_map("PBS", "35_53")
+    pairs = list(zip(*released.instance(0)))
+    map_path, scen_path = write_instance(tmp_path, released.record["layout"], pairs, name="released")
     data = run_pbs(pbs, tmp_path / "out.json", map_path, scen_path, len(pairs))
     assert data["status"] == "no_solution", data["message"]
 

@@ -12,7 +12,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from api import create_app
-from conftest import REPO, SOLVER_DIR, shared_data, solver_binary
+from conftest import REPO, SOLVER_DIR, released_map, released_maps, solver_binary
 from mapf import bfs_distances, format_map, parse_scen
 from services import Settings, ValidationRow, read_map_file, read_stored_scens, report_csv, report_text
 
@@ -214,9 +214,8 @@ def test_unknown_validation_is_404(client):
 
 
 def test_stored_instances_of_a_released_map_are_read_exactly():
-    for path in (shared_data() / "qdmapper-released" / "PBS_EECBS" / "0_79.json",
-                 shared_data() / "qdmapper-released" / "PIBT_LTF" / "47_28.json"):  # fmt: skip
-        record = json.loads(path.read_text())
+    for released in (released_map("PBS_EECBS", "0_79"), released_map("PIBT_LTF", "47_28")):
+        path, record = released.path, released.record
         _, obstacles = read_map_file(path)
         scens = read_stored_scens(path)
         assert len(scens) == len(record["start"]) == 5
@@ -234,7 +233,7 @@ def test_stored_instances_of_a_released_map_are_read_exactly():
 
 
 def test_stored_instances_that_do_not_fit_their_map_are_refused(tmp_path):
-    record = json.loads((shared_data() / "qdmapper-released" / "PBS" / "7_79.json").read_text())
+    record = released_map("PBS", "7_79").record
     record["start"][1][3] = 32 * 32
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(record))
@@ -260,7 +259,7 @@ def _cli(*args: str, cwd=REPO) -> subprocess.CompletedProcess:
 
 def test_cli_runs_the_stored_instances(tmp_path):
     solver_binary("pbs")
-    released = shared_data() / "qdmapper-released" / "PBS_EECBS" / "6_30.json"
+    released = released_map("PBS_EECBS", "6_30").path
     csv = tmp_path / "report.csv"
     done = _cli(str(released), "--stored-instances", "--instances", "2", "--algorithm", "pbs:5", "--csv", str(csv),
                 "--data-dir", str(tmp_path))  # fmt: skip
@@ -283,7 +282,7 @@ def test_cli_runs_the_stored_instances(tmp_path):
     ],
 )
 def test_cli_refuses_bad_stored_instances_with_exit_code_2(tmp_path, change, args, said):
-    record = json.loads((shared_data() / "qdmapper-released" / "PBS_EECBS" / "6_30.json").read_text())
+    record = released_map("PBS_EECBS", "6_30").record
     change(record)
     path = tmp_path / "6_30.json"
     path.write_text(json.dumps(record))
@@ -293,13 +292,13 @@ def test_cli_refuses_bad_stored_instances_with_exit_code_2(tmp_path, change, arg
 
 
 def test_cli_without_agents_needs_stored_instances(tmp_path):
-    done = _cli(str(shared_data() / "qdmapper-released" / "PBS" / "7_79.json"), "--algorithm", "pbs:5")
+    done = _cli(str(released_map("PBS", "7_79").path), "--algorithm", "pbs:5")
     assert done.returncode == 2 and "--agents is needed unless --stored-instances" in done.stderr
 
 
 def test_cli_validates_released_maps(tmp_path):
     solver_binary("pibt")
-    released = sorted((shared_data() / "qdmapper-released" / "PIBT").glob("*.json"))[:2]
+    released = [released.path for released in released_maps("PIBT")[:2]]
     csv = tmp_path / "report.csv"
     done = subprocess.run(
         [sys.executable, "-m", "api.cli", "validate", *map(str, released), "--algorithm", "pibt:5",
@@ -394,7 +393,7 @@ def test_an_instance_method_without_fresh_instances_is_refused(client):
     assert response.status_code == 422, response.text
     (error,) = response.json()["detail"]
     assert error["loc"] == ["body", "method"] and "no fresh instance is drawn" in error["msg"]
-    stored = _cli(str(shared_data() / "qdmapper-released" / "PBS" / "7_79.json"), "--algorithm", "pbs:5",
+    stored = _cli(str(released_map("PBS", "7_79").path), "--algorithm", "pbs:5",
                   "--stored-instances", "--instance-method", "far-bands")  # fmt: skip
     assert stored.returncode == 2 and "--instance-method draws fresh instances" in stored.stderr
 
