@@ -220,8 +220,9 @@ def test_band_shares_are_the_authors():
     assert [band_of_agent(agent, 3) for agent in range(3)] == [0, 0, 1]
 
 
-def _grid_distances(obstacles: np.ndarray) -> tuple[list[tuple[int, int]], np.ndarray]:
-    """The free cells (row-major) and their 4-connected distances, by scipy's BFS (-1: unreachable)."""
+def _grid_distances(obstacles: np.ndarray) -> tuple[dict[tuple[int, int], int], np.ndarray]:
+    """The row-major number of each free (row, col) cell and the cells' 4-connected distances by those
+    numbers, by scipy's BFS (-1: unreachable)."""
     cells = [tuple(int(v) for v in cell) for cell in np.argwhere(~obstacles)]
     number = {cell: index for index, cell in enumerate(cells)}
     edges = [(number[r, c], number[r + dr, c + dc]) for r, c in cells for dr, dc in ((0, 1), (1, 0))
@@ -229,15 +230,14 @@ def _grid_distances(obstacles: np.ndarray) -> tuple[list[tuple[int, int]], np.nd
     rows, cols = np.array(edges).T
     adjacency = scipy.sparse.coo_matrix((np.ones(rows.size), (rows, cols)), shape=(len(cells), len(cells)))
     distances = scipy.sparse.csgraph.shortest_path(adjacency, directed=False, unweighted=True)
-    return cells, np.where(np.isinf(distances), -1, distances).astype(int)
+    return number, np.where(np.isinf(distances), -1, distances).astype(int)
 
 
 def _released_maps():
-    """Each released map, the index of each of its free (row, col) cells and the cells' 4-connected
-    distances, and each stored instance's (start, goal) pairs as those indices."""
+    """Each released map, the number of each of its free (row, col) cells and the cells' 4-connected
+    distances (as _grid_distances), and each stored instance's (start, goal) pairs as those numbers."""
     for released in released_maps():
-        cells, grid = _grid_distances(released.obstacles)
-        number = {cell: index for index, cell in enumerate(cells)}
+        number, grid = _grid_distances(released.obstacles)
         pairs = [[(number[start], number[goal]) for start, goal in zip(*released.instance(instance))]
                  for instance in range(len(released.record["start"]))]  # fmt: skip
         yield released, number, grid, pairs
@@ -248,7 +248,7 @@ def test_the_released_maps_stored_instances_follow_the_far_band_rule():
     pairs are all above an eighth; distinct starts and goals; the commonest band count the one of band_of_agent."""
     counts = collections.Counter()
     placed = [0, 0]  # agents in their band or the next, agents looked at
-    for released, index, grid, instances in _released_maps():
+    for released, cell_number, grid, instances in _released_maps():
         longest = grid.max()
         far = np.flatnonzero(grid > longest / 4)  # row-major (start, goal) numbers
         band_ends = np.cumsum([part.size for part in np.array_split(far, 5)])
@@ -256,7 +256,7 @@ def test_the_released_maps_stored_instances_follow_the_far_band_rule():
             agents = len(pairs)
             assert len({s for s, _ in pairs}) == len({g for _, g in pairs}) == agents, released.path.name
             assert all(grid[s, g] > longest / 8 for s, g in pairs), released.path.name
-            positions = np.searchsorted(far, [s * len(index) + g for s, g in pairs])
+            positions = np.searchsorted(far, [s * len(cell_number) + g for s, g in pairs])
             bands = [int(np.searchsorted(band_ends, p, "right")) if grid[s, g] > longest / 4 else None
                      for p, (s, g) in zip(positions, pairs)]  # fmt: skip
             homes = [band_of_agent(agent, agents) for agent in range(agents)]
@@ -278,14 +278,14 @@ def test_far_band_instances_of_the_released_maps_are_as_long_as_the_stored_ones(
     """Fresh far-band instances on the released maps against the authors' stored ones: the same mean pair
     length and share of pairs above a quarter (even instances are longer and fewer are far)."""
     lengths = collections.defaultdict(list)  # source -> [(length, longest)]
-    for number, (released, index, grid, instances) in enumerate(_released_maps()):
+    for number, (released, cell_number, grid, instances) in enumerate(_released_maps()):
         longest = grid.max()
         for pairs in instances:
             lengths["stored"] += [(grid[s, g], longest) for s, g in pairs]
+        agents = len(released.record["start"][0])
         for method in ("far-bands", "even"):
-            agents = len(released.record["start"][0])
             for instance in generate_instances(method, released.obstacles, agents, 5, seed=number):
-                lengths[method] += [(grid[index[s], index[g]], longest) for s, g in zip(instance.starts, instance.goals)]
+                lengths[method] += [(grid[cell_number[s], cell_number[g]], longest) for s, g in zip(instance.starts, instance.goals)]
     mean = {source: np.mean([length for length, _ in pairs]) for source, pairs in lengths.items()}
     far = {source: np.mean([length > longest / 4 for length, longest in pairs]) for source, pairs in lengths.items()}
     assert abs(mean["far-bands"] - mean["stored"]) < 0.02 * mean["stored"]  # measured 61.7 against 61.5
